@@ -1,0 +1,33 @@
+# Two commands set everything up: `make run` and `make test` (each creates .venv when needed).
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+
+.PHONY: run test bench lint clean
+
+$(PY):
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+
+$(STAMP): pyproject.toml | $(PY)
+	$(PY) -m pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+## run: the main job (until the server exists: the Mountain Car experiment, with its figure)
+run: $(STAMP)
+	$(PY) -m sim mountain-car --plot mountain_car.png
+
+## test: the whole suite (unit, property, simulation, doctests)
+test: $(STAMP)
+	$(PY) -m pytest
+
+## bench: speed targets, measured as ratios in one run
+bench: $(STAMP)
+	$(PY) bench/decision_cycle.py
+
+lint: $(STAMP)
+	$(PY) -m ruff check alex sim tests bench
+
+clean:
+	rm -rf $(VENV) .pytest_cache .hypothesis *.egg-info

@@ -1,0 +1,132 @@
+"""The cooperative behaviour of the Context agents: the three non-cooperative situations (paper 3.3.3).
+
+(a) **Several proposers.** The most confident agent is selected (:meth:`alex.learner.Alex.best`). With
+    the tutor acting, every valid agent is judged by the tutor's action, which settles the conflict: the
+    ones that agree gain confidence, the others lose it and exclude the situation. Without the tutor,
+    and only with ``learn_in_autonomy``, the outvoted valid agents with another action exclude it
+    (paper 3.3.4: an agent less confident than another "has to self-organize its context description
+    to exclude the current situation").
+(b) **A proposal contradicting the tutor.** A valid agent whose action is not the tutor's receives
+    F = 0 and cuts one bound to exclude the situation (:meth:`ContextAgentStore.exclude`); a validable
+    winner that proposed another action receives "no good" (F = 0) too.
+(c) **Incompetence** (no valid agent proposes the tutor's action). First the validable agents: the most
+    confident one with the tutor's action grows to include the situation. Else a new agent is created
+    around the current situation with the tutor's action. (Incompetence with the tutor idle is the
+    learner's ``autonomy`` choice, see :mod:`alex.learner`.)
+
+An agent whose confidence falls below the death threshold, or whose range inverts, destroys itself.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Hashable
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from . import confidence as conf_rule
+from .feedback import Feedback
+
+if TYPE_CHECKING:
+    from .learner import Alex
+
+
+class Cooperation:
+    """The self-organisation of one decision cycle, and what it did (for :class:`alex.learner.Decision`)."""
+
+    def __init__(self, learner: Alex, x: np.ndarray, rows: np.ndarray, valid: np.ndarray, winner: int) -> None:
+        self.learner = learner
+        cols = np.flatnonzero(np.isfinite(x))
+        self.present = (cols, x[cols])
+        self.store = learner._store
+        self.x = x
+        self.rows = rows
+        self.valid = valid
+        self.winner = winner
+        ids = self.store.ids
+        self.valid_ids = tuple(ids[rows[valid]].tolist()) if rows.size else ()
+        self.validable_ids = tuple(ids[rows[~valid]].tolist()) if rows.size else ()
+        self.selected_id: int | None = int(ids[winner]) if winner >= 0 else None
+        self.created_id: int | None = None
+        self.destroyed_ids: tuple[int, ...] = ()
+
+    def _bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Per signal: new agents' half-width and step, and the step clamps, from the domains now."""
+        lr = self.learner
+        scale = lr._signals.scale()
+        dmin, dmax = lr.delta_min * scale, lr.delta_max * scale
+        return lr.initial_width * scale, np.clip(lr.delta_init * scale, dmin, dmax), dmin, dmax, scale
+
+    def learn(self, tutor_action: Hashable, feedback: Feedback) -> None:
+        """Self-organise on the tutor's action (NCS a, b and c)."""
+        lr, store, x = self.learner, self.store, self.x
+        same = lr._actions.same_as(tutor_action)
+        half, delta0, dmin, dmax, _ = self._bounds()
+        alpha = lr.alpha
+        touched = []
+        helpless = np.zeros(0, dtype=np.intp)
+        competent = False
+        valid_rows = self.rows[self.valid]
+        if valid_rows.size:
+            store.open_to_ranges(valid_rows, x, half, delta0)
+            agree = same[store.action[valid_rows]]
+            good, bad = valid_rows[agree], valid_rows[~agree]
+            if good.size:
+                competent = True
+                store.confidence[good] = conf_rule.update(store.confidence[good], 1.0, alpha)
+                store.confirm(good, x, dmin, dmax)
+            if bad.size:
+                store.confidence[bad] = conf_rule.update(store.confidence[bad], 0.0, alpha)
+                helpless = store.exclude(bad, x, dmin, dmax)
+                touched.append(bad)
+        w = self.winner
+        winner_validable = w >= 0 and not self.valid.any()
+        if winner_validable and feedback is Feedback.NO_GOOD:
+            store.confidence[w] = conf_rule.update(store.confidence[w], 0.0, alpha)
+            touched.append(np.array([w]))
+        if feedback is Feedback.GOOD and w >= 0:
+            store.selections[w] += 1
+        if not competent:
+            others = self.rows[~self.valid]
+            grow = others[same[store.action[others]]] if others.size else others
+            if grow.size:
+                k = w if (winner_validable and feedback is Feedback.GOOD) else lr.closest(grow, x, *self.present)
+                store.include(k, x, dmin, dmax)
+                if k == w:
+                    store.confidence[k] = conf_rule.update(store.confidence[k], 1.0, alpha)
+            else:
+                self._create(tutor_action, half, delta0)
+        self._settle(touched, helpless)
+
+    def adapt_without_tutor(self) -> None:
+        """``learn_in_autonomy``: the selected validable agent grows; outvoted valid agents exclude."""
+        store, x, w = self.store, self.x, self.winner
+        _, _, dmin, dmax, _ = self._bounds()
+        valid_rows = self.rows[self.valid]
+        if not self.valid.any():
+            store.include(w, x, dmin, dmax)
+            return
+        losers = valid_rows[(store.action[valid_rows] != store.action[w])]
+        helpless = store.exclude(losers, x, dmin, dmax)
+        self._settle([losers], helpless)
+
+    def _create(self, action: Hashable, half: np.ndarray, delta0: np.ndarray) -> None:
+        lr = self.learner
+        agent_id = lr.new_id()
+        lr._store.create(self.x, half, delta0, lr._actions.index(action), agent_id, lr.steps,
+                         float(lr._rng.random()), lr.initial_confidence)
+        lr.created_count += 1
+        self.created_id = agent_id
+
+    def _settle(self, touched: list[np.ndarray], helpless: np.ndarray) -> None:
+        """Agents whose confidence fell below the threshold, or whose ranges crossed, destroy themselves."""
+        if not touched:
+            return
+        store = self.store
+        rows = np.unique(np.concatenate(touched))
+        dead = rows[conf_rule.is_dead(store.confidence[rows], self.learner.death_threshold) | store.inverted(rows)]
+        dead = np.union1d(dead, helpless).astype(np.intp)
+        if dead.size:
+            self.destroyed_ids = tuple(store.ids[dead].tolist())
+            store.remove(dead)
+            self.learner.destroyed_count += dead.size

@@ -1,0 +1,1 @@
+"""Headless experiment runners of the paper's section 4."""

@@ -1,0 +1,353 @@
+"""The learner: agent creation, each non-cooperative situation, autonomy, presence, actions, bad input."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from alex import Alex, Feedback, Interval
+
+
+def teach(learner, points, action):
+    for p in points:
+        learner.step(p, action)
+
+
+def grown(seed=0, **kw):
+    """A learner that knows x in [0, 1]: action 'a' below 0.5, 'b' above."""
+    a = Alex(seed=seed, **kw)
+    for v in np.linspace(0.0, 1.0, 41):
+        a.step({"x": float(v)}, "a" if v < 0.5 else "b")
+    return a
+
+
+# -- creation -------------------------------------------------------------------------------------------
+
+
+def test_nothing_demonstrated_yet():
+    a = Alex()
+    assert a.step({"x": 1.0}) is None and a.propose({"x": 1.0}) is None and a.agents == ()
+
+
+def test_first_demonstration_creates_an_agent_around_the_situation():
+    a = Alex(seed=0)
+    assert a.step({"x": 2.0, "y": -1.0}, 7) == 7
+    (agent,) = a.agents
+    assert agent.action == 7 and agent.confidence == 0.5 and agent.id == 0
+    assert set(agent.ranges) == {"x", "y"}
+    assert agent.ranges["x"].is_valid(2.0) and agent.ranges["y"].is_valid(-1.0)
+    assert a.last_decision.created == 0 and a.last_decision.feedback is Feedback.NO_GOOD
+
+
+def test_new_agent_width_is_relative_to_the_observed_domain():
+    a = Alex(seed=0, initial_width=0.02)
+    a.step({"x": 0.0}, 1)
+    a.step({"x": 10.0}, 2)  # domain of x is now [0, 10]
+    new = a.agents[-1].ranges["x"]
+    assert new.lo == pytest.approx(10.0 - 0.2) and new.hi == pytest.approx(10.0 + 0.2)
+    assert a.domain("x") == (0.0, 10.0)
+
+
+def test_ids_are_unique_for_life():
+    a = Alex(seed=0)
+    seen = set()
+    for i in range(30):
+        a.step({"x": float(i % 5)}, i % 3)
+        seen.update(ag.id for ag in a.agents)
+    assert len({ag.id for ag in a.agents}) == len(a.agents)
+    assert max(seen) == a.created_count - 1
+
+
+# -- non-cooperative situation (b): contradiction, and death ------------------------------------------
+
+
+def test_a_valid_agent_contradicted_by_the_tutor_loses_confidence_and_excludes_the_situation():
+    a = Alex(seed=0)
+    a.step({"x": 0.0}, 1)
+    a.step({"x": 10.0}, 1)  # domain [0, 10]
+    a.step({"x": 5.0}, 1)
+    agent = next(ag for ag in a.agents if ag.ranges["x"].is_valid(5.0))
+    a.step({"x": 5.0}, 2)  # contradiction
+    after = {ag.id: ag for ag in a.agents}[agent.id]
+    assert after.confidence == pytest.approx(agent.confidence * 0.2)
+    assert not after.ranges["x"].is_valid(5.0)
+    assert a.last_decision.feedback is Feedback.NO_GOOD and agent.id in a.last_decision.valid
+
+
+def test_an_agent_wrong_twice_from_the_start_destroys_itself():
+    a = Alex(seed=0)
+    a.step({"x": 0.0, "y": 0.0}, 1)
+    a.step({"x": 10.0, "y": 10.0}, 1)
+    a.step({"x": 5.0, "y": 5.0}, 1)
+    target = next(ag for ag in a.agents if ag.is_valid({"x": 5.0, "y": 5.0}))
+    a.step({"x": 4.95, "y": 4.95}, 2)  # first mistake: confidence 0.1, alive (paper arithmetic)
+    assert target.id in {ag.id for ag in a.agents}
+    # make it valid again where it is wrong and contradict it again
+    again = {ag.id: ag for ag in a.agents}[target.id]
+    p = {"x": again.ranges["x"].lo + 0.001, "y": again.ranges["y"].lo + 0.001}
+    assert again.is_valid(p)
+    a.step(p, 2)
+    assert target.id not in {ag.id for ag in a.agents}
+    assert target.id in a.last_decision.destroyed and a.destroyed_count >= 1
+
+
+def test_exclusion_cuts_one_signal_only():
+    a = Alex(seed=0, initial_width=0.2)
+    a.step({"x": 0.0, "y": 0.0}, 1)
+    a.step({"x": 10.0, "y": 10.0}, 1)
+    a.step({"x": 5.0, "y": 5.0}, 1)
+    agent = next(ag for ag in a.agents if ag.is_valid({"x": 5.0, "y": 5.0}))
+    a.step({"x": 5.5, "y": 4.2}, 2)  # near y's lower bound: cutting y there loses the least
+    after = {ag.id: ag for ag in a.agents}[agent.id]
+    assert after.ranges["x"] == agent.ranges["x"] or after.ranges["x"].lo == agent.ranges["x"].lo
+    assert after.ranges["x"].width == pytest.approx(agent.ranges["x"].width)
+    assert after.ranges["y"].lo > 4.2
+
+
+# -- non-cooperative situation (a): several proposers -------------------------------------------------
+
+
+def test_the_most_confident_of_several_valid_agents_wins():
+    a = Alex(seed=0, initial_width=0.3)
+    a.step({"x": 0.0}, "low")
+    a.step({"x": 10.0}, "high")
+    a.step({"x": 5.0}, "left")  # agent L around 5
+    for _ in range(3):
+        a.step({"x": 5.0}, "left")  # L confirmed: confidence up
+    a.step({"x": 5.5}, "right")  # L valid at 5.5? then it is cut; a new agent R is created
+    valid_at_5 = [ag for ag in a.agents if ag.is_valid({"x": 5.0})]
+    best = max(valid_at_5, key=lambda ag: ag.confidence)
+    assert a.propose({"x": 5.0}) == best.action
+
+
+def test_with_the_tutor_every_valid_agent_is_judged():
+    a = Alex(seed=0, initial_width=0.5)
+    a.step({"x": 0.0}, 1)
+    a.step({"x": 1.0}, 2)
+    a.step({"x": 0.5}, 3)  # overlaps
+    valid = [ag for ag in a.agents if ag.is_valid({"x": 0.52})]
+    assert len(valid) >= 2
+    a.step({"x": 0.52}, 3)
+    now = {ag.id: ag for ag in a.agents}
+    for ag in valid:
+        if ag.action == 3:
+            assert now[ag.id].confidence > ag.confidence
+        elif ag.id in now:
+            assert now[ag.id].confidence < ag.confidence and not now[ag.id].is_valid({"x": 0.52})
+
+
+# -- non-cooperative situation (c): incompetence --------------------------------------------------------
+
+
+def test_a_validable_agent_with_the_tutors_action_grows_instead_of_a_new_agent():
+    a = Alex(seed=0, initial_width=0.05, delta_init=0.05)
+    a.step({"x": 0.0}, 1)
+    a.step({"x": 10.0}, 1)
+    a.step({"x": 5.0}, 1)
+    agent = next(ag for ag in a.agents if ag.is_valid({"x": 5.0}))
+    r = agent.ranges["x"]
+    beyond = r.hi + (r.validable_hi - r.hi) / 2
+    n = a.created_count
+    a.step({"x": beyond}, 1)
+    assert a.created_count == n
+    assert {ag.id: ag for ag in a.agents}[agent.id].ranges["x"].is_valid(beyond)
+
+
+def test_otherwise_a_new_agent_is_created_with_the_tutors_action():
+    a = grown()
+    n = a.created_count
+    a.step({"x": 3.0}, "c")  # far outside everything
+    assert a.created_count == n + 1 and a.agents[-1].action == "c"
+
+
+def test_incompetence_without_tutor_nearest():
+    a = grown(autonomy="nearest")
+    assert a.step({"x": -3.0}) == "a" and a.last_decision.source == "nearest"
+    assert a.step({"x": 4.0}) == "b"
+
+
+def test_incompetence_without_tutor_maintain():
+    a = grown(autonomy="maintain")
+    a.step({"x": 0.9})
+    assert a.step({"x": -3.0}) == "b" and a.last_decision.source == "maintain"
+
+
+def test_incompetence_without_tutor_ask():
+    a = grown(autonomy="ask")
+    a.step({"x": 0.1})
+    assert a.step({"x": -3.0}) == "a" and a.tutor_needed
+    a.step({"x": 0.1})
+    assert not a.tutor_needed
+
+
+def test_no_learning_in_autonomy_by_default():
+    a = grown()
+
+    def learnt(learner):  # everything but the selection counts
+        return [{k: v for k, v in r.items() if k != "selections"} for r in learner.to_dict()["agents"]]
+
+    before = learnt(a)
+    for v in np.linspace(0.0, 1.0, 30):
+        a.step({"x": float(v)})
+    assert learnt(a) == before
+    ranges = [(ag.id, ag.confidence, ag.ranges["x"].lo, ag.ranges["x"].hi) for ag in a.agents]
+    for v in np.linspace(-1.0, 2.0, 30):  # unseen values widen the observed domain, nothing else
+        a.step({"x": float(v)})
+    assert [(ag.id, ag.confidence, ag.ranges["x"].lo, ag.ranges["x"].hi) for ag in a.agents] == ranges
+
+
+def test_learn_in_autonomy_grows_the_selected_validable_agent():
+    a = Alex(seed=0, learn_in_autonomy=True, delta_init=0.05)
+    a.step({"x": 0.0}, 1)
+    a.step({"x": 10.0}, 2)
+    r = a.agents[1].ranges["x"]
+    p = r.hi + (r.validable_hi - r.hi) / 2
+    assert a.step({"x": p}) == 2
+    assert a.agents[1].ranges["x"].is_valid(p)
+
+
+# -- presence: absent and new signals ------------------------------------------------------------------
+
+
+def test_an_agent_is_not_valid_when_one_of_its_signals_is_absent():
+    a = Alex(seed=0)
+    a.step({"g": 1.0, "b": 2.0}, "push")
+    a.step({"g": 1.0}, "turn")  # same g, b absent: a different situation
+    assert a.created_count == 2
+    assert a.propose({"g": 1.0}) == "turn"
+    assert a.propose({"g": 1.0, "b": 2.0}) == "push"
+
+
+def test_an_agent_is_not_valid_when_a_known_signal_it_lacks_is_present():
+    a = Alex(seed=0)
+    a.step({"g": 1.0, "b": 2.0}, "push")
+    a.step({"g": 1.0}, "turn")
+    turn = a.agents[1]
+    assert "b" not in turn.ranges
+    assert not turn.is_valid({"g": 1.0, "b": 2.0})
+
+
+def test_a_new_signal_is_open_for_older_agents_then_gets_a_range():
+    a = Alex(seed=0)
+    a.step({"g": 1.0}, "turn")
+    a.step({"g": 1.0, "new": 5.0}, "turn")  # a sensor appears: the old agent still valid
+    (agent,) = a.agents
+    assert "new" in agent.ranges and agent.ranges["new"].is_valid(5.0)
+    assert a.created_count == 1
+
+
+def test_open_signal_is_accepted_absent_or_present_until_judged():
+    a = Alex(seed=0)
+    a.step({"g": 1.0}, "turn")
+    a.step({"h": 0.0}, "other")  # h appears: agent 0 gets an open cell for h
+    assert a.agents[0].open_signals == ("h",)
+    assert a.propose({"g": 1.0}) == "turn"
+
+
+def test_no_observation_at_all():
+    a = Alex(seed=0)
+    assert a.step({}, 1) == 1
+    assert a.propose({}) == 1
+    a.step({"x": 1.0}, 2)  # agent 0 is open to the new x: judged, it takes a range on x, then is cut
+    first = a.agents[0]
+    assert "x" in first.ranges and not first.ranges["x"].is_valid(1.0) and first.confidence < 0.5
+    assert a.propose({}) == 2  # no agent for "nothing seen" any more: the last action is kept
+
+
+# -- actions ----------------------------------------------------------------------------------------------
+
+
+def test_action_tolerance():
+    a = Alex(seed=0, action_tolerance=0.5)
+    a.step({"x": 0.0}, 10.0)
+    a.step({"x": 0.0}, 10.4)  # the same action: the agent is confirmed, nothing new
+    assert a.created_count == 1 and a.agents[0].confidence == pytest.approx(0.9)
+
+
+def test_action_space_set_and_interval():
+    a = Alex(action_space={-1, 0, 1})
+    with pytest.raises(ValueError, match="tutor action 2 is outside the action space"):
+        a.step({"x": 0.0}, 2)
+    b = Alex(action_space=Interval(-100, 100))
+    assert b.step({"x": 0.0}, 99.5) == 99.5
+    with pytest.raises(ValueError, match="-101"):
+        b.step({"x": 0.0}, -101)
+
+
+def test_bad_action_values():
+    a = Alex()
+    with pytest.raises(ValueError, match="not hashable"):
+        a.step({"x": 0.0}, [1])
+    with pytest.raises(ValueError, match="finite"):
+        a.step({"x": 0.0}, float("nan"))
+
+
+# -- bad input changes nothing -----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("obs", "action", "culprit"),
+    [
+        ({"x": float("nan")}, 1, "'x'"),
+        ({"x": 0.5, "y": math.inf}, 1, "'y'"),
+        ({"x": 0.5, 3: 1.0}, 1, "3"),
+        ({"x": "0.5"}, 1, "'x'"),
+        ([("x", 0.5)], 1, "mapping"),
+        ({"x": 0.5}, "z", "'z'"),
+    ],
+)
+def test_bad_input_raises_naming_the_culprit_and_changes_nothing(obs, action, culprit):
+    a = grown(action_space={"a", "b"})
+    before = json.dumps(a.to_dict(), sort_keys=True)
+    with pytest.raises(ValueError, match=culprit):
+        a.step(obs, action)
+    with pytest.raises(ValueError):
+        a.propose(obs) if action != "z" else a.step(obs, action)
+    assert json.dumps(a.to_dict(), sort_keys=True) == before
+
+
+def test_bad_parameters():
+    for kw in ({"alpha": 2.0}, {"autonomy": "guess"}, {"delta_min": 0.5, "delta_max": 0.1}, {"seed": -1},
+               {"initial_width": float("nan")}, {"action_space": 5}):
+        with pytest.raises(ValueError):
+            Alex(**kw)
+
+
+# -- identity, aliases, snapshots ------------------------------------------------------------------------
+
+
+def test_params_clone_and_repr():
+    a = grown(seed=3, autonomy="ask")
+    assert a.params["seed"] == 3 and a.autonomy == "ask"
+    c = a.clone()
+    assert c.params == a.params and c.agents == ()
+    assert repr(a) == "Alex(autonomy='ask', seed=3)"
+
+
+def test_river_aliases():
+    a = Alex(seed=0)
+    assert a.learn_one({"x": 1.0}, 5) is None
+    assert a.predict_one({"x": 1.0}) == 5 == a.propose({"x": 1.0})
+
+
+def test_snapshot_is_json_and_round_trips():
+    a = grown(seed=2)
+    d = json.loads(json.dumps(a.to_dict()))
+    b = Alex.from_dict(d)
+    assert [ag.id for ag in b.agents] == [ag.id for ag in a.agents]
+    assert b.agents == a.agents
+    for v in np.linspace(-0.5, 1.5, 25):
+        assert b.propose({"x": float(v)}) == a.propose({"x": float(v)})
+    for v in np.linspace(-0.5, 1.5, 25):
+        assert b.step({"x": float(v)}, "a") == a.step({"x": float(v)}, "a")
+    assert b.to_dict() == a.to_dict()
+
+
+def test_from_dict_rejects_garbage():
+    with pytest.raises(ValueError, match="snapshot"):
+        Alex.from_dict({"version": 1})
+    with pytest.raises(ValueError, match="version"):
+        Alex.from_dict({"version": 99})
