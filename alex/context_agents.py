@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from . import avrt
-from .avt import GREATER, LOWER, NONE
+from .avt import DECREASE, GOOD, GREATER, LOWER, NONE
 from .validity import ValidityRange
 
 
@@ -117,12 +117,13 @@ class ContextAgentStore:
         if count:
             self._grow(self.cap, self.s + count)
 
-    def refresh(self, rows: np.ndarray) -> None:
-        """Recompute the comparison rows of ``rows`` after their bounds changed."""
+    def refresh(self, rows: np.ndarray, deltas_only: bool = False) -> None:
+        """Recompute the comparison rows of ``rows`` after their bounds (or only their steps) changed."""
         s = self.s
         lo, hi = self.lo[rows], self.hi[rows]
-        self.valid_bounds[rows, :s] = -lo
-        self.valid_bounds[rows, s:] = hi
+        if not deltas_only:
+            self.valid_bounds[rows, :s] = -lo
+            self.valid_bounds[rows, s:] = hi
         with np.errstate(invalid="ignore"):
             self.validable_bounds[rows, :s] = -(lo - self.dlo[rows])
             self.validable_bounds[rows, s:] = hi + self.dhi[rows]
@@ -243,20 +244,25 @@ class ContextAgentStore:
         return rows[helpless]
 
     def confirm(self, rows: np.ndarray, x: np.ndarray, dmin: np.ndarray, dmax: np.ndarray) -> None:
-        """A "good" to the trackers of the bound nearest ``x``, on each ranged signal of ``rows``."""
+        """A "good" to the trackers of the bound nearest ``x``, on each ranged signal of ``rows``.
+
+        ``rows`` are valid at ``x`` (``lo <= x <= hi``), and a "good" always decelerates
+        (:func:`alex.avt.adapt_delta`), so the rule is applied directly: this runs on every confirmed
+        step and is kept to a few array operations.
+        """
         if rows.size == 0:
             return
         lo, hi = self.lo[rows], self.hi[rows]
-        ranged = np.isfinite(lo) & np.isfinite(hi)
         with np.errstate(invalid="ignore"):
-            near_lo = ranged & (np.abs(x - lo) <= np.abs(hi - x))
-        near_hi = ranged & ~near_lo
-        for near, d_arr, l_arr in ((near_lo, self.dlo, self.last_lo), (near_hi, self.dhi, self.last_hi)):
-            rr, cc = np.nonzero(near)
-            if rr.size:
-                d, last = avrt.confirm(d_arr[rows[rr], cc], l_arr[rows[rr], cc], dmin[cc], dmax[cc])
-                d_arr[rows[rr], cc], l_arr[rows[rr], cc] = d, last
-        self.refresh(rows)
+            near_lo = (x - lo) <= (hi - x)  # NaN (False) where the signal is absent
+        ranged = np.isfinite(lo)
+        for on, d_arr, l_arr in ((ranged & near_lo, self.dlo, self.last_lo), (ranged & ~near_lo, self.dhi, self.last_hi)):
+            d = d_arr[rows]
+            d_arr[rows] = np.where(on, np.maximum(d / DECREASE, dmin), d)
+            last = l_arr[rows]
+            last[on] = GOOD
+            l_arr[rows] = last
+        self.refresh(rows, deltas_only=True)
 
     def open_to_ranges(self, rows: np.ndarray, x: np.ndarray, half_width: np.ndarray, delta: np.ndarray) -> None:
         """Open cells of ``rows`` whose signal is present in ``x`` get a validity range around it."""

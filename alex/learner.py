@@ -44,6 +44,7 @@ that only maintains its last action (NOTES.md, pitfall 1 and "Width of a new age
 from __future__ import annotations
 
 import copy
+import math
 from collections.abc import Hashable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -114,7 +115,7 @@ class Alex:
             ("delta_max", delta_max, 0.0, np.inf),
             ("action_tolerance", action_tolerance, 0.0, np.inf),
         ):
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= v <= hi or v != v:
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= v <= hi or math.isnan(v):
                 raise ValueError(f"{name} must be a number in [{lo}, {hi}], not {v!r}")
         if delta_min > delta_max:
             raise ValueError(f"delta_min {delta_min} must not exceed delta_max {delta_max}")
@@ -199,8 +200,8 @@ class Alex:
         if cols is None:
             self._store.add_signals(len(sig.add(names)))
             cols = sig.columns(names)
-        sig.observe(cols, values)
-        self._follow_domains()
+        if sig.observe(cols, values):
+            self._follow_domains()
         x = np.full(len(sig), -np.inf)
         x[cols] = values
         y = np.concatenate((-x, x))

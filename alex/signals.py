@@ -33,6 +33,7 @@ class Signals:
         self.low = np.empty(0)
         self.high = np.empty(0)
         self._cols_cache: dict[tuple[str, ...], np.ndarray] = {}
+        self._scale: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.names)
@@ -79,19 +80,33 @@ class Signals:
         if new:
             self.low = np.concatenate([self.low, np.full(len(new), np.inf)])
             self.high = np.concatenate([self.high, np.full(len(new), -np.inf)])
+            self._scale = None
         return new
 
-    def observe(self, cols: np.ndarray, values: np.ndarray) -> None:
-        """Widen the observed domains to include ``values``."""
-        self.low[cols] = np.minimum(self.low[cols], values)
-        self.high[cols] = np.maximum(self.high[cols], values)
+    def observe(self, cols: np.ndarray, values: np.ndarray) -> bool:
+        """Widen the observed domains to include ``values``; return whether one of them grew."""
+        lo, hi = self.low[cols], self.high[cols]
+        if (values < lo).any() or (values > hi).any():
+            self.low[cols] = np.minimum(lo, values)
+            self.high[cols] = np.maximum(hi, values)
+            self._scale = None
+            return True
+        return False
 
     def scale(self, cols: np.ndarray | None = None, values: np.ndarray | None = None) -> np.ndarray:
         """The width of each domain (of ``cols``, or all), as if ``values`` had been observed too."""
+        if cols is None and values is None:
+            if self._scale is None:
+                self._scale = self._width(self.low, self.high)
+            return self._scale.copy()
         lo = self.low if cols is None else self.low[cols]
         hi = self.high if cols is None else self.high[cols]
         if values is not None:
             lo, hi = np.minimum(lo, values), np.maximum(hi, values)
+        return self._width(lo, hi)
+
+    @staticmethod
+    def _width(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         with np.errstate(invalid="ignore"):
             width = hi - lo
             magnitude = np.maximum(np.maximum(np.abs(lo), np.abs(hi)), 1.0)
@@ -114,6 +129,7 @@ class Signals:
         s.add(tuple(d["names"]))
         s.low = np.array([np.inf if v is None else v for v in d["low"]], dtype=float)
         s.high = np.array([-np.inf if v is None else v for v in d["high"]], dtype=float)
+        s._scale = None
         return s
 
     def domain(self, name: str) -> tuple[float, float]:

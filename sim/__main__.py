@@ -10,7 +10,7 @@ from .experiments import mountain_car
 
 
 def _mountain_car(args: argparse.Namespace) -> int:
-    result, learner, demo, alone = mountain_car.run_full(args.seed)
+    result, learner, demo, _alone = mountain_car.run_full(args.seed)
     fields = result.to_dict()
     if args.plot:
         from .plots import policy_figure
