@@ -50,18 +50,18 @@ class Cooperation:
         self.created_id: int | None = None
         self.destroyed_ids: tuple[int, ...] = ()
 
-    def _bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def _bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Per signal: new agents' half-width and step, and the step clamps, from the domains now."""
         lr = self.learner
         scale = lr._signals.scale()
         dmin, dmax = lr.delta_min * scale, lr.delta_max * scale
-        return lr.initial_width * scale, np.clip(lr.delta_init * scale, dmin, dmax), dmin, dmax, scale
+        return lr.initial_width * scale, np.clip(lr.delta_init * scale, dmin, dmax), dmin, dmax
 
     def learn(self, tutor_action: Hashable, feedback: Feedback) -> None:
         """Self-organise on the tutor's action (NCS a, b and c)."""
         lr, store, x = self.learner, self.store, self.x
         same = lr._actions.same_as(tutor_action)
-        half, delta0, dmin, dmax, _ = self._bounds()
+        half, delta0, dmin, dmax = self._bounds()
         alpha = lr.alpha
         touched = []
         helpless = np.zeros(0, dtype=np.intp)
@@ -101,7 +101,7 @@ class Cooperation:
     def adapt_without_tutor(self) -> None:
         """``learn_in_autonomy``: the selected validable agent grows; outvoted valid agents exclude."""
         store, x, w = self.store, self.x, self.winner
-        _, _, dmin, dmax, _ = self._bounds()
+        _, _, dmin, dmax = self._bounds()
         valid_rows = self.rows[self.valid]
         if not self.valid.any():
             store.include(w, x, dmin, dmax)

@@ -44,6 +44,7 @@ that only maintains its last action (NOTES.md, pitfall 1 and "Width of a new age
 from __future__ import annotations
 
 import copy
+import inspect
 import math
 from collections.abc import Hashable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -373,5 +374,4 @@ class Alex:
         return learner
 
 
-_DEFAULTS = {k: v.default for k, v in __import__("inspect").signature(Alex.__init__).parameters.items()
-             if k != "self"}
+_DEFAULTS = {k: v.default for k, v in inspect.signature(Alex.__init__).parameters.items() if k != "self"}
