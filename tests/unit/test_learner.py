@@ -102,8 +102,7 @@ def test_exclusion_cuts_one_signal_only():
     agent = next(ag for ag in a.agents if ag.is_valid({"x": 5.0, "y": 5.0}))
     a.step({"x": 5.5, "y": 4.2}, 2)  # near y's lower bound: cutting y there loses the least
     after = {ag.id: ag for ag in a.agents}[agent.id]
-    assert after.ranges["x"] == agent.ranges["x"] or after.ranges["x"].lo == agent.ranges["x"].lo
-    assert after.ranges["x"].width == pytest.approx(agent.ranges["x"].width)
+    assert (after.ranges["x"].lo, after.ranges["x"].hi) == (agent.ranges["x"].lo, agent.ranges["x"].hi)
     assert after.ranges["y"].lo > 4.2
 
 
@@ -304,8 +303,9 @@ def test_bad_input_raises_naming_the_culprit_and_changes_nothing(obs, action, cu
     before = json.dumps(a.to_dict(), sort_keys=True)
     with pytest.raises(ValueError, match=culprit):
         a.step(obs, action)
-    with pytest.raises(ValueError):
-        a.propose(obs) if action != "z" else a.step(obs, action)
+    if action != "z":  # propose checks the observations the same way
+        with pytest.raises(ValueError, match=culprit):
+            a.propose(obs)
     assert json.dumps(a.to_dict(), sort_keys=True) == before
 
 
