@@ -243,13 +243,9 @@ class Alex:
         x = np.full(len(sig), -np.inf)
         x[cols] = vals
         _, _, winner = self._propose_rows(np.concatenate((-x, x)), cols, vals)
-        if winner >= 0:
-            return self._actions.values[self._store.action[winner]]
-        if self.autonomy == "nearest":
-            r = self._nearest_row(x, cols, vals)
-            if r >= 0:
-                return self._actions.values[self._store.action[r]]
-        return self.last_action
+        if winner < 0:
+            winner = self._fallback_row(x, cols, vals)
+        return self.last_action if winner < 0 else self._actions.values[self._store.action[winner]]
 
     def learn_one(self, x: Mapping[str, float], y: Hashable | None) -> None:
         """river-style alias: ``step(x, y)`` without a result."""
@@ -299,13 +295,16 @@ class Alex:
             return -1
         return self.closest(rows, x, cols, values)
 
+    def _fallback_row(self, x: np.ndarray, cols: np.ndarray, values: np.ndarray) -> int:
+        """No agent valid or validable, tutor idle: the row that acts under ``autonomy`` (-1: none)."""
+        return self._nearest_row(x, cols, values) if self.autonomy == "nearest" else -1
+
     def _incompetent(self, x: np.ndarray, cols: np.ndarray) -> tuple[Hashable | None, str]:
         """Incompetence with the tutor idle: the nearest agent, the last action, or ask the tutor."""
-        if self.autonomy == "nearest":
-            r = self._nearest_row(x, cols, x[cols])
-            if r >= 0:
-                self._store.selections[r] += 1
-                return self._actions.values[self._store.action[r]], "nearest"
+        r = self._fallback_row(x, cols, x[cols])
+        if r >= 0:
+            self._store.selections[r] += 1
+            return self._actions.values[self._store.action[r]], "nearest"
         if self.autonomy == "ask" and self.last_action is not None:
             self.tutor_needed = True
         return self.last_action, "maintain" if self.last_action is not None else "none"
