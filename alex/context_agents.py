@@ -64,8 +64,6 @@ class ContextAgent:
 class ContextAgentStore:
     """The arrays of all Context agents of one learner (rows) over all signals seen (columns)."""
 
-    FLOAT = ("lo", "hi", "dlo", "dhi")
-
     def __init__(self, n_signals: int = 0, capacity: int = 16) -> None:
         self.n = 0
         self.s = n_signals
