@@ -48,6 +48,7 @@ class Cooperation:
         self.validable_ids = tuple(ids[rows[~valid]].tolist()) if rows.size else ()
         self.selected_id: int | None = int(ids[winner]) if winner >= 0 else None
         self.created_id: int | None = None
+        self.extended_id: int | None = None
         self.destroyed_ids: tuple[int, ...] = ()
 
     def _bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -94,7 +95,7 @@ class Cooperation:
                 store.include(k, x, dmin, dmax)
                 if k == w:
                     store.confidence[k] = conf_rule.update(store.confidence[k], 1.0, alpha)
-            else:
+            elif not self._extend_previous(tutor_action, dmin, dmax):
                 self._create(tutor_action, half, delta0)
         self._settle(touched, helpless)
 
@@ -109,6 +110,47 @@ class Cooperation:
         losers = valid_rows[(store.action[valid_rows] != store.action[w])]
         helpless = store.exclude(losers, x, dmin, dmax)
         self._settle([losers], helpless)
+
+    def _extend_previous(self, action: Hashable, dmin: np.ndarray, dmax: np.ndarray) -> bool:
+        """Incompetence along a demonstrated trajectory: the previous step's agent grows to include it.
+
+        The paper has the previously selected Context agent create the new one. When that agent has the
+        tutor's action and ranges on exactly the signals present, the tutor is continuing what it just
+        showed there, and the agent's ranges grow along the trajectory (its trackers accelerating on
+        repeated growth) instead of leaving a new agent at every step. The tutor's changes of action cut
+        the ranges back (NCS b), so the ranges come from what the tutor distinguishes: on the Mountain
+        Car a handful of agents whose velocity ranges are cut at the velocity's sign changes, against
+        one new agent per step without it. ``extend_previous=False`` always creates.
+        """
+        lr, store = self.learner, self.store
+        if not lr.extend_previous or lr.previous_id is None:
+            return False
+        row = np.flatnonzero(store.ids[: store.n] == lr.previous_id)
+        if row.size == 0:
+            return False
+        r = int(row[0])
+        if not lr._actions.same(lr._actions.values[store.action[r]], action):
+            return False
+        ranged = np.isfinite(store.lo[r]) & np.isfinite(store.hi[r])
+        if not np.array_equal(ranged, np.isfinite(self.x)):
+            return False
+        store.include(r, self.x, dmin, dmax)
+        self.extended_id = int(store.ids[r])
+        return True
+
+    def acting_id(self, applied: Hashable | None) -> int | None:
+        """The agent whose action was applied this step (created, extended or selected), if any."""
+        if self.created_id is not None:
+            return self.created_id
+        if self.extended_id is not None:
+            return self.extended_id
+        if self.selected_id is None or applied is None:
+            return None
+        store = self.learner._store
+        row = np.flatnonzero(store.ids[: store.n] == self.selected_id)
+        if row.size == 0 or not self.learner._actions.same(self.learner._actions.values[store.action[row[0]]], applied):
+            return None
+        return self.selected_id
 
     def _create(self, action: Hashable, half: np.ndarray, delta0: np.ndarray) -> None:
         lr = self.learner

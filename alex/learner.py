@@ -24,6 +24,12 @@ ranges with no one to confirm made the learnt behaviour drift (NOTES.md, pitfall
 ``learn_in_autonomy=True`` the paper's literal rules apply in autonomy too: a selected validable agent
 grows to include the situation, and outvoted valid agents with another action exclude it.
 
+**Following a trajectory.** When no agent can take in the tutor's action, the agent that acted at the
+previous step grows to include the situation if it has the tutor's action and the same present
+signals (``extend_previous``, :meth:`alex.cooperation.Cooperation._extend_previous`); otherwise a new
+agent is created. Ranges then come from what the tutor distinguishes, not from how fast the
+trajectory moved: on the Mountain Car three agents cut at the velocity's sign changes.
+
 **Widths.** A new agent's ranges have half-width ``initial_width`` (2%) of each signal's observed
 domain; each bound's tracker starts with the step ``delta_init`` (2%) of the domain, clamped to
 ``[delta_min, delta_max]`` (0.1% to 20%) of the domain at each feedback. Small agents are what made
@@ -79,6 +85,8 @@ class Decision:
     valid: tuple[int, ...] = ()
     validable: tuple[int, ...] = ()
     created: int | None = None
+    #: The previous step's agent, extended to include the situation instead of creating one.
+    extended: int | None = None
     destroyed: tuple[int, ...] = field(default_factory=tuple)
 
 
@@ -100,6 +108,7 @@ class Alex:
         delta_init: float = 0.02,
         delta_min: float = 0.001,
         delta_max: float = 0.2,
+        extend_previous: bool = True,
         autonomy: str = "nearest",
         learn_in_autonomy: bool = False,
         action_tolerance: float = 0.0,
@@ -131,6 +140,7 @@ class Alex:
         self.delta_init = float(delta_init)
         self.delta_min = float(delta_min)
         self.delta_max = float(delta_max)
+        self.extend_previous = bool(extend_previous)
         self.autonomy = autonomy
         self.learn_in_autonomy = bool(learn_in_autonomy)
         self.action_tolerance = float(action_tolerance)
@@ -153,11 +163,13 @@ class Alex:
         self.destroyed_count = 0
         self.last_decision: Decision | None = None
         self._clamped_scale = np.empty(0)
+        #: Id of the agent whose action was applied at the last step (created, extended or selected).
+        self.previous_id: int | None = None
 
     # -- identity -------------------------------------------------------------------------------------
 
     _PARAMS = ("alpha", "initial_confidence", "death_threshold", "initial_width", "delta_init", "delta_min",
-               "delta_max", "autonomy", "learn_in_autonomy", "action_tolerance", "action_space", "seed")
+               "delta_max", "extend_previous", "autonomy", "learn_in_autonomy", "action_tolerance", "action_space", "seed")
 
     @property
     def params(self) -> dict[str, Any]:
@@ -221,14 +233,17 @@ class Alex:
             if self.learn_in_autonomy:
                 coop.adapt_without_tutor()
         else:
-            applied, source = self._incompetent(x, cols)
+            applied, source, r = self._incompetent(x, cols)
+            if r >= 0:
+                coop.selected_id = int(store.ids[r])
         decision = Decision(
             step=self.steps, action=applied, tutor_action=tutor_action, feedback=feedback, source=source,
-            selected=coop.selected_id,
+            selected=coop.selected_id, extended=coop.extended_id,
             valid=coop.valid_ids, validable=coop.validable_ids, created=coop.created_id,
             destroyed=coop.destroyed_ids,
         )
         self.last_decision = decision
+        self.previous_id = coop.acting_id(applied)
         self.last_action = applied
         self.steps += 1
         return applied
@@ -299,15 +314,15 @@ class Alex:
         """No agent valid or validable, tutor idle: the row that acts under ``autonomy`` (-1: none)."""
         return self._nearest_row(x, cols, values) if self.autonomy == "nearest" else -1
 
-    def _incompetent(self, x: np.ndarray, cols: np.ndarray) -> tuple[Hashable | None, str]:
+    def _incompetent(self, x: np.ndarray, cols: np.ndarray) -> tuple[Hashable | None, str, int]:
         """Incompetence with the tutor idle: the nearest agent, the last action, or ask the tutor."""
         r = self._fallback_row(x, cols, x[cols])
         if r >= 0:
             self._store.selections[r] += 1
-            return self._actions.values[self._store.action[r]], "nearest"
+            return self._actions.values[self._store.action[r]], "nearest", r
         if self.autonomy == "ask" and self.last_action is not None:
             self.tutor_needed = True
-        return self.last_action, "maintain" if self.last_action is not None else "none"
+        return self.last_action, "maintain" if self.last_action is not None else "none", -1
 
     #: Relative growth of a domain after which every tracker step is clamped again (see
     #: :meth:`ContextAgentStore.clamp_deltas`); small enough to follow, large enough to be rare.
@@ -346,6 +361,7 @@ class Alex:
             "destroyed_count": self.destroyed_count,
             "rng": copy.deepcopy(self._rng.bit_generator.state),
             "clamped_scale": self._clamped_scale.tolist(),
+            "previous_id": self.previous_id,
         }
 
     @classmethod
@@ -368,6 +384,8 @@ class Alex:
             learner.destroyed_count = int(d["destroyed_count"])
             learner._rng.bit_generator.state = copy.deepcopy(d["rng"])
             learner._clamped_scale = np.array(d["clamped_scale"], dtype=float)
+            prev = d["previous_id"]
+            learner.previous_id = None if prev is None else int(prev)
         except (KeyError, TypeError, IndexError) as e:
             raise ValueError(f"not an ALEX snapshot: {type(e).__name__}: {e}") from None
         return learner

@@ -71,6 +71,11 @@ def test_one_demonstration_then_alone_within_two_steps_of_the_tutor(seed):
     assert result.alex_reached and result.alex_steps <= result.tutor_steps + 2
 
 
+def test_learnt_agents_are_more_sensitive_to_velocity_than_to_position():
+    widths = exp.run(0).median_width
+    assert widths["velocity"] < widths["position"]
+
+
 @pytest.mark.slow
 def test_generalisation_from_three_demonstrations():
     g = exp.generalisation(seed=0)

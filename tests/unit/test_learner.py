@@ -162,6 +162,43 @@ def test_otherwise_a_new_agent_is_created_with_the_tutors_action():
     assert a.created_count == n + 1 and a.agents[-1].action == "c"
 
 
+def test_the_previous_agent_extends_along_a_demonstrated_trajectory():
+    a = Alex(seed=0)
+    a.step({"x": 0.0, "y": 0.0}, 1)
+    first = a.agents[0].id
+    for v in np.linspace(0.1, 1.0, 10):  # far beyond any validable margin at every step
+        a.step({"x": float(v), "y": 0.0}, 1)
+        assert a.last_decision.extended == first and a.last_decision.created is None
+    r = a.agents[0].ranges["x"]
+    assert len(a.agents) == 1 and r.lo <= 0.0 and r.hi >= 1.0 and r.hi - r.lo < 1.1
+
+
+def test_the_previous_agent_does_not_extend_to_another_action_or_signal_pattern():
+    a = Alex(seed=0)
+    a.step({"x": 0.0}, 1)
+    a.step({"x": 5.0}, 2)  # another action: a new agent
+    assert a.last_decision.created is not None and len(a.agents) == 2
+    a.step({"x": 9.0, "y": 1.0}, 2)  # same action, but a signal the previous agent has no range for
+    assert a.last_decision.created is not None and len(a.agents) == 3
+
+
+def test_without_extend_previous_every_unknown_situation_creates():
+    a = Alex(seed=0, extend_previous=False)
+    for v in np.linspace(0.0, 1.0, 5):
+        a.step({"x": float(v)}, 1)
+    assert len(a.agents) == 5 and a.last_decision.extended is None
+
+
+def test_the_acting_agent_is_remembered_in_snapshots():
+    a = Alex(seed=0)
+    a.step({"x": 0.0}, 1)
+    b = Alex.from_dict(json.loads(json.dumps(a.to_dict())))
+    assert b.previous_id == a.previous_id == a.agents[0].id
+    a.step({"x": 3.0}, 1)
+    b.step({"x": 3.0}, 1)
+    assert a.to_dict() == b.to_dict() and len(b.agents) == 1
+
+
 def test_incompetence_without_tutor_nearest():
     a = grown(autonomy="nearest")
     assert a.step({"x": -3.0}) == "a" and a.last_decision.source == "nearest"
