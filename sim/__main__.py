@@ -6,7 +6,27 @@ import argparse
 import json
 import sys
 
-from .experiments import mountain_car
+from .experiments import mountain_car, rover
+
+
+def _minutes(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number of minutes: {text!r}") from None
+    if not 0 <= v <= 600:
+        raise argparse.ArgumentTypeError(f"minutes must be in [0, 600], not {text}")
+    return v
+
+
+def _count(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if not 0 <= v <= 100:
+        raise argparse.ArgumentTypeError(f"must be in [0, 100], not {text}")
+    return v
 
 
 def _mountain_car(args: argparse.Namespace) -> int:
@@ -32,6 +52,49 @@ def _mountain_car(args: argparse.Namespace) -> int:
     return 0 if result.alex_reached else 1
 
 
+def _rover(args: argparse.Namespace) -> int:
+    traces: dict = {} if args.plot else None  # type: ignore[assignment]
+    snapshots: dict = {} if args.plot else None  # type: ignore[assignment]
+    result = rover.run(args.seed, args.tutor, args.supervise, args.windows, progress=rover.progress_bar(),
+                       traces=traces, snapshots=snapshots)
+    fields = result.to_dict()
+    if args.plot:
+        fields["plots"] = _rover_plots(args.plot, result, traces["demonstration"], snapshots)
+    if args.json:
+        print(json.dumps(fields))
+        return 0
+    print(f"tutor_boxes  {result.tutor_boxes}   ({args.tutor} tutor, 5-minute demonstration)")
+    print(f"corrections  {result.corrections}   ({args.supervise:g} supervised minutes)")
+    print(f"alex_boxes   {result.alex_boxes}   (5-minute windows of complete autonomy)")
+    print(f"agents       {result.agents}   (created {result.created}, destroyed {result.destroyed})")
+    if args.tutor == "human":
+        print(f"mistakes     {result.mistakes} steps; agents born on them: {result.mistake_agents}")
+    for path in fields.get("plots", []):
+        print(f"plot         {path}")
+    return 0
+
+
+def _rover_plots(prefix: str, result: rover.Result, demo: rover.Trace, at_end: dict) -> list[str]:
+    from .arena import OBSERVATIONS, Arena
+    from .plots import agent_ranges_figure, boxes_figure, rover_trajectory_figure
+
+    paths = [f"{prefix}-trajectory.png", f"{prefix}-boxes.png", f"{prefix}-agent.png"]
+    rover_trajectory_figure(demo.x, demo.y, demo.created, paths[0], size=Arena.SIZE, blue=Arena.BLUE)
+    boxes_figure(result.tutor_boxes, result.alex_boxes, paths[1], corrections=result.corrections)
+    # Figure 10: the left wheel's most selected agent that sees both artefacts and lived to the end.
+    alive = at_end["left"]
+    full = [a for a in alive.values() if set(a.ranges) == set(OBSERVATIONS) and a.id in demo.born["left"]]
+    pool = full or [a for a in alive.values() if a.id in demo.born["left"]]
+    if pool:
+        agent = max(pool, key=lambda a: (a.selections, -a.id))
+        agent_ranges_figure(demo.born["left"][agent.id], dict(agent.ranges), paths[2],
+                            title=f"Figure 10: left-wheel agent {agent.id} (action {agent.action:g}), "
+                                  "birth vs end of demonstration")
+    else:
+        paths.pop()
+    return paths
+
+
 def main(argv: list[str] | None = None) -> int:
     """Parse the command line and run one experiment."""
     parser = argparse.ArgumentParser(prog="python -m sim", description=__doc__)
@@ -41,6 +104,16 @@ def main(argv: list[str] | None = None) -> int:
     mc.add_argument("--json", action="store_true", help="print one JSON object")
     mc.add_argument("--plot", metavar="FILE.png", help="draw the paper's Figures 4 and 6 side by side")
     mc.set_defaults(func=_mountain_car)
+    rv = sub.add_parser("rover", help="paper 4.2: demonstration, supervised autonomy, then windows of autonomy")
+    rv.add_argument("--seed", type=int, default=0, help="seed of the arena, the tutor and the learners (default 0)")
+    rv.add_argument("--tutor", choices=rover.TUTORS, default="collector", help="scripted tutor (default collector)")
+    rv.add_argument("--supervise", type=_minutes, default=5.0, metavar="MINUTES",
+                    help="minutes of supervised autonomy after the demonstration (default 5; 0 skips it)")
+    rv.add_argument("--windows", type=_count, default=3, metavar="K",
+                    help="5-minute windows of complete autonomy (default 3)")
+    rv.add_argument("--json", action="store_true", help="print one JSON object")
+    rv.add_argument("--plot", metavar="PREFIX", help="write PREFIX-trajectory.png, PREFIX-boxes.png, PREFIX-agent.png")
+    rv.set_defaults(func=_rover)
     args = parser.parse_args(argv)
     return args.func(args)
 

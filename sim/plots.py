@@ -63,3 +63,94 @@ def policy_figure(
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def rover_trajectory_figure(xs: Sequence[float], ys: Sequence[float], created: Sequence[tuple[float, float, str]],
+                            path: str, *, size: float = 2.0, blue: tuple[float, float, float, float] = (0, 1.5, 0.5, 2)
+                            ) -> None:
+    """Figure 8: the demonstration's trajectory, with a mark where each learner created a Context agent."""
+    plt = _pyplot()
+    from matplotlib.patches import Rectangle
+
+    fig, ax = plt.subplots(figsize=(6, 6))
+    x0, y0, x1, y1 = blue
+    ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, color="#1f77b4", alpha=0.3, label="blue area"))
+    ax.plot(xs, ys, color="black", linewidth=0.6, label="rover")
+    for wheel, marker, colour in (("left", "o", "#d62728"), ("right", "x", "#2ca02c")):
+        pts = [(x, y) for x, y, w in created if w == wheel]
+        if pts:
+            ax.scatter(*zip(*pts), marker=marker, s=14, color=colour, label=f"agent created ({wheel})")
+    ax.set_xlim(0, size)
+    ax.set_ylim(0, size)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(f"Figure 8: the demonstration, {len(created)} Context agents created")
+    ax.legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def boxes_figure(tutor_boxes: int, alex_boxes: Sequence[int], path: str, *, corrections: int | None = None) -> None:
+    """Figure 9: boxes collected per 5-minute window of autonomy, with the tutor's demonstration."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    windows = list(range(1, len(alex_boxes) + 1))
+    ax.bar(windows, alex_boxes, color="#2ca02c", alpha=0.7, label="ALEX (autonomy)")
+    ax.axhline(tutor_boxes, color="black", linestyle="--", label=f"tutor's demonstration ({tutor_boxes})")
+    ax.axhline(0.8 * tutor_boxes, color="grey", linestyle=":", label="80% of the tutor")
+    ax.set_xticks(windows)
+    ax.set_xlabel("5-minute window of complete autonomy")
+    ax.set_ylabel("boxes collected")
+    extra = f" after {corrections} corrections" if corrections is not None else ""
+    ax.set_title(f"Figure 9: boxes per window{extra}")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def agent_ranges_figure(at_birth: dict, at_end: dict, path: str, *, title: str = "",
+                        domains: dict[str, tuple[float, float]] | None = None,
+                        values: dict[str, float] | None = None) -> None:
+    """Figure 10: one agent's validity (filled) and validable (striped) ranges at birth and later.
+
+    ``at_birth`` and ``at_end`` map signal names to :class:`alex.ValidityRange`; ``values`` marks the
+    situation at the agent's birth (white boxes in the paper).
+    """
+    plt = _pyplot()
+    from matplotlib.patches import Rectangle
+
+    signals = sorted(set(at_birth) | set(at_end))
+    fig, axes = plt.subplots(len(signals), 1, figsize=(7, 1.1 * len(signals) + 1), squeeze=False)
+    for ax, s in zip(axes[:, 0], signals):
+        for row, ranges in enumerate((at_end, at_birth)):
+            r = ranges.get(s)
+            if r is None:
+                continue
+            ax.add_patch(Rectangle((r.validable_lo, row + 0.15), r.validable_hi - r.validable_lo, 0.7,
+                                   facecolor="none", edgecolor="#1f77b4", hatch="///", linewidth=0.5))
+            ax.add_patch(Rectangle((r.lo, row + 0.15), r.hi - r.lo, 0.7, color="#1f77b4", alpha=0.8))
+        if values and s in values:
+            ax.plot([values[s]], [1.5], marker="s", color="white", markeredgecolor="black")
+        lo, hi = (domains or {}).get(s, (min(r.validable_lo for r in (at_birth.get(s), at_end.get(s)) if r),
+                                         max(r.validable_hi for r in (at_birth.get(s), at_end.get(s)) if r)))
+        pad = 0.05 * (hi - lo or 1.0)
+        ax.set_xlim(lo - pad, hi + pad)
+        ax.set_ylim(0, 2)
+        ax.set_yticks([0.5, 1.5], ["end", "birth"])
+        ax.set_ylabel(s, rotation=0, ha="right", va="center")
+    fig.suptitle(title or "Figure 10: a Context agent's ranges (filled: valid, striped: validable)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -12,3 +12,119 @@ def mountain_car_tutor(observations: Mapping[str, float]) -> int:
     (1, -1)
     """
     return -1 if observations["velocity"] < 0 else 1
+
+
+# -- the rover ------------------------------------------------------------------------------------------
+
+#: The wheel commands a person uses on a two-stick gamepad for this task: full ahead, an arc to either
+#: side (one stick half-way), a spin in place either way (sticks half-way, opposite). ``(left, right)``.
+FORWARD = (100.0, 100.0)
+ARC_LEFT = (50.0, 100.0)
+ARC_RIGHT = (100.0, 50.0)
+SPIN_LEFT = (-50.0, 50.0)
+SPIN_RIGHT = (50.0, -50.0)
+COMMANDS = (FORWARD, ARC_LEFT, ARC_RIGHT, SPIN_LEFT, SPIN_RIGHT)
+
+Command = tuple[float, float]
+
+
+class CollectorTutor:
+    """A competent box collector driving from the camera's observations only (paper 4.2).
+
+    No box in front: spin left to look for it. Box in front but not between the whiskers: steer to it.
+    Box held (close and centred): steer to the blue area if it is in front, else arc left with the box
+    until it is (a spin would jam a box held against a wall). Steering: straight ahead when the target
+    is within ``aim`` radians of the front, an arc when it is a little off, a spin when it is far off.
+
+    It never errs and, by default, reacts at once (``delay`` decisions late if asked: a reaction time
+    makes the commands a function of past frames, which the learners cannot see).
+
+    >>> CollectorTutor().policy({"green_distance": 100.0, "green_angle": 0.0})
+    (100.0, 100.0)
+    >>> CollectorTutor().policy({})
+    (-50.0, 50.0)
+    """
+
+    #: The box is held when it is this close (camera pixels, centre to centre) and this centred.
+    HELD_DISTANCE = 40.0
+    HELD_ANGLE = 0.35
+
+    def __init__(self, aim: float = 0.15, spin: float = 0.6, delay: int = 0) -> None:
+        if delay < 0:
+            raise ValueError(f"delay must be >= 0 steps, not {delay}")
+        self.aim = aim
+        self.spin = spin
+        self.delay = delay
+        self.reset()
+
+    def steer(self, angle: float) -> Command:
+        """The command that brings a target at ``angle`` (radians, positive left) ahead."""
+        if abs(angle) <= self.aim:
+            return FORWARD
+        if abs(angle) <= self.spin:
+            return ARC_LEFT if angle > 0 else ARC_RIGHT
+        return SPIN_LEFT if angle > 0 else SPIN_RIGHT
+
+    def __call__(self, obs: Mapping[str, float]) -> Command:
+        """The command given now: the decision on what the camera showed ``delay`` steps ago."""
+        self._seen.append(dict(obs))
+        if len(self._seen) > self.delay + 1:
+            self._seen.pop(0)
+        return self.policy(self._seen[0])
+
+    def policy(self, obs: Mapping[str, float]) -> Command:
+        """The decision for one camera frame."""
+        if "green_angle" not in obs:
+            return SPIN_LEFT
+        held = obs["green_distance"] <= self.HELD_DISTANCE and abs(obs["green_angle"]) <= self.HELD_ANGLE
+        if not held:
+            return self.steer(obs["green_angle"])
+        if "blue_angle" in obs:
+            return self.steer(obs["blue_angle"])
+        return ARC_LEFT
+
+    def reset(self) -> None:
+        """Forget the frames seen (a new session)."""
+        self._seen: list[dict[str, float]] = []
+
+
+class HumanTutor:
+    """A person on a gamepad: the collector's decisions, late, imprecise and now and then wrong (seeded).
+
+    - **Reaction delay**: acts on what the camera showed ``delay`` steps ago (default 2: half a second).
+    - **Imprecision**: each stick is off by a random amount up to ``jitter`` percent (default 10).
+    - **Mistakes**: with probability ``mistake_rate`` per step (default 2%) the person starts a wrong
+      command (another of :data:`COMMANDS`) and keeps it 2 to 4 steps before noticing.
+    """
+
+    def __init__(self, seed: int | None = None, delay: int = 2, jitter: float = 10.0, mistake_rate: float = 0.02
+                 ) -> None:
+        import numpy as np
+
+        self._rng = np.random.default_rng(seed)
+        self.collector = CollectorTutor(delay=0)
+        self.delay, self.jitter, self.mistake_rate = delay, jitter, mistake_rate
+        self.reset()
+
+    def reset(self) -> None:
+        self._seen: list[dict[str, float]] = []
+        self._mistake: Command | None = None
+        self._mistake_left = 0
+        #: Steps on which the person was making a mistake.
+        self.mistakes = 0
+
+    def __call__(self, obs: Mapping[str, float]) -> Command:
+        self._seen.append(dict(obs))
+        if len(self._seen) > self.delay + 1:
+            self._seen.pop(0)
+        intended = self.collector.policy(self._seen[0])
+        if self._mistake_left == 0 and self._rng.random() < self.mistake_rate:
+            wrong = [c for c in COMMANDS if c != intended]
+            self._mistake = wrong[int(self._rng.integers(len(wrong)))]
+            self._mistake_left = int(self._rng.integers(2, 5))
+        if self._mistake_left:
+            self._mistake_left -= 1
+            self.mistakes += 1
+            intended = self._mistake  # type: ignore[assignment]
+        noise = self._rng.uniform(-self.jitter, self.jitter, 2)
+        return tuple(float(min(100.0, max(-100.0, round(c + n)))) for c, n in zip(intended, noise))  # type: ignore[return-value]

@@ -1,0 +1,237 @@
+"""The paper's box-collecting experiment (Algorithm 4), headless: demonstration, supervision, autonomy.
+
+Two independent ALEX, ``left`` and ``right``, each receive every camera observation and their own
+wheel's tutor command; they never talk to each other. The world is never reset between phases: the
+rover goes on from where it is, as in a continuous session with a person.
+
+1. **Demonstration** (5 minutes, 1,200 decisions): the tutor drives; both learners learn every step.
+2. **Supervised autonomy** (``supervise`` minutes): the learners drive, and the tutor acts only on the
+   steps where its command differs from the joint command the learners propose (a correction, which
+   both learners take in as a demonstration step).
+3. **Autonomy**: ``windows`` windows of 5 minutes; the tutor never acts; boxes are counted per window.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+from alex import Alex, Interval
+
+from ..arena import WHEELS, Arena
+from ..tutors import CollectorTutor, HumanTutor
+
+STEPS_PER_MINUTE = round(60 / Arena.STEP_S)
+WINDOW_MINUTES = 5
+#: The effector, not the learning: the learning parameters are the library's defaults, the same ones
+#: that pass the Mountain Car.
+#: Wheel commands within ``ACTION_TOLERANCE`` percent are the same action (a person's stick is never
+#: twice at the same place: the human-like tutor's imprecision is +-10).
+ACTION_TOLERANCE = 20.0
+LEARNER_PARAMS: Mapping[str, Any] = {"action_space": Interval(-100.0, 100.0), "action_tolerance": ACTION_TOLERANCE}
+TUTORS = ("collector", "human")
+
+
+@dataclass
+class Trace:
+    """What happened at each step of a phase (ground truth, for the figures)."""
+
+    x: list[float] = field(default_factory=list)
+    y: list[float] = field(default_factory=list)
+    created: list[tuple[float, float, str]] = field(default_factory=list)  # where, and which wheel's learner
+    #: Per learner: each agent created in the phase, its ranges at birth (for Figure 10).
+    born: dict[str, dict[int, dict[str, Any]]] = field(default_factory=lambda: {w: {} for w in WHEELS})
+
+
+@dataclass
+class Result:
+    """What ``python -m sim rover`` prints."""
+
+    tutor_boxes: int
+    corrections: int
+    alex_boxes: list[int]
+    agents: dict[str, int]
+    created: dict[str, int]
+    destroyed: dict[str, int]
+    mistakes: int  # steps of the human-like tutor's mistakes during the demonstration (0 for the collector)
+    mistake_agents: dict[str, dict[str, int]]  # per learner: agents born on a mistake, created / destroyed / surviving
+    unshown_pairs: float  # fraction of autonomous steps whose joint command the tutor never gave
+    seed: int
+    tutor: str
+    supervise_minutes: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def make_learners(seed: int) -> dict[str, Alex]:
+    """One ALEX per wheel, seeded apart."""
+    return {w: Alex(seed=seed * 2 + i, **LEARNER_PARAMS) for i, w in enumerate(WHEELS)}
+
+
+def make_tutor(kind: str, seed: int) -> CollectorTutor | HumanTutor:
+    if kind == "collector":
+        return CollectorTutor()
+    if kind == "human":
+        return HumanTutor(seed=seed)
+    raise ValueError(f"tutor must be one of {TUTORS}, not {kind!r}")
+
+
+def agree(proposal: list[float | None], command: tuple[float, float]) -> bool:
+    """Whether the learners' joint proposal is the tutor's command (each wheel within the tolerance)."""
+    return all(p is not None and abs(p - c) <= ACTION_TOLERANCE for p, c in zip(proposal, command))
+
+
+class Session:
+    """An arena, its two learners and a tutor, stepped through the phases of the experiment."""
+
+    def __init__(self, seed: int = 0, tutor: str = "collector") -> None:
+        self.seed = seed
+        self.arena = Arena()
+        self.obs, _ = self.arena.reset(seed=seed)
+        self.learners = make_learners(seed)
+        self.tutor_kind = tutor
+        self.tutor = make_tutor(tutor, seed)
+        self.shown: set[tuple[float, float]] = set()
+        self.mistake_born: dict[str, set[int]] = {w: set() for w in WHEELS}
+
+    def demonstrate(self, steps: int, trace: Trace | None = None) -> int:
+        """The tutor drives ``steps`` steps; returns the boxes collected."""
+        start = self.arena.boxes
+        for _ in range(steps):
+            self._step(self.tutor(self.obs), trace)
+        return self.arena.boxes - start
+
+    def supervise(self, steps: int, trace: Trace | None = None) -> int:
+        """The learners drive, the tutor correcting where it disagrees; returns the corrections."""
+        corrections = 0
+        for _ in range(steps):
+            command = self.tutor(self.obs)
+            proposal = [self.learners[w].propose(self.obs) for w in WHEELS]
+            if not agree(proposal, command):
+                corrections += 1
+                self._step(command, trace)
+            else:
+                self._step(None, trace)
+        return corrections
+
+    def autonomy(self, steps: int, trace: Trace | None = None) -> tuple[int, int]:
+        """The learners drive alone; returns the boxes and the steps whose joint command was never shown."""
+        start, unshown = self.arena.boxes, 0
+        for _ in range(steps):
+            applied = self._step(None, trace)
+            unshown += applied not in self.shown
+        return self.arena.boxes - start, unshown
+
+    def _step(self, command: tuple[float, float] | None, trace: Trace | None) -> tuple[float, float]:
+        mistaken = isinstance(self.tutor, HumanTutor) and self.tutor._mistake_left > 0 and command is not None
+        applied = []
+        for w, i in zip(WHEELS, range(2)):
+            learner = self.learners[w]
+            a = learner.step(self.obs, None if command is None else command[i])
+            applied.append(0.0 if a is None else float(a))
+            created = learner.last_decision.created if learner.last_decision else None
+            if created is not None:
+                if mistaken:
+                    self.mistake_born[w].add(created)
+                if trace is not None:
+                    p = self.arena.pose
+                    trace.created.append((p.x, p.y, w))
+                    agent = next(a for a in reversed(learner.agents) if a.id == created)
+                    trace.born[w][created] = dict(agent.ranges)
+        pair = (applied[0], applied[1])
+        if command is not None:
+            self.shown.add(pair)
+        self.obs, *_ = self.arena.step(pair)
+        if trace is not None:
+            p = self.arena.pose
+            trace.x.append(p.x)
+            trace.y.append(p.y)
+        return pair
+
+
+def run(seed: int = 0, tutor: str = "collector", supervise: float = 5.0, windows: int = 3,
+        progress: Callable[[int, int], None] | None = None, traces: dict[str, Trace] | None = None,
+        snapshots: dict[str, Any] | None = None) -> Result:
+    """The whole experiment; ``progress(done, total)`` is called once per simulated minute.
+
+    ``traces`` (if given) is filled with a :class:`Trace` per phase; ``snapshots`` with the learners'
+    agents at the end of the demonstration (for Figure 10).
+    """
+    if supervise < 0:
+        raise ValueError(f"supervise must be >= 0 minutes, not {supervise}")
+    if windows < 0:
+        raise ValueError(f"windows must be >= 0, not {windows}")
+    session = Session(seed, tutor)
+    minute = STEPS_PER_MINUTE
+    demo_steps, sup_steps = WINDOW_MINUTES * minute, round(supervise * minute)
+    total = demo_steps + sup_steps + windows * WINDOW_MINUTES * minute
+    done = 0
+
+    def tick(n: int) -> None:
+        nonlocal done
+        done += n
+        if progress:
+            progress(done, total)
+
+    trace = Trace() if traces is not None else None
+    tutor_boxes = 0
+    for _ in range(WINDOW_MINUTES):
+        tutor_boxes += session.demonstrate(minute, trace)
+        tick(minute)
+    if traces is not None:
+        traces["demonstration"] = trace  # type: ignore[assignment]
+    mistakes = getattr(session.tutor, "mistakes", 0)
+    if snapshots is not None:
+        for w, learner in session.learners.items():
+            snapshots[w] = {a.id: a for a in learner.agents}
+    corrections = 0
+    left = sup_steps
+    while left:
+        n = min(minute, left)
+        corrections += session.supervise(n)
+        left -= n
+        tick(n)
+    alex_boxes, unshown = [], 0
+    for _ in range(windows):
+        boxes = 0
+        for _ in range(WINDOW_MINUTES):
+            b, u = session.autonomy(minute)
+            boxes, unshown = boxes + b, unshown + u
+            tick(minute)
+        alex_boxes.append(boxes)
+    learners = session.learners
+    alive = {w: {a.id for a in learners[w].agents} for w in WHEELS}
+    born = session.mistake_born
+    return Result(
+        tutor_boxes=tutor_boxes,
+        corrections=corrections,
+        alex_boxes=alex_boxes,
+        agents={w: len(learners[w].agents) for w in WHEELS},
+        created={w: learners[w].created_count for w in WHEELS},
+        destroyed={w: learners[w].destroyed_count for w in WHEELS},
+        mistakes=mistakes,
+        mistake_agents={w: {"created": len(born[w]), "destroyed": len(born[w] - alive[w]),
+                            "surviving": len(born[w] & alive[w])} for w in WHEELS},
+        unshown_pairs=unshown / max(1, windows * WINDOW_MINUTES * minute),
+        seed=seed, tutor=tutor, supervise_minutes=supervise,
+    )
+
+
+def progress_bar(stream=sys.stderr) -> Callable[[int, int], None] | None:
+    """A one-line progress bar on a terminal (``None`` when ``stream`` is not one)."""
+    if not stream.isatty():
+        return None
+
+    def show(done: int, total: int) -> None:
+        width = 40
+        filled = round(width * done / total)
+        stream.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done * Arena.STEP_S / 60:5.1f} / "
+                     f"{total * Arena.STEP_S / 60:.1f} simulated minutes")
+        if done >= total:
+            stream.write("\n")
+        stream.flush()
+
+    return show
