@@ -25,6 +25,7 @@ test: $(STAMP)
 ## bench: speed targets, measured as ratios in one run
 bench: $(STAMP)
 	$(PY) bench/decision_cycle.py
+	$(PY) bench/rover_speed.py
 
 lint: $(STAMP)
 	$(PY) -m ruff check alex sim tests bench

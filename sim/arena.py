@@ -7,6 +7,7 @@ return dict observations. See :class:`Arena` for the specification.
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -32,6 +33,11 @@ class Pose:
     heading: float
 
 
+def is_number(v: Any) -> bool:
+    """A real number, numpy's included, and not a bool."""
+    return isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_))
+
+
 def wrap_angle(a: float) -> float:
     """``a`` in (-pi, pi]."""
     return math.pi - (math.pi - a) % (2 * math.pi)
@@ -47,12 +53,15 @@ class Arena:
     wheels 10.5 cm apart driven by continuous-rotation servos whose top speed is 0.17 m/s at the wheel
     rim (about 50 rpm on 6.6 cm wheels). A wheel command is a percentage of that speed in
     [-100, 100], the sign giving the direction, so ``(100, 100)`` drives straight ahead at 0.17 m/s and
-    ``(-50, 50)`` spins counter-clockwise in place at about 92 degrees per second. Two rigid whiskers,
-    9 cm long, stick out from the front corners; the 6 cm box fits between them and is pushed, or
-    carried round a turn, by them. Floor friction is emulated as in pymunk's ``tank.py`` example: a
-    kinematic control body carries the wheel velocities and drags the rover through a pivot joint and a
-    gear joint whose forces are bounded (the wheels' traction), so a wall or a stuck box stops the
-    rover; the box is held to the floor the same way, with less force.
+    ``(-50, 50)`` spins counter-clockwise in place at about 92 degrees per second. Two rigid, smooth
+    whiskers, 9 cm long, stick out from the front corners and flare out by 3 cm at their tips, a
+    funnel that guides a box met off-centre in between them (straight whiskers pinned such a box
+    against the walls); the 6 cm box fits between them and is pushed, or carried round a turn, by them.
+    The walls are smooth too (frictionless), so a box pushed along a wall slides. Floor friction is
+    emulated as in pymunk's ``tank.py`` example: a kinematic control body carries the wheel velocities
+    and drags the rover through a pivot joint and a gear joint whose forces are bounded (the wheels'
+    traction), so a wall or a stuck box stops the rover; the box is held to the floor the same way,
+    with less force.
 
     **Time.** One decision every 250 ms of simulated time (:attr:`STEP_S`), with the physics run in
     between at 100 Hz (25 sub-steps) with the wheel commands held.
@@ -62,7 +71,9 @@ class Arena:
     centre it gives the distance to the rover's centre in pixels and the angle between the rover's
     front and the artefact in radians (positive to the left, in (-pi, pi]); a pair is sent only when the
     artefact is in front of the rover (``|angle| < pi / 2``). A step thus carries zero, two or four
-    observations, named as in :data:`OBSERVATIONS`.
+    observations, named as in :data:`OBSERVATIONS`. The detection is not exact: each artefact's centre
+    (and so each pair) is off by a seeded Gaussian error of ``camera_noise`` pixels (default 1) per
+    axis, as a camera's blob centroid is; ``camera_noise=0`` gives exact geometry.
 
     **Collection.** When the box's centre is inside the blue area it counts as collected (``boxes``
     grows, ``step``'s reward is 1) and it is moved to a random place drawn from the arena's seeded
@@ -82,21 +93,29 @@ class Arena:
     MAX_WHEEL_SPEED = 0.17
     WHISKER_LENGTH = 0.09
     WHISKER_RADIUS = 0.004
+    WHISKER_FLARE = 0.03
+    WHISKER_FRICTION = 0.0
     STEP_S = 0.25
     PHYSICS_HZ = 100
     CAMERA_PIXELS = 480
     PX_PER_M = CAMERA_PIXELS / SIZE
     FIELD_OF_VIEW = math.pi  # the half-plane in front of the rover
     SPAWN_MARGIN = 0.12
+    CORNER = 0.0
     SPAWN_CLEARANCE = 0.30
     START = Pose(1.0, 0.6, math.pi / 2)
     BOX_START = (1.3, 1.3)
 
-    def __init__(self, max_steps: int | None = None) -> None:
+    def __init__(self, max_steps: int | None = None, camera_noise: float = 1.0) -> None:
+        if not isinstance(camera_noise, (int, float)) or isinstance(camera_noise, bool) or not 0 <= camera_noise < 50:
+            raise ValueError(f"camera_noise must be a number of pixels in [0, 50), not {camera_noise!r}")
+        self.camera_noise = float(camera_noise)
         if max_steps is not None and (isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1):
             raise ValueError(f"max_steps must be a positive int or None, not {max_steps!r}")
         self.max_steps = max_steps
         self._rng = np.random.default_rng()
+        self._camera_rng = np.random.default_rng()
+        self._obs: dict[str, float] = {}
         self._build()
 
     # -- the world ------------------------------------------------------------------------------------
@@ -107,7 +126,11 @@ class Arena:
         space.collision_slop = 0.05
         static = space.static_body
         s = self.SIZE * CM
-        for a, b in (((0, 0), (s, 0)), ((s, 0), (s, s)), ((s, s), (0, s)), ((0, s), (0, 0))):
+        c = self.CORNER * CM
+        walls = [((0, 0), (s, 0)), ((s, 0), (s, s)), ((s, s), (0, s)), ((0, s), (0, 0))]
+        if c > 0:
+            walls += [((c, 0), (0, c)), ((s - c, 0), (s, c)), ((s, s - c), (s - c, s)), ((0, s - c), (c, s))]
+        for a, b in walls:
             wall = pymunk.Segment(static, a, b, 1.0)
             wall.friction = WALL_FRICTION
             space.add(wall)
@@ -128,9 +151,10 @@ class Arena:
         r = self.WHISKER_RADIUS * CM
         for side in (-1, 1):
             y = side * (half_w - r)
-            whisker = pymunk.Segment(rover, (half_l, y), (half_l + self.WHISKER_LENGTH * CM, y), r)
+            tip = (half_l + self.WHISKER_LENGTH * CM, y + side * self.WHISKER_FLARE * CM)
+            whisker = pymunk.Segment(rover, (half_l, y), tip, r)
             whisker.mass = 0.005
-            whisker.friction = 0.3
+            whisker.friction = self.WHISKER_FRICTION
             space.add(whisker)
 
         control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
@@ -164,30 +188,34 @@ class Arena:
               ) -> tuple[dict[str, float], dict[str, Any]]:
         """Rover at :attr:`START`, box at :attr:`BOX_START` (``options``: ``rover`` as ``(x, y, heading)``,
         ``box`` as ``(x, y)``, ``random_box`` for a drawn place); returns ``(observations, info)``."""
-        if seed is not None:
-            self._rng = np.random.default_rng(seed)
         options = dict(options or {})
         unknown = set(options) - {"rover", "box", "random_box"}
         if unknown:
             raise ValueError(f"unknown reset option(s) {sorted(unknown)}")
-        pose = Pose(*options.get("rover", (self.START.x, self.START.y, self.START.heading)))
+        if options.get("random_box") and "box" in options:
+            raise ValueError("reset options 'box' and 'random_box' exclude each other")
+        pose = Pose(*self._numbers("rover", options.get("rover", (self.START.x, self.START.y, self.START.heading)), 3))
         self._check_inside("rover", pose.x, pose.y, self.ROVER_LENGTH / 2)
+        box = None if options.get("random_box") else self._numbers("box", options.get("box", self.BOX_START), 2)
+        if box is not None:
+            self._check_inside("box", box[0], box[1], self.BOX_SIZE / 2)
+        # Everything is valid: from here on the arena changes. A fresh world, so that a reset with a seed
+        # replays exactly (pymunk keeps contact impulses between steps).
+        if seed is not None:
+            self._rng, self._camera_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2))
+        self._build()
         for body in (self._rover, self._control):
             body.angle = pose.heading  # first: pymunk turns a body about its centre of gravity
             body.position = (pose.x * CM, pose.y * CM)
-            body.velocity = (0, 0)
-            body.angular_velocity = 0
-        if options.get("random_box"):
-            bx, by = self._spawn_point()
-        else:
-            bx, by = options.get("box", self.BOX_START)
-            self._check_inside("box", bx, by, self.BOX_SIZE / 2)
+        self._space.reindex_shapes_for_body(self._rover)
+        bx, by = self._spawn_point() if box is None else box
         self._place_box(bx, by)
         self._space.reindex_shapes_for_body(self._rover)
         self.boxes = 0
         self.steps = 0
         self.time_s = 0.0
         self.command = (0.0, 0.0)
+        self._obs = self._look()
         return self.observe(), self.info()
 
     def step(self, action: Mapping[str, float] | Sequence[float]) -> tuple[dict[str, float], int, bool, bool, dict]:
@@ -213,15 +241,21 @@ class Arena:
         self.steps += 1
         self.time_s = self.steps * self.STEP_S
         truncated = self.max_steps is not None and self.steps >= self.max_steps
+        self._obs = self._look()
         return self.observe(), collected, False, truncated, self.info()
 
     def observe(self) -> dict[str, float]:
-        """What the camera sends now: a (distance, angle) pair for each artefact in front of the rover."""
+        """What the camera sent at the last step: a (distance, angle) pair per artefact in front."""
+        return dict(self._obs)
+
+    def _look(self) -> dict[str, float]:
         obs: dict[str, float] = {}
         rx, ry = self._rover.position
         heading = self._rover.angle
-        for name, (tx, ty) in (("green", self._box.position), ("blue", self.blue_centre_cm)):
-            dx, dy = tx - rx, ty - ry
+        sigma = self.camera_noise / self.PX_PER_M * CM
+        jitter = self._camera_rng.normal(0.0, sigma, 4) if sigma else np.zeros(4)
+        for k, (name, (tx, ty)) in enumerate((("green", self._box.position), ("blue", self.blue_centre_cm))):
+            dx, dy = tx + jitter[2 * k] - rx, ty + jitter[2 * k + 1] - ry
             angle = wrap_angle(math.atan2(dy, dx) - heading)
             if abs(angle) < self.FIELD_OF_VIEW / 2:
                 obs[f"{name}_distance"] = math.hypot(dx, dy) / CM * self.PX_PER_M
@@ -276,10 +310,18 @@ class Arena:
             if not in_blue and math.hypot(x - rx, y - ry) >= self.SPAWN_CLEARANCE:
                 return x, y
 
+    @staticmethod
+    def _numbers(what: str, value: Any, n: int) -> tuple[float, ...]:
+        """``value`` as ``n`` finite floats, or a ``ValueError`` naming ``what``."""
+        try:
+            items = list(value)
+        except TypeError:
+            raise ValueError(f"{what} must be {n} numbers, not {value!r}") from None
+        if len(items) != n or not all(is_number(v) and math.isfinite(v) for v in items):
+            raise ValueError(f"{what} must be {n} finite numbers, not {value!r}")
+        return tuple(float(v) for v in items)
+
     def _check_inside(self, what: str, x: float, y: float, margin: float) -> None:
-        for v in (x, y):
-            if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
-                raise ValueError(f"{what} position must be finite numbers, not {v!r}")
         if not (margin <= x <= self.SIZE - margin and margin <= y <= self.SIZE - margin):
             raise ValueError(f"{what} position ({x}, {y}) is outside the arena")
 
@@ -296,7 +338,7 @@ class Arena:
                 raise ValueError(f"action must be (left, right), not {action!r}")
         out = []
         for w, v in zip(WHEELS, values):
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not -100 <= v <= 100:
+            if not is_number(v) or not math.isfinite(v) or not -100 <= v <= 100:
                 raise ValueError(f"{w} wheel command must be a number in [-100, 100], not {v!r}")
             out.append(float(v))
         return out[0], out[1]

@@ -1,0 +1,112 @@
+"""The rover experiment (paper Algorithm 4) on fixed seeds, and its command line."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from sim.arena import OBSERVATIONS
+from sim.experiments import rover
+
+SEEDS = range(5)
+
+
+@pytest.fixture(scope="module")
+def one_demonstration():
+    """``--supervise 0`` on seeds 0-4: a demonstration, then three windows of autonomy."""
+    return {seed: rover.run(seed, supervise=0) for seed in SEEDS}
+
+
+def test_the_collector_collects_several_boxes_in_its_five_minutes(one_demonstration):
+    assert all(r.tutor_boxes >= 10 for r in one_demonstration.values())
+
+
+@pytest.mark.slow
+def test_after_one_demonstration_alex_reaches_80_percent_of_the_tutor_on_4_of_5_seeds(one_demonstration):
+    passed = [s for s, r in one_demonstration.items() if np.mean(r.alex_boxes) >= 0.8 * r.tutor_boxes]
+    assert len(passed) >= 4, {s: (r.tutor_boxes, r.alex_boxes) for s, r in one_demonstration.items()}
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="issue 3 not reached yet: after supervision ALEX's mean is below the "
+                                       "tutor's count on some of seeds 0-4 (see the README)")
+def test_after_supervision_alex_does_at_least_as_well_as_the_tutor():
+    for seed in SEEDS:
+        r = rover.run(seed)
+        assert np.mean(r.alex_boxes) >= r.tutor_boxes and min(r.alex_boxes) >= 0.8 * r.tutor_boxes, (seed, r)
+
+
+def test_the_two_learners_stay_independent_and_small(one_demonstration):
+    r = one_demonstration[0]
+    assert set(r.agents) == {"left", "right"}
+    assert all(0 < n < 1000 for n in r.agents.values())
+    assert r.unshown_pairs < 0.05  # joint commands the tutor never gave are rare
+
+
+def test_observations_appear_and_disappear_at_every_step_without_error():
+    session = rover.Session(seed=1)
+    patterns = []
+    for _ in range(400):
+        patterns.append(frozenset(session.obs))
+        session.demonstrate(1)
+    for _ in range(400):
+        patterns.append(frozenset(session.obs))
+        session.autonomy(1)
+    assert {len(p) for p in patterns} >= {2, 4}
+    assert all(p <= set(OBSERVATIONS) for p in patterns)
+    changes = sum(a != b for a, b in zip(patterns, patterns[1:]))
+    assert changes >= 20
+    for learner in session.learners.values():
+        assert set(learner.signals) == set(OBSERVATIONS)
+
+
+def test_supervision_counts_corrections_only_where_the_tutor_disagrees():
+    session = rover.Session(seed=0)
+    session.demonstrate(400)
+    corrections = session.supervise(200)
+    assert 0 < corrections < 200
+    # With a learner that proposes exactly the tutor's command, there is nothing to correct.
+    assert rover.agree([100.0, 50.0], (100.0, 50.0)) and rover.agree([90.0, 60.0], (100.0, 50.0))
+    assert not rover.agree([None, 50.0], (100.0, 50.0)) and not rover.agree([50.0, 50.0], (100.0, 50.0))
+
+
+def test_same_seed_same_experiment():
+    a = rover.run(3, supervise=0.5, windows=1)
+    b = rover.run(3, supervise=0.5, windows=1)
+    assert a == b
+
+
+def test_the_human_like_tutor_makes_mistakes_that_are_counted():
+    r = rover.run(0, tutor="human", supervise=0, windows=1)
+    assert r.mistakes > 0
+    for counts in r.mistake_agents.values():
+        assert counts["created"] == counts["destroyed"] + counts["surviving"]
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="tutor"):
+        rover.run(0, tutor="robot")
+    with pytest.raises(ValueError, match="supervise"):
+        rover.run(0, supervise=-1)
+
+
+def test_command_line_prints_the_contract_fields_and_draws_the_figures(tmp_path):
+    prefix = tmp_path / "rover"
+    out = subprocess.run([sys.executable, "-m", "sim", "rover", "--seed", "0", "--supervise", "1", "--windows", "1",
+                          "--json", "--plot", str(prefix)], capture_output=True, text=True, check=True)
+    fields = json.loads(out.stdout.strip().splitlines()[-1])
+    assert {"tutor_boxes", "corrections", "alex_boxes", "agents"} <= set(fields)
+    assert isinstance(fields["alex_boxes"], list) and len(fields["alex_boxes"]) == 1
+    assert set(fields["agents"]) == {"left", "right"}
+    for name in ("trajectory", "boxes", "agent"):
+        png = tmp_path / f"rover-{name}.png"
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_command_line_rejects_bad_flags():
+    out = subprocess.run([sys.executable, "-m", "sim", "rover", "--supervise", "-3"], capture_output=True, text=True)
+    assert out.returncode == 2 and "minutes" in out.stderr
