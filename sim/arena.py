@@ -21,6 +21,7 @@ WHEELS = ("left", "right")
 
 WALL_FRICTION = 0.0  # smooth walls: a box pushed along a wall slides instead of wedging the rover
 BOX_FRICTION = 0.5
+GEAR_TORQUE = 10.0  # the wheels turn the rover hard enough to skid it off a wall it spins against
 CM = 100.0  # pymunk works in centimetres (its default slop and iterations suit numbers of that size)
 
 
@@ -164,7 +165,7 @@ class Arena:
         pivot.max_force = 30.0 * CM  # the wheels' traction (kg cm / s^2: about 4 g on the rover)
         gear = pymunk.GearJoint(control, rover, 0.0, 1.0)
         gear.max_bias = 0
-        gear.max_force = 3.0 * CM * CM
+        gear.max_force = GEAR_TORQUE * CM * CM
         space.add(pivot, gear)
 
         self._space, self._box, self._rover, self._control = space, box, rover, control
