@@ -9,10 +9,13 @@
 (b) **A proposal contradicting the tutor.** A valid agent whose action is not the tutor's receives
     F = 0 and cuts one bound to exclude the situation (:meth:`ContextAgentStore.exclude`); a validable
     winner that proposed another action receives "no good" (F = 0) too.
-(c) **Incompetence** (no valid agent proposes the tutor's action). First the validable agents: the most
-    confident one with the tutor's action grows to include the situation. Else a new agent is created
-    around the current situation with the tutor's action. (Incompetence with the tutor idle is the
-    learner's ``autonomy`` choice, see :mod:`alex.learner`.)
+(c) **Incompetence** (no valid agent proposes the tutor's action). First the validable agents: the
+    selected one if it proposed the tutor's action, else the nearest with the tutor's action grows to
+    include the situation. Else the agent that acted at the previous step grows to include it, if it
+    has the tutor's action and ranges on exactly the present signals (``extend_previous``: the tutor
+    is going on with what it just showed). Else a new agent is created around the current situation
+    with the tutor's action. (Incompetence with the tutor idle is the learner's ``autonomy`` choice,
+    see :mod:`alex.learner`.)
 
 An agent whose confidence falls below the death threshold, or whose range inverts, destroys itself.
 """
