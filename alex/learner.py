@@ -243,7 +243,8 @@ class Alex:
             destroyed=coop.destroyed_ids,
         )
         self.last_decision = decision
-        self.previous_id = coop.acting_id(applied)
+        # Only a step the tutor showed can be continued by extension (see Cooperation._extend_previous).
+        self.previous_id = coop.acting_id(applied) if tutor_action is not None else None
         self.last_action = applied
         self.steps += 1
         return applied

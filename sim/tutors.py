@@ -91,38 +91,65 @@ class CollectorTutor:
 class HumanTutor:
     """A person on a gamepad: the collector's decisions, late, imprecise and now and then wrong (seeded).
 
-    - **Reaction delay**: acts on what the camera showed ``delay`` steps ago (default 2: half a second).
+    - **Reaction time**: when what the person means to do changes, the sticks follow only after a
+      random 0 to ``reaction`` decisions (default 1: up to 250 ms, 125 ms on average); meanwhile the
+      previous command goes on. (A fixed lag on every frame instead, ``delay``, makes the commands a
+      function of frames the learners no longer see: even a nearest-neighbour imitator of such a
+      demonstration fails. The paper assumes a tutor whose decisions the camera explains.)
     - **Imprecision**: each stick is off by a random amount up to ``jitter`` percent (default 10).
     - **Mistakes**: with probability ``mistake_rate`` per step (default 2%) the person starts a wrong
       command (another of :data:`COMMANDS`) and keeps it 2 to 4 steps before noticing.
     """
 
-    def __init__(self, seed: int | None = None, delay: int = 2, jitter: float = 10.0, mistake_rate: float = 0.02
-                 ) -> None:
+    def __init__(self, seed: int | None = None, reaction: int = 1, jitter: float = 10.0, mistake_rate: float = 0.02,
+                 delay: int = 0) -> None:
         import numpy as np
 
+        for name, v in (("reaction", reaction), ("delay", delay)):
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise ValueError(f"{name} must be a non-negative int of steps, not {v!r}")
+        if not 0 <= jitter <= 100:
+            raise ValueError(f"jitter must be in [0, 100] percent, not {jitter!r}")
+        if not 0 <= mistake_rate <= 1:
+            raise ValueError(f"mistake_rate must be a probability, not {mistake_rate!r}")
         self._rng = np.random.default_rng(seed)
-        self.collector = CollectorTutor(delay=0)
-        self.delay, self.jitter, self.mistake_rate = delay, jitter, mistake_rate
+        self.collector = CollectorTutor(delay=delay)
+        self.reaction, self.jitter, self.mistake_rate = reaction, jitter, mistake_rate
         self.reset()
 
     def reset(self) -> None:
-        self._seen: list[dict[str, float]] = []
+        """A new session: forget the frames seen and any mistake under way."""
+        self.collector.reset()
+        self._wanted: list[Command] = []
+        self._acted = 0
         self._mistake: Command | None = None
         self._mistake_left = 0
+        self.mistaken = False
         #: Steps on which the person was making a mistake.
         self.mistakes = 0
 
+    def intent(self, obs: Mapping[str, float]) -> Command:
+        """What the person means to do now, reaction time included (before imprecision and mistakes).
+
+        The decision taken on the frame of ``k`` steps ago, ``k`` drawn in 0..``reaction`` at each step,
+        never on an older frame than the one acted on at the previous step.
+        """
+        self._wanted.append(self.collector(obs))
+        t = len(self._wanted) - 1
+        self._acted = max(self._acted, t - int(self._rng.integers(0, self.reaction + 1)))
+        del self._wanted[: max(0, len(self._wanted) - self.reaction - 1)]
+        offset = t + 1 - len(self._wanted)
+        return self._wanted[self._acted - offset]
+
     def __call__(self, obs: Mapping[str, float]) -> Command:
-        self._seen.append(dict(obs))
-        if len(self._seen) > self.delay + 1:
-            self._seen.pop(0)
-        intended = self.collector.policy(self._seen[0])
+        intended = self.intent(obs)
         if self._mistake_left == 0 and self._rng.random() < self.mistake_rate:
             wrong = [c for c in COMMANDS if c != intended]
             self._mistake = wrong[int(self._rng.integers(len(wrong)))]
             self._mistake_left = int(self._rng.integers(2, 5))
-        if self._mistake_left:
+        #: Whether the command just given is a mistake.
+        self.mistaken = self._mistake_left > 0
+        if self.mistaken:
             self._mistake_left -= 1
             self.mistakes += 1
             intended = self._mistake  # type: ignore[assignment]

@@ -126,7 +126,7 @@ class Session:
         return self.arena.boxes - start, unshown
 
     def _step(self, command: tuple[float, float] | None, trace: Trace | None) -> tuple[float, float]:
-        mistaken = isinstance(self.tutor, HumanTutor) and self.tutor._mistake_left > 0 and command is not None
+        mistaken = command is not None and getattr(self.tutor, "mistaken", False)
         applied = []
         for w, i in zip(WHEELS, range(2)):
             learner = self.learners[w]

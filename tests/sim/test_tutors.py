@@ -149,7 +149,7 @@ def test_human_commands_stay_within_the_wheels_range(jitter, lowest):
 
 
 def test_human_without_flaws_is_the_collector():
-    human = HumanTutor(seed=2, jitter=0.0, mistake_rate=0.0, delay=0)
+    human = HumanTutor(seed=2, jitter=0.0, mistake_rate=0.0, reaction=0)
     seen, commands = drive_with(human, 400)
     collector = CollectorTutor()
     assert commands == [collector(o) for o in seen]
@@ -178,17 +178,29 @@ def test_human_default_mistake_rate_is_about_two_percent():
 
 
 @pytest.mark.parametrize("delay", [1, 2, 4])
-def test_human_delay_acts_on_the_frame_delay_steps_ago(delay):
+def test_human_fixed_delay_acts_on_the_frame_delay_steps_ago(delay):
     seen = frames(80, seed=delay)
-    human = HumanTutor(seed=0, jitter=0.0, mistake_rate=0.0, delay=delay)
+    human = HumanTutor(seed=0, jitter=0.0, mistake_rate=0.0, reaction=0, delay=delay)
     policy = CollectorTutor().policy
     commands = [human(o) for o in seen]
     assert commands == [policy(seen[max(0, t - delay)]) for t in range(len(seen))]
     assert commands != [policy(o) for o in seen]  # the frames are varied enough for the delay to show
 
 
-def test_human_default_delay_is_two_steps():
-    seen = frames(50)
-    human = HumanTutor(seed=0, jitter=0.0, mistake_rate=0.0)
-    policy = CollectorTutor().policy
-    assert [human(o) for o in seen] == [policy(seen[max(0, t - 2)]) for t in range(len(seen))]
+@pytest.mark.parametrize("reaction", [1, 2])
+def test_human_reaction_time_follows_a_change_of_intent_late_by_at_most_reaction_steps(reaction):
+    seen = frames(300, seed=reaction)
+    human = HumanTutor(seed=0, jitter=0.0, mistake_rate=0.0, reaction=reaction)
+    wanted = [CollectorTutor().policy(o) for o in seen]
+    commands = [human(o) for o in seen]
+    assert commands[0] == wanted[0]
+    assert commands != wanted  # some changes came late
+    # every command is what the person wanted now or at most ``reaction`` steps before
+    for t, c in enumerate(commands):
+        assert c in wanted[max(0, t - reaction): t + 1]
+
+
+def test_human_bad_parameters():
+    for kw in ({"reaction": -1}, {"delay": 1.5}, {"jitter": -1.0}, {"mistake_rate": 2.0}):
+        with pytest.raises(ValueError):
+            HumanTutor(seed=0, **kw)

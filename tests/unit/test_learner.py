@@ -182,6 +182,15 @@ def test_the_previous_agent_does_not_extend_to_another_action_or_signal_pattern(
     assert a.last_decision.created is not None and len(a.agents) == 3
 
 
+def test_only_a_step_the_tutor_showed_is_extended():
+    a = Alex(seed=0)
+    a.step({"x": 0.0}, 1)
+    a.step({"x": 0.001})  # the learner acts alone: nothing was shown at this step
+    assert a.previous_id is None
+    a.step({"x": 5.0}, 1)
+    assert a.last_decision.created is not None and len(a.agents) == 2
+
+
 def test_without_extend_previous_every_unknown_situation_creates():
     a = Alex(seed=0, extend_previous=False)
     for v in np.linspace(0.0, 1.0, 5):
