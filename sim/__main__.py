@@ -56,7 +56,7 @@ def _rover(args: argparse.Namespace) -> int:
     traces: dict = {} if args.plot else None  # type: ignore[assignment]
     snapshots: dict = {} if args.plot else None  # type: ignore[assignment]
     result = rover.run(args.seed, args.tutor, args.supervise, args.windows, progress=rover.progress_bar(),
-                       traces=traces, snapshots=snapshots)
+                       traces=traces, snapshots=snapshots, reference=args.reference)
     fields = result.to_dict()
     if args.plot:
         fields["plots"] = _rover_plots(args.plot, result, traces["demonstration"], snapshots)
@@ -66,6 +66,8 @@ def _rover(args: argparse.Namespace) -> int:
     print(f"tutor_boxes  {result.tutor_boxes}   ({args.tutor} tutor, 5-minute demonstration)")
     print(f"corrections  {result.corrections}   ({args.supervise:g} supervised minutes)")
     print(f"alex_boxes   {result.alex_boxes}   (5-minute windows of complete autonomy)")
+    if result.tutor_windows is not None:
+        print(f"tutor_windows {result.tutor_windows}   (the tutor itself in the same windows)")
     print(f"agents       {result.agents}   (created {result.created}, destroyed {result.destroyed})")
     if args.tutor == "human":
         print(f"mistakes     {result.mistakes} steps; agents born on them: {result.mistake_agents}")
@@ -80,7 +82,8 @@ def _rover_plots(prefix: str, result: rover.Result, demo: rover.Trace, at_end: d
 
     paths = [f"{prefix}-trajectory.png", f"{prefix}-boxes.png", f"{prefix}-agent.png"]
     rover_trajectory_figure(demo.x, demo.y, demo.created, paths[0], size=Arena.SIZE, blue=Arena.BLUE)
-    boxes_figure(result.tutor_boxes, result.alex_boxes, paths[1], corrections=result.corrections)
+    boxes_figure(result.tutor_boxes, result.alex_boxes, paths[1], corrections=result.corrections,
+                 tutor_windows=result.tutor_windows)
     # Figure 10: the left wheel's most selected agent that sees both artefacts and lived to the end.
     alive = at_end["left"]
     full = [a for a in alive.values() if set(a.ranges) == set(OBSERVATIONS) and a.id in demo.born["left"]]
@@ -111,6 +114,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="minutes of supervised autonomy after the demonstration (default 5; 0 skips it)")
     rv.add_argument("--windows", type=_count, default=3, metavar="K",
                     help="5-minute windows of complete autonomy (default 3)")
+    rv.add_argument("--reference", action="store_true",
+                    help="also run the tutor alone through the same windows (its own boxes per window)")
     rv.add_argument("--json", action="store_true", help="print one JSON object")
     rv.add_argument("--plot", metavar="PREFIX", help="write PREFIX-trajectory.png, PREFIX-boxes.png, PREFIX-agent.png")
     rv.set_defaults(func=_rover)

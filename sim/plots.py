@@ -101,12 +101,18 @@ def rover_trajectory_figure(xs: Sequence[float], ys: Sequence[float], created: S
     plt.close(fig)
 
 
-def boxes_figure(tutor_boxes: int, alex_boxes: Sequence[int], path: str, *, corrections: int | None = None) -> None:
+def boxes_figure(tutor_boxes: int, alex_boxes: Sequence[int], path: str, *, corrections: int | None = None,
+                 tutor_windows: Sequence[int] | None = None) -> None:
     """Figure 9: boxes collected per 5-minute window of autonomy, with the tutor's demonstration."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6, 4))
     windows = list(range(1, len(alex_boxes) + 1))
-    ax.bar(windows, alex_boxes, color="#2ca02c", alpha=0.7, label="ALEX (autonomy)")
+    if tutor_windows is not None:
+        ax.bar([w - 0.2 for w in windows], alex_boxes, width=0.4, color="#2ca02c", alpha=0.7, label="ALEX (autonomy)")
+        ax.bar([w + 0.2 for w in windows], tutor_windows, width=0.4, color="#7f7f7f", alpha=0.7,
+               label="the tutor itself, same windows")
+    else:
+        ax.bar(windows, alex_boxes, color="#2ca02c", alpha=0.7, label="ALEX (autonomy)")
     ax.axhline(tutor_boxes, color="black", linestyle="--", label=f"tutor's demonstration ({tutor_boxes})")
     ax.axhline(0.8 * tutor_boxes, color="grey", linestyle=":", label="80% of the tutor")
     ax.set_xticks(windows)

@@ -61,6 +61,8 @@ class Result:
     seed: int
     tutor: str
     supervise_minutes: float
+    #: With ``reference``: the tutor's own boxes in the same windows had it gone on driving.
+    tutor_windows: list[int] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -152,13 +154,35 @@ class Session:
         return pair
 
 
+def tutor_reference(seed: int, tutor: str, supervise: float, windows: int) -> list[int]:
+    """Boxes the tutor itself collects in the autonomous windows if it goes on driving (same seed).
+
+    The fair yardstick for ALEX's windows: the tutor's own count varies from window to window with
+    where the boxes reappear, so one 5-minute demonstration is a noisy reference.
+    """
+    arena = Arena()
+    obs, _ = arena.reset(seed=seed)
+    driver = make_tutor(tutor, seed)
+    minute = STEPS_PER_MINUTE
+    for _ in range(WINDOW_MINUTES * minute + round(supervise * minute)):
+        obs, *_ = arena.step(driver(obs))
+    out = []
+    for _ in range(windows):
+        start = arena.boxes
+        for _ in range(WINDOW_MINUTES * minute):
+            obs, *_ = arena.step(driver(obs))
+        out.append(arena.boxes - start)
+    return out
+
+
 def run(seed: int = 0, tutor: str = "collector", supervise: float = 5.0, windows: int = 3,
         progress: Callable[[int, int], None] | None = None, traces: dict[str, Trace] | None = None,
-        snapshots: dict[str, Any] | None = None) -> Result:
+        snapshots: dict[str, Any] | None = None, reference: bool = False) -> Result:
     """The whole experiment; ``progress(done, total)`` is called once per simulated minute.
 
     ``traces`` (if given) is filled with a :class:`Trace` per phase; ``snapshots`` with the learners'
-    agents at the end of the demonstration (for Figure 10).
+    agents at the end of the demonstration (for Figure 10). ``reference`` adds
+    :func:`tutor_reference` (the tutor's own windows) to the result.
     """
     if supervise < 0:
         raise ValueError(f"supervise must be >= 0 minutes, not {supervise}")
@@ -217,6 +241,7 @@ def run(seed: int = 0, tutor: str = "collector", supervise: float = 5.0, windows
                             "surviving": len(born[w] & alive[w])} for w in WHEELS},
         unshown_pairs=unshown / max(1, windows * WINDOW_MINUTES * minute),
         seed=seed, tutor=tutor, supervise_minutes=supervise,
+        tutor_windows=tutor_reference(seed, tutor, supervise, windows) if reference else None,
     )
 
 

@@ -87,6 +87,13 @@ def test_the_human_like_tutor_makes_mistakes_that_are_counted():
         assert counts["created"] == counts["destroyed"] + counts["surviving"]
 
 
+def test_the_tutors_own_windows_are_a_reference():
+    r = rover.run(0, supervise=0, windows=2, reference=True)
+    assert r.tutor_windows == rover.tutor_reference(0, "collector", 0, 2)
+    assert len(r.tutor_windows) == 2 and all(b >= 10 for b in r.tutor_windows)
+    assert rover.run(0, supervise=0, windows=1).tutor_windows is None
+
+
 def test_bad_arguments():
     with pytest.raises(ValueError, match="tutor"):
         rover.run(0, tutor="robot")
@@ -97,11 +104,12 @@ def test_bad_arguments():
 def test_command_line_prints_the_contract_fields_and_draws_the_figures(tmp_path):
     prefix = tmp_path / "rover"
     out = subprocess.run([sys.executable, "-m", "sim", "rover", "--seed", "0", "--supervise", "1", "--windows", "1",
-                          "--json", "--plot", str(prefix)], capture_output=True, text=True, check=True)
+                          "--json", "--reference", "--plot", str(prefix)], capture_output=True, text=True, check=True)
     fields = json.loads(out.stdout.strip().splitlines()[-1])
     assert {"tutor_boxes", "corrections", "alex_boxes", "agents"} <= set(fields)
     assert isinstance(fields["alex_boxes"], list) and len(fields["alex_boxes"]) == 1
     assert set(fields["agents"]) == {"left", "right"}
+    assert len(fields["tutor_windows"]) == 1
     for name in ("trajectory", "boxes", "agent"):
         png = tmp_path / f"rover-{name}.png"
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
