@@ -18,6 +18,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+import numpy as np
+
 from alex import Alex, Interval
 
 from ..arena import WHEELS, Arena
@@ -57,7 +59,7 @@ class Result:
     destroyed: dict[str, int]
     mistakes: int  # steps of the human-like tutor's mistakes during the demonstration (0 for the collector)
     mistake_agents: dict[str, dict[str, int]]  # per learner: agents born on a mistake, created / destroyed / surviving
-    unshown_pairs: float  # fraction of autonomous steps whose joint command the tutor never gave
+    unshown_pairs: float  # fraction of autonomous steps whose joint command the tutor never gave (within the tolerance)
     seed: int
     tutor: str
     supervise_minutes: float
@@ -97,6 +99,7 @@ class Session:
         self.tutor_kind = tutor
         self.tutor = make_tutor(tutor, seed)
         self.shown: set[tuple[float, float]] = set()
+        self._shown_array = np.zeros((0, 2))
         self.mistake_born: dict[str, set[int]] = {w: set() for w in WHEELS}
 
     def demonstrate(self, steps: int, trace: Trace | None = None) -> int:
@@ -124,8 +127,16 @@ class Session:
         start, unshown = self.arena.boxes, 0
         for _ in range(steps):
             applied = self._step(None, trace)
-            unshown += applied not in self.shown
+            unshown += not self.was_shown(applied)
         return self.arena.boxes - start, unshown
+
+    def was_shown(self, pair: tuple[float, float]) -> bool:
+        """Whether the tutor ever gave this joint command (each wheel within the tolerance)."""
+        if pair in self.shown:
+            return True
+        if len(self._shown_array) != len(self.shown):
+            self._shown_array = np.array(sorted(self.shown)).reshape(-1, 2)
+        return bool((np.abs(self._shown_array - pair) <= ACTION_TOLERANCE).all(axis=1).any())
 
     def _step(self, command: tuple[float, float] | None, trace: Trace | None) -> tuple[float, float]:
         mistaken = command is not None and getattr(self.tutor, "mistaken", False)
