@@ -28,7 +28,7 @@ bench: $(STAMP)
 	$(PY) bench/rover_speed.py
 
 lint: $(STAMP)
-	$(PY) -m ruff check alex sim tests bench
+	$(PY) -m ruff check alex sim app tests bench
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis *.egg-info

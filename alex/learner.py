@@ -249,8 +249,12 @@ class Alex:
         self.steps += 1
         return applied
 
-    def propose(self, observations: Mapping[str, float]) -> Hashable | None:
-        """What the Context agents would do now with the tutor idle, or ``None``. Changes nothing."""
+    def propose(self, observations: Mapping[str, float], *, fallback: bool = True) -> Hashable | None:
+        """What the Context agents would do now with the tutor idle, or ``None``. Changes nothing.
+
+        ``fallback=False`` leaves out incompetence (the ``autonomy`` choice): only a valid or validable
+        agent's action, else ``None`` (what a policy map draws).
+        """
         names, values = self._signals.read(observations)
         sig = self._signals
         known = [i for i, n in enumerate(names) if n in sig.column]
@@ -259,6 +263,8 @@ class Alex:
         x = np.full(len(sig), -np.inf)
         x[cols] = vals
         _, _, winner = self._propose_rows(np.concatenate((-x, x)), cols, vals)
+        if winner < 0 and not fallback:
+            return None
         if winner < 0:
             winner = self._fallback_row(x, cols, vals)
         return self.last_action if winner < 0 else self._actions.values[self._store.action[winner]]

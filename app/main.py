@@ -1,0 +1,125 @@
+"""The FastAPI application and the ``alex-server`` command.
+
+``create_app()`` builds the application and starts nothing; its lifespan opens the database, brings
+back every saved world (or, on a fresh database, creates a real-time Mountain Car and a real-time
+arena), starts the worlds' real-time loops, the store's flusher and the viser UI, and stops them all
+on shutdown.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import sys
+from collections.abc import AsyncIterator
+from dataclasses import dataclass, field
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse, RedirectResponse
+
+from .api import router
+from .owner import RATES
+from .registry import Registry
+from .security import MAX_BODY_BYTES, BodyLimit, is_loopback
+from .store import Store
+
+DEFAULT_DB = "alex.db"
+
+
+@dataclass
+class Settings:
+    """Everything a server is started with (the command line and the environment fill it)."""
+
+    host: str = "127.0.0.1"
+    port: int = 8000
+    viser_port: int = 8080
+    db: str = field(default_factory=lambda: os.environ.get("ALEX_DB", DEFAULT_DB))
+    token: str | None = field(default_factory=lambda: os.environ.get("ALEX_TOKEN") or None)
+    ui: bool = True
+    default_worlds: bool = True
+    max_worlds: int = 16
+    max_body: int = MAX_BODY_BYTES
+    rates: dict[str, float] = field(default_factory=lambda: dict(RATES))
+
+    def check(self) -> None:
+        """Refuse to serve beyond this machine without an access token."""
+        if not is_loopback(self.host) and not self.token:
+            raise SystemExit(f"refusing to listen on {self.host} without an access token: set ALEX_TOKEN "
+                             "(clients then send 'Authorization: Bearer <token>')")
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """The application (see the module docstring); nothing runs until its lifespan starts."""
+    settings = settings or Settings()
+    settings.check()
+
+    @contextlib.asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        store = Store(settings.db)
+        registry = Registry(store, max_worlds=settings.max_worlds, rates=settings.rates)
+        app.state.registry = registry
+        if registry.restore() == 0 and settings.default_worlds:
+            registry.create("mountain_car", seed=0, realtime=True)
+            registry.create("arena", seed=0, realtime=True)
+        store.start(registry.collect)
+        ui = None
+        if settings.ui:
+            from .ui import TeachingUI  # viser is imported only when the UI runs
+
+            ui = TeachingUI(registry, settings.host, settings.viser_port)
+        try:
+            yield
+        finally:
+            if ui is not None:
+                ui.stop()
+            registry.stop()
+            store.close()
+
+    app = FastAPI(title="ALEX teaching server", version="0.1",
+                  description="Worlds taught by demonstration: REST for scripted tutors, a WebSocket for live "
+                              "state and input. See CONTRACT.md.", lifespan=lifespan)
+    app.state.settings = settings
+    app.add_middleware(BodyLimit, limit=settings.max_body)
+    app.include_router(router)
+
+    @app.exception_handler(RequestValidationError)
+    async def validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:
+        parts = []
+        for e in exc.errors():
+            where = ".".join(str(p) for p in e.get("loc", ()) if p != "body") or "body"
+            parts.append(f"{where}: {e.get('msg', 'invalid')}")
+        return JSONResponse(status_code=422, content={"detail": "; ".join(parts) or "invalid request"})
+
+    @app.get("/", include_in_schema=False)
+    def root() -> RedirectResponse:
+        return RedirectResponse("/docs")
+
+    return app
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``alex-server``: serve the API (and the viser UI) until interrupted."""
+    parser = argparse.ArgumentParser(prog="alex-server", description="The ALEX teaching server.")
+    parser.add_argument("--host", default="127.0.0.1", help="address of the API (default 127.0.0.1; "
+                                                            "any other needs ALEX_TOKEN)")
+    parser.add_argument("--port", type=int, default=8000, help="port of the API (default 8000)")
+    parser.add_argument("--viser-port", type=int, default=8080, help="port of the viser UI (default 8080)")
+    parser.add_argument("--db", default=os.environ.get("ALEX_DB", DEFAULT_DB),
+                        help=f"SQLite database (default $ALEX_DB or {DEFAULT_DB})")
+    parser.add_argument("--no-ui", action="store_true", help="do not start the viser UI")
+    args = parser.parse_args(argv)
+    settings = Settings(host=args.host, port=args.port, viser_port=args.viser_port, db=args.db, ui=not args.no_ui)
+    app = create_app(settings)
+
+    import uvicorn
+
+    print(f"ALEX server on http://{args.host}:{args.port} (API docs at /docs)"
+          + ("" if args.no_ui else f", UI on http://{args.host}:{args.viser_port}"), file=sys.stderr, flush=True)
+    uvicorn.run(app, host=args.host, port=args.port, log_level="warning", ws_max_size=1 << 20)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

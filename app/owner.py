@@ -1,0 +1,259 @@
+"""Each world has one owner, and every input goes through it.
+
+REST handlers, WebSocket connections, the viser UI (whose callbacks run on viser's own threads) and the
+real-time loop all call the owner, which holds the world's lock for the whole of an operation: no
+request ever sees a half-updated world. A real-time world is stepped by the owner's own thread at the
+world's rate; its tutor input is the latest live input (WebSocket or UI), which counts as idle once it
+is :data:`IDLE_AFTER_S` old (a dropped connection never means "full speed for ever").
+"""
+
+from __future__ import annotations
+
+import asyncio
+import threading
+import time
+from collections.abc import Hashable, Mapping
+from typing import Any
+
+from alex import Alex
+
+from .store import Batch, Store
+from .worlds import MODES, World, WorldDone
+
+IDLE_AFTER_S = 0.5
+#: Decisions per second of a real-time world: the arena's is its 250 ms cycle.
+RATES = {"mountain_car": 20.0, "arena": 4.0}
+
+
+class Subscriber:
+    """A WebSocket's mailbox: the newest state, delivered on its event loop (older ones are dropped)."""
+
+    def __init__(self, loop: asyncio.AbstractEventLoop) -> None:
+        self.loop = loop
+        self.queue: asyncio.Queue[dict[str, Any]] = asyncio.Queue(maxsize=1)
+
+    def offer(self, state: dict[str, Any]) -> None:
+        def put() -> None:
+            if self.queue.full():
+                self.queue.get_nowait()
+            self.queue.put_nowait(state)
+
+        try:
+            self.loop.call_soon_threadsafe(put)
+        except RuntimeError:  # the loop is closed: the connection is gone
+            pass
+
+
+class WorldOwner:
+    """The single owner of one world (see the module docstring)."""
+
+    def __init__(self, world: World, store: Store | None, next_seq: int = 0, rate: float | None = None) -> None:
+        self.world = world
+        self.store = store
+        self.lock = threading.RLock()
+        self.rate = rate or RATES[world.kind]
+        self.paused = False
+        self._live: dict[str, Hashable | None] | None = None
+        self._live_at = -1e9
+        self._pending: list[dict[str, Any]] = []
+        self._seq = next_seq
+        self._dirty = False
+        self._subscribers: set[Subscriber] = set()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.ticks = 0
+
+    # -- reading ----------------------------------------------------------------------------------------
+
+    def state(self) -> dict[str, Any]:
+        with self.lock:
+            return {**self.world.state(), "paused": self.paused, "rate": self.rate}
+
+    def learner(self, name: str) -> Alex:
+        """The named learner (``KeyError`` if the world has none of that name); use under :attr:`lock`."""
+        return self.world.learners[name]
+
+    # -- commands ---------------------------------------------------------------------------------------
+
+    def step(self, steps: int, tutor: Mapping[str, Any] | None) -> dict[str, Any]:
+        """``steps`` decision cycles with the same tutor input; ``ValueError`` / ``WorldDone`` change nothing."""
+        with self.lock:
+            checked = self.world.check_tutor(tutor)
+            if self.world.done:
+                raise WorldDone(f"world {self.world.id} is done: reset it to go on")
+            for _ in range(steps):
+                if self.world.done:
+                    break
+                self._record(self.world.step(checked))
+            state = self.state()
+        self._publish(state)
+        return state
+
+    def set_mode(self, mode: str) -> dict[str, Any]:
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {list(MODES)}, not {mode!r}")
+        with self.lock:
+            self.world.mode = mode
+            self._dirty = True
+            state = self.state()
+        self._publish(state)
+        return state
+
+    def reset(self) -> dict[str, Any]:
+        with self.lock:
+            self.world.reset()
+            self._dirty = True
+            state = self.state()
+        self._publish(state)
+        return state
+
+    def set_paused(self, paused: bool) -> dict[str, Any]:
+        with self.lock:
+            self.paused = bool(paused)
+            state = self.state()
+        self._publish(state)
+        return state
+
+    def replace_learner(self, name: str, snapshot: Mapping[str, Any]) -> dict[str, Any]:
+        """Put a learner rebuilt from ``snapshot`` in place of ``name`` (``ValueError``: nothing changes)."""
+        learner = Alex.from_dict(snapshot)
+        with self.lock:
+            old = self.world.learners[name]
+            if learner.action_space != old.action_space:
+                raise ValueError(f"the snapshot's action space {learner.action_space!r} is not {name}'s "
+                                 f"{old.action_space!r}")
+            self.world.learners[name] = learner
+            self._dirty = True
+            state = self.state()
+        self._publish(state)
+        return state
+
+    def replay(self, name: str | None = None) -> dict[str, Any]:
+        """Feed the whole recorded demonstration to fresh learners (all, or ``name``) and keep them."""
+        with self.lock:
+            names = list(self.world.learner_names) if name is None else [name]
+            fresh = {n: self.world.learners[n].clone() for n in names}
+            for record in self._all_records():
+                obs, tutor = record["observations"], record["tutor"]
+                for n, learner in fresh.items():
+                    learner.step(obs, tutor.get(n))
+            self.world.learners.update(fresh)
+            self._dirty = True
+            state = self.state()
+        self._publish(state)
+        return state
+
+    def live_input(self, tutor: Mapping[str, Any] | None) -> None:
+        """The live tutor's controls now (a WebSocket message or a UI event): checked, then kept."""
+        checked = self.world.check_tutor(tutor) if tutor is not None else None
+        with self.lock:
+            self._live = checked
+            self._live_at = time.monotonic()
+
+    def live_tutor(self) -> dict[str, Hashable | None] | None:
+        """The tutor's action for a real-time tick from the live input and the mode (``None``: idle)."""
+        live = self._live
+        if live is None or time.monotonic() - self._live_at > IDLE_AFTER_S:
+            return None
+        at_rest = all(v is None or v == self.world.rest[n] for n, v in live.items())
+        if self.world.mode == "autonomy" and at_rest:
+            return None
+        # Demonstration: the input is the tutor's action even at rest; a correction gives every control.
+        return {n: self.world.rest[n] if v is None else v for n, v in live.items()}
+
+    # -- the real-time loop -----------------------------------------------------------------------------
+
+    def tick(self) -> None:
+        """One real-time decision cycle (nothing while paused or done)."""
+        with self.lock:
+            if self.paused or self.world.done:
+                return
+            self._record(self.world.step(self.world.check_tutor(self.live_tutor())))
+            self.ticks += 1
+            state = self.state()
+        self._publish(state)
+
+    def start(self) -> None:
+        """Step the world at :attr:`rate` in a thread of its own, if it is a real-time world."""
+        if not self.world.realtime or self._thread is not None:
+            return
+
+        def loop() -> None:
+            period = 1.0 / self.rate
+            next_at = time.monotonic()
+            while not self._stop.is_set():
+                next_at += period
+                self.tick()
+                delay = next_at - time.monotonic()
+                if delay < -period:  # fell far behind (a long request held the lock): do not rush to catch up
+                    next_at = time.monotonic()
+                elif delay > 0:
+                    self._stop.wait(delay)
+
+        self._thread = threading.Thread(target=loop, name=f"world-{self.world.id}", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
+            self._thread = None
+
+    # -- live state -------------------------------------------------------------------------------------
+
+    def subscribe(self, loop: asyncio.AbstractEventLoop) -> Subscriber:
+        sub = Subscriber(loop)
+        with self.lock:
+            self._subscribers.add(sub)
+            sub.offer(self.state())
+        return sub
+
+    def unsubscribe(self, sub: Subscriber) -> None:
+        with self.lock:
+            self._subscribers.discard(sub)
+
+    def _publish(self, state: dict[str, Any]) -> None:
+        for sub in list(self._subscribers):
+            sub.offer(state)
+
+    # -- persistence ------------------------------------------------------------------------------------
+
+    def _record(self, record: dict[str, Any]) -> None:
+        self._pending.append(record)
+        self._dirty = True
+
+    def collect(self) -> Batch:
+        """The batch of new records and, if anything changed, the state to save (for the store)."""
+        with self.lock:
+            batch = Batch(self.world.id, self._seq, self._pending)
+            self._seq += len(self._pending)
+            self._pending = []
+            if self._dirty:
+                w = self.world
+                batch.mode, batch.steps, batch.env = w.mode, w.steps, w.env_state()
+                batch.snapshots = {n: learner.to_dict() for n, learner in w.learners.items()}
+                self._dirty = False
+        return batch
+
+    def flush(self) -> None:
+        """Write what is pending now (before reading the record)."""
+        if self.store is not None:
+            self.store.write([self.collect()])
+
+    def _all_records(self):
+        self.flush()
+        if self.store is None:
+            return iter(())
+        return self.store.records(self.world.id)
+
+    def restore(self, mode: str, steps: int, env: Mapping[str, Any] | None,
+                snapshots: Mapping[str, Mapping[str, Any]]) -> None:
+        """Put back what the store kept (at start-up)."""
+        w = self.world
+        w.mode = mode
+        w.steps = steps
+        for name, snap in snapshots.items():
+            if name in w.learners:
+                w.learners[name] = Alex.from_dict(snap)
+        if env is not None:
+            w.restore_env(env)

@@ -1,0 +1,111 @@
+"""The worlds a server runs, by id, with their owners; created, restored and deleted here."""
+
+from __future__ import annotations
+
+import itertools
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+from .owner import WorldOwner
+from .store import Batch, Store
+from .worlds import make_world
+
+
+class TooManyWorlds(Exception):
+    """The server's bound on worlds is reached."""
+
+
+class Registry:
+    """Every world of the server; thread-safe."""
+
+    def __init__(self, store: Store | None, max_worlds: int = 16, rates: dict[str, float] | None = None) -> None:
+        self.store = store
+        self.max_worlds = max_worlds
+        self.rates = rates or {}
+        self._owners: dict[str, WorldOwner] = {}
+        self._lock = threading.Lock()
+        self._numbers = itertools.count(1)
+        self._listeners: list[Callable[[], None]] = []
+
+    # -- lookup -----------------------------------------------------------------------------------------
+
+    def get(self, world_id: str) -> WorldOwner:
+        """The owner of ``world_id`` (``KeyError`` if there is none)."""
+        with self._lock:
+            return self._owners[world_id]
+
+    def owners(self) -> list[WorldOwner]:
+        with self._lock:
+            return list(self._owners.values())
+
+    # -- changes ----------------------------------------------------------------------------------------
+
+    def create(self, kind: str, seed: int | None = None, realtime: bool = False) -> WorldOwner:
+        """A new world (``ValueError`` for a bad kind, :class:`TooManyWorlds` past the bound)."""
+        with self._lock:
+            if len(self._owners) >= self.max_worlds:
+                raise TooManyWorlds(f"the server runs at most {self.max_worlds} worlds; delete one first")
+            world_id = self._new_id(kind)
+            world = make_world(kind, world_id, seed, realtime)
+            owner = WorldOwner(world, self.store, rate=self.rates.get(kind))
+            if self.store is not None:
+                self.store.add_world(world.meta(), world.mode, time.time())
+            self._owners[world_id] = owner
+        owner.start()
+        self._changed()
+        return owner
+
+    def delete(self, world_id: str) -> None:
+        with self._lock:
+            owner = self._owners.pop(world_id)
+        owner.stop()
+        if self.store is not None:
+            self.store.delete_world(world_id)
+        self._changed()
+
+    def restore(self) -> int:
+        """Bring back every world of the store, with its learners; returns how many."""
+        if self.store is None:
+            return 0
+        saved = self.store.load()
+        for s in saved:
+            world = make_world(s.kind, s.id, s.seed, s.realtime)
+            owner = WorldOwner(world, self.store, next_seq=s.next_seq, rate=self.rates.get(s.kind))
+            owner.restore(s.mode, s.steps, s.env, s.snapshots)
+            with self._lock:
+                self._owners[s.id] = owner
+        with self._lock:
+            numbers = [int(i.rsplit("-", 1)[1]) for i in self._owners if i.rsplit("-", 1)[-1].isdigit()]
+            self._numbers = itertools.count(max(numbers, default=0) + 1)
+        for owner in self.owners():
+            owner.start()
+        self._changed()
+        return len(saved)
+
+    def collect(self) -> list[Batch]:
+        return [o.collect() for o in self.owners()]
+
+    def stop(self) -> None:
+        for owner in self.owners():
+            owner.stop()
+
+    # -- listeners (the UI) -----------------------------------------------------------------------------
+
+    def on_change(self, callback: Callable[[], None]) -> None:
+        """Call ``callback()`` whenever a world is created or deleted."""
+        self._listeners.append(callback)
+
+    def _changed(self) -> None:
+        for callback in list(self._listeners):
+            callback()
+
+    def _new_id(self, kind: str) -> str:
+        while True:
+            world_id = f"{kind.replace('_', '-')}-{next(self._numbers)}"
+            if world_id not in self._owners:
+                return world_id
+
+    def summary(self) -> list[dict[str, Any]]:
+        return [{"id": o.world.id, "kind": o.world.kind, "realtime": o.world.realtime} for o in self.owners()]

@@ -1,0 +1,175 @@
+"""Persistence in SQLite: worlds, learner snapshots and every recorded step survive a restart.
+
+The database runs in WAL mode. Writes are batched: a background thread flushes every
+:data:`FLUSH_S` seconds, one transaction per batch (the new step records of every world, and the
+snapshots of the learners that learned since the last batch), so a ``kill -9`` loses at most the last
+batch. Each world's steps are numbered (``seq``) from 0 for its life.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+import threading
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import Any
+
+FLUSH_S = 0.5
+
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS worlds (
+    id TEXT PRIMARY KEY, kind TEXT NOT NULL, seed INTEGER NOT NULL, realtime INTEGER NOT NULL,
+    mode TEXT NOT NULL, steps INTEGER NOT NULL, env TEXT, created REAL NOT NULL
+);
+CREATE TABLE IF NOT EXISTS snapshots (
+    world_id TEXT NOT NULL REFERENCES worlds(id) ON DELETE CASCADE, learner TEXT NOT NULL,
+    snapshot TEXT NOT NULL, PRIMARY KEY (world_id, learner)
+);
+CREATE TABLE IF NOT EXISTS steps (
+    world_id TEXT NOT NULL REFERENCES worlds(id) ON DELETE CASCADE, seq INTEGER NOT NULL,
+    record TEXT NOT NULL, PRIMARY KEY (world_id, seq)
+);
+"""
+
+
+@dataclass
+class Batch:
+    """What one world hands to a flush: its new records and, if it learned, its current state."""
+
+    world_id: str
+    first_seq: int
+    records: list[dict[str, Any]]
+    mode: str | None = None
+    steps: int | None = None
+    env: dict[str, Any] | None = None
+    snapshots: dict[str, dict[str, Any]] | None = None
+
+
+@dataclass
+class SavedWorld:
+    """A world as found in the database at start-up."""
+
+    id: str
+    kind: str
+    seed: int
+    realtime: bool
+    mode: str
+    steps: int
+    env: dict[str, Any] | None
+    snapshots: dict[str, dict[str, Any]]
+    next_seq: int
+
+
+class Store:
+    """One SQLite database; thread-safe (one connection, one lock)."""
+
+    def __init__(self, path: str) -> None:
+        self.path = path
+        self._db = sqlite3.connect(path, check_same_thread=False, isolation_level=None)
+        self._lock = threading.Lock()
+        with self._lock:
+            self._db.execute("PRAGMA journal_mode=WAL")
+            self._db.execute("PRAGMA synchronous=NORMAL")
+            self._db.execute("PRAGMA foreign_keys=ON")
+            self._db.executescript(SCHEMA)
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    # -- the flusher ------------------------------------------------------------------------------------
+
+    def start(self, collect: Callable[[], list[Batch]]) -> None:
+        """Flush what ``collect()`` returns every :data:`FLUSH_S` seconds, in a background thread."""
+        self._collect = collect
+
+        def loop() -> None:
+            while not self._stop.wait(FLUSH_S):
+                self.write(collect())
+
+        self._thread = threading.Thread(target=loop, name="alex-store", daemon=True)
+        self._thread.start()
+
+    def close(self) -> None:
+        """Stop the flusher after a last flush and close the database."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
+            self.write(self._collect())
+        with self._lock:
+            self._db.close()
+
+    def write(self, batches: list[Batch]) -> None:
+        """Write ``batches`` in one transaction."""
+        batches = [b for b in batches if b.records or b.snapshots is not None]
+        if not batches:
+            return
+        with self._lock:
+            db = self._db
+            db.execute("BEGIN")
+            try:
+                for b in batches:
+                    db.executemany("INSERT OR REPLACE INTO steps (world_id, seq, record) VALUES (?, ?, ?)",
+                                   [(b.world_id, b.first_seq + i, json.dumps(r)) for i, r in enumerate(b.records)])
+                    if b.snapshots is not None:
+                        db.execute("UPDATE worlds SET mode = ?, steps = ?, env = ? WHERE id = ?",
+                                   (b.mode, b.steps, json.dumps(b.env), b.world_id))
+                        db.executemany(
+                            "INSERT OR REPLACE INTO snapshots (world_id, learner, snapshot) VALUES (?, ?, ?)",
+                            [(b.world_id, n, json.dumps(s)) for n, s in b.snapshots.items()])
+                db.execute("COMMIT")
+            except BaseException:
+                db.execute("ROLLBACK")
+                raise
+
+    # -- worlds -----------------------------------------------------------------------------------------
+
+    def add_world(self, meta: dict[str, Any], mode: str, created: float) -> None:
+        with self._lock:
+            self._db.execute("INSERT INTO worlds (id, kind, seed, realtime, mode, steps, env, created) "
+                             "VALUES (?, ?, ?, ?, ?, 0, NULL, ?)",
+                             (meta["id"], meta["kind"], meta["seed"], int(meta["realtime"]), mode, created))
+
+    def delete_world(self, world_id: str) -> None:
+        with self._lock:
+            self._db.execute("DELETE FROM worlds WHERE id = ?", (world_id,))
+
+    def load(self) -> list[SavedWorld]:
+        """Every saved world, oldest first."""
+        with self._lock:
+            rows = self._db.execute("SELECT id, kind, seed, realtime, mode, steps, env FROM worlds "
+                                    "ORDER BY created").fetchall()
+            out = []
+            for wid, kind, seed, realtime, mode, steps, env in rows:
+                snaps = {n: json.loads(s) for n, s in self._db.execute(
+                    "SELECT learner, snapshot FROM snapshots WHERE world_id = ?", (wid,))}
+                (count,) = self._db.execute("SELECT COALESCE(MAX(seq) + 1, 0) FROM steps WHERE world_id = ?",
+                                            (wid,)).fetchone()
+                out.append(SavedWorld(wid, kind, seed, bool(realtime), mode, steps,
+                                      None if env is None else json.loads(env), snaps, count))
+        return out
+
+    # -- the record -------------------------------------------------------------------------------------
+
+    def count(self, world_id: str) -> int:
+        with self._lock:
+            return self._db.execute("SELECT COUNT(*) FROM steps WHERE world_id = ?", (world_id,)).fetchone()[0]
+
+    def page(self, world_id: str, offset: int, limit: int) -> list[dict[str, Any]]:
+        """Recorded steps ``offset`` to ``offset + limit`` (in order), each with its ``seq``."""
+        with self._lock:
+            rows = self._db.execute("SELECT seq, record FROM steps WHERE world_id = ? ORDER BY seq LIMIT ? OFFSET ?",
+                                    (world_id, limit, offset)).fetchall()
+        return [{"seq": seq, **json.loads(r)} for seq, r in rows]
+
+    def records(self, world_id: str, chunk: int = 2000) -> Iterator[dict[str, Any]]:
+        """Every recorded step of a world, in order."""
+        last = -1
+        while True:
+            with self._lock:
+                rows = self._db.execute("SELECT seq, record FROM steps WHERE world_id = ? AND seq > ? ORDER BY seq "
+                                        "LIMIT ?", (world_id, last, chunk)).fetchall()
+            if not rows:
+                return
+            for _, r in rows:
+                yield json.loads(r)
+            last = rows[-1][0]

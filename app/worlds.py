@@ -1,0 +1,223 @@
+"""Worlds: a simulation and the ALEX instances that control its effectors, stepped as one.
+
+A world knows nothing of the web or of threads (its owner, :mod:`app.owner`, serialises every access).
+One step: the learners read the observations, each takes its tutor's action (or none: idle), and the
+actions they return drive the simulation. The step's record (observations, tutor actions, applied
+actions, feedback) is what the store keeps and what a replay feeds to fresh learners.
+"""
+
+from __future__ import annotations
+
+import math
+import secrets
+from collections.abc import Hashable, Mapping
+from typing import Any
+
+from alex import Alex
+from sim.arena import WHEELS, Arena
+from sim.experiments import mountain_car as mc_experiment
+from sim.experiments import rover as rover_experiment
+from sim.mountain_car import MountainCar
+
+KINDS = ("mountain_car", "arena")
+MODES = ("demonstration", "autonomy")
+
+
+class WorldDone(Exception):
+    """The episode is over (the car reached the goal): reset the world to go on."""
+
+
+class World:
+    """The common part of the two kinds; subclasses bind a simulation and name the learners."""
+
+    kind = ""
+    learner_names: tuple[str, ...] = ()
+    #: The tutor's input with the controls at rest (what a live tutor sends when touching nothing).
+    rest: dict[str, Hashable] = {}
+
+    def __init__(self, world_id: str, seed: int | None, realtime: bool) -> None:  # noqa: D107
+        self.id = world_id
+        # Always a concrete seed: a replay of the record into fresh learners must make the same choices.
+        self.seed = seed if seed is not None else secrets.randbelow(2**31)
+        self.realtime = realtime
+        self.mode = "demonstration"
+        self.steps = 0
+        self.learners: dict[str, Alex] = self.make_learners()
+        self.observations: dict[str, float] = {}
+        self.actions: dict[str, Hashable | None] = {n: None for n in self.learner_names}
+
+    # -- what subclasses provide ------------------------------------------------------------------------
+
+    def make_learners(self) -> dict[str, Alex]:
+        raise NotImplementedError
+
+    def check_action(self, learner: str, action: Any) -> Hashable:
+        """The action as the learner takes it, or ``ValueError`` naming what is wrong."""
+        raise NotImplementedError
+
+    def apply(self, actions: dict[str, Hashable | None]) -> None:
+        """Drive the simulation one decision period with the learners' actions (``None``: at rest)."""
+        raise NotImplementedError
+
+    def reset(self) -> None:
+        raise NotImplementedError
+
+    @property
+    def done(self) -> bool:
+        return False
+
+    def extra_state(self) -> dict[str, Any]:
+        raise NotImplementedError
+
+    def env_state(self) -> dict[str, Any]:
+        """What is needed to put the simulation back where it was (persistence)."""
+        raise NotImplementedError
+
+    def restore_env(self, state: Mapping[str, Any]) -> None:
+        raise NotImplementedError
+
+    # -- shared behaviour -------------------------------------------------------------------------------
+
+    def check_tutor(self, tutor: Mapping[str, Any] | None) -> dict[str, Hashable | None]:
+        """Per learner, the tutor's action (``None``: idle); ``ValueError`` names a bad learner or action."""
+        out: dict[str, Hashable | None] = {n: None for n in self.learner_names}
+        if tutor is None:
+            return out
+        unknown = sorted(set(tutor) - set(self.learner_names))
+        if unknown:
+            raise ValueError(f"unknown learner(s) {unknown}; this world's learners are {list(self.learner_names)}")
+        for name, action in tutor.items():
+            out[name] = None if action is None else self.check_action(name, action)
+        return out
+
+    def step(self, tutor: Mapping[str, Hashable | None]) -> dict[str, Any]:
+        """One decision cycle with checked tutor actions; returns the step's record."""
+        if self.done:
+            raise WorldDone(f"world {self.id} is done: reset it to go on")
+        obs = dict(self.observations)
+        applied: dict[str, Hashable | None] = {}
+        feedback: dict[str, str] = {}
+        for name, learner in self.learners.items():
+            applied[name] = learner.step(obs, tutor.get(name))
+            decision = learner.last_decision
+            feedback[name] = decision.feedback.name.lower() if decision else "none"
+        record = {"step": self.steps, "observations": obs, "tutor": dict(tutor), "applied": applied,
+                  "feedback": feedback}
+        self.apply(applied)
+        self.actions = applied
+        self.steps += 1
+        return record
+
+    def state(self) -> dict[str, Any]:
+        """The world's state as the API serves it."""
+        return {
+            "id": self.id, "kind": self.kind, "seed": self.seed, "realtime": self.realtime, "step": self.steps,
+            "done": self.done, "mode": self.mode, "observations": dict(self.observations),
+            "actions": dict(self.actions), "learners": list(self.learner_names),
+            "agents": {n: len(learner.agents) for n, learner in self.learners.items()},
+            **self.extra_state(),
+        }
+
+    def meta(self) -> dict[str, Any]:
+        """What identifies the world (persisted once, on creation)."""
+        return {"id": self.id, "kind": self.kind, "seed": self.seed, "realtime": self.realtime}
+
+
+class MountainCarWorld(World):
+    """Paper 4.1: learner ``motor`` with actions -1, 0, 1 on ``position`` and ``velocity``."""
+
+    kind = "mountain_car"
+    learner_names = ("motor",)
+    rest = {"motor": 0}
+
+    def __init__(self, world_id: str, seed: int | None = None, realtime: bool = False) -> None:
+        self.env = MountainCar(max_steps=10**12)
+        super().__init__(world_id, seed, realtime)
+        self.reset()
+
+    def make_learners(self) -> dict[str, Alex]:
+        return {"motor": Alex(seed=self.seed, **mc_experiment.LEARNER_PARAMS)}
+
+    def check_action(self, learner: str, action: Any) -> Hashable:
+        if isinstance(action, bool) or not isinstance(action, (int, float)) or action not in MountainCar.actions:
+            raise ValueError(f"action {action!r} for {learner} is not one of {list(MountainCar.actions)}")
+        return int(action)
+
+    def apply(self, actions: dict[str, Hashable | None]) -> None:
+        a = actions["motor"]
+        self.observations, *_ = self.env.step(0 if a is None else int(a))  # type: ignore[arg-type]
+
+    def reset(self) -> None:
+        self.observations, _ = self.env.reset(seed=self.seed)
+        self.actions = {n: None for n in self.learner_names}
+
+    @property
+    def done(self) -> bool:
+        return self.env.done
+
+    def extra_state(self) -> dict[str, Any]:
+        return {"position": self.env.position, "velocity": self.env.velocity}
+
+    def env_state(self) -> dict[str, Any]:
+        return {"position": self.env.position, "velocity": self.env.velocity, "episode_steps": self.env.steps}
+
+    def restore_env(self, state: Mapping[str, Any]) -> None:
+        self.env.reset(options={"position": state["position"], "velocity": state["velocity"]})
+        self.env.steps = int(state.get("episode_steps", 0))
+        self.observations = self.env.observation
+
+
+class ArenaWorld(World):
+    """Paper 4.2: learners ``left`` and ``right`` (wheel speeds in [-100, 100]) on the camera's signals."""
+
+    kind = "arena"
+    learner_names = WHEELS
+    rest = {"left": 0.0, "right": 0.0}
+
+    def __init__(self, world_id: str, seed: int | None = None, realtime: bool = False) -> None:
+        self.env = Arena()
+        super().__init__(world_id, seed, realtime)
+        self.reset()
+
+    def make_learners(self) -> dict[str, Alex]:
+        return rover_experiment.make_learners(self.seed)
+
+    def check_action(self, learner: str, action: Any) -> Hashable:
+        if isinstance(action, bool) or not isinstance(action, (int, float)) or not math.isfinite(action) \
+                or not -100 <= action <= 100:
+            raise ValueError(f"wheel command {action!r} for {learner} is not a number in [-100, 100]")
+        return float(action)
+
+    def apply(self, actions: dict[str, Hashable | None]) -> None:
+        self.observations, *_ = self.env.step(tuple(0.0 if actions[w] is None else float(actions[w])  # type: ignore[arg-type]
+                                                    for w in WHEELS))
+
+    def reset(self) -> None:
+        self.observations, _ = self.env.reset(seed=self.seed)
+        self.actions = {n: None for n in self.learner_names}
+
+    def extra_state(self) -> dict[str, Any]:
+        pose = self.env.pose
+        bx, by = self.env.box_position
+        return {"boxes": self.env.boxes, "time_s": self.env.time_s,
+                "rover": {"x": pose.x, "y": pose.y, "heading": pose.heading}, "box": {"x": bx, "y": by}}
+
+    def env_state(self) -> dict[str, Any]:
+        pose = self.env.pose
+        return {"rover": [pose.x, pose.y, pose.heading], "box": list(self.env.box_position),
+                "boxes": self.env.boxes, "episode_steps": self.env.steps}
+
+    def restore_env(self, state: Mapping[str, Any]) -> None:
+        self.observations, _ = self.env.reset(seed=self.seed, options={"rover": state["rover"], "box": state["box"]})
+        self.env.boxes = int(state["boxes"])
+        self.env.steps = int(state["episode_steps"])
+        self.env.time_s = self.env.steps * Arena.STEP_S
+
+
+def make_world(kind: str, world_id: str, seed: int | None = None, realtime: bool = False) -> World:
+    """A new world of ``kind`` (one of :data:`KINDS`)."""
+    if kind == "mountain_car":
+        return MountainCarWorld(world_id, seed, realtime)
+    if kind == "arena":
+        return ArenaWorld(world_id, seed, realtime)
+    raise ValueError(f"kind must be one of {list(KINDS)}, not {kind!r}")
