@@ -14,9 +14,9 @@ $(STAMP): pyproject.toml | $(PY)
 	$(PY) -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
-## run: the main job (until the server exists: the Mountain Car experiment, with its figure)
+## run: the main job: the server (API on 127.0.0.1:8000, viser UI on 127.0.0.1:8080, SQLite alex.db)
 run: $(STAMP)
-	$(PY) -m sim mountain-car --plot mountain_car.png
+	$(VENV)/bin/alex-server
 
 ## test: the whole suite (unit, property, simulation, doctests)
 test: $(STAMP)

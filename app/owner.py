@@ -238,7 +238,7 @@ class WorldOwner:
     def flush(self) -> None:
         """Write what is pending now (before reading the record)."""
         if self.store is not None:
-            self.store.write([self.collect()])
+            self.store.flush(lambda: [self.collect()])
 
     def _all_records(self):
         self.flush()

@@ -68,6 +68,7 @@ class Store:
         self.path = path
         self._db = sqlite3.connect(path, check_same_thread=False, isolation_level=None)
         self._lock = threading.Lock()
+        self._flush_lock = threading.Lock()
         with self._lock:
             self._db.execute("PRAGMA journal_mode=WAL")
             self._db.execute("PRAGMA synchronous=NORMAL")
@@ -84,7 +85,7 @@ class Store:
 
         def loop() -> None:
             while not self._stop.wait(FLUSH_S):
-                self.write(collect())
+                self.flush(collect)
 
         self._thread = threading.Thread(target=loop, name="alex-store", daemon=True)
         self._thread.start()
@@ -94,9 +95,15 @@ class Store:
         self._stop.set()
         if self._thread is not None:
             self._thread.join()
-            self.write(self._collect())
+            self.flush(self._collect)
         with self._lock:
             self._db.close()
+
+    def flush(self, collect: Callable[[], list[Batch]]) -> None:
+        """Collect and write as one: batches reach the database in the order they were collected (an
+        older snapshot never overwrites a newer one)."""
+        with self._flush_lock:
+            self.write(collect())
 
     def write(self, batches: list[Batch]) -> None:
         """Write ``batches`` in one transaction."""
