@@ -9,6 +9,7 @@ batch. Each world's steps are numbered (``seq``) from 0 for its life.
 from __future__ import annotations
 
 import json
+import logging
 import sqlite3
 import threading
 from collections.abc import Callable, Iterator
@@ -16,6 +17,7 @@ from dataclasses import dataclass
 from typing import Any
 
 FLUSH_S = 0.5
+log = logging.getLogger(__name__)
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS worlds (
@@ -85,7 +87,10 @@ class Store:
 
         def loop() -> None:
             while not self._stop.wait(FLUSH_S):
-                self.flush(collect)
+                try:
+                    self.flush(collect)
+                except Exception:  # keep flushing: a failed batch must not end persistence
+                    log.exception("could not write a batch to %s", self.path)
 
         self._thread = threading.Thread(target=loop, name="alex-store", daemon=True)
         self._thread.start()
@@ -115,6 +120,8 @@ class Store:
             db.execute("BEGIN")
             try:
                 for b in batches:
+                    if db.execute("SELECT 1 FROM worlds WHERE id = ?", (b.world_id,)).fetchone() is None:
+                        continue  # deleted meanwhile
                     db.executemany("INSERT OR REPLACE INTO steps (world_id, seq, record) VALUES (?, ?, ?)",
                                    [(b.world_id, b.first_seq + i, json.dumps(r)) for i, r in enumerate(b.records)])
                     if b.snapshots is not None:
