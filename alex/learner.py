@@ -367,7 +367,7 @@ class Alex:
             "created_count": self.created_count,
             "destroyed_count": self.destroyed_count,
             "rng": copy.deepcopy(self._rng.bit_generator.state),
-            "clamped_scale": self._clamped_scale.tolist(),
+            "clamped_scale": [float(v) if math.isfinite(v) else None for v in self._clamped_scale],
             "previous_id": self.previous_id,
         }
 
@@ -390,12 +390,42 @@ class Alex:
             learner.created_count = int(d["created_count"])
             learner.destroyed_count = int(d["destroyed_count"])
             learner._rng.bit_generator.state = copy.deepcopy(d["rng"])
-            learner._clamped_scale = np.array(d["clamped_scale"], dtype=float)
+            learner._clamped_scale = np.array([np.nan if v is None else v for v in d["clamped_scale"]], dtype=float)
             prev = d["previous_id"]
             learner.previous_id = None if prev is None else int(prev)
-        except (KeyError, TypeError, IndexError) as e:
+            learner._check_snapshot()
+        except (KeyError, TypeError, IndexError, OverflowError, AttributeError) as e:
             raise ValueError(f"not an ALEX snapshot: {type(e).__name__}: {e}") from None
         return learner
+
+    def _check_snapshot(self) -> None:
+        """Refuse a snapshot whose parts do not fit together (``ValueError`` naming the first misfit)."""
+        store, sig, n = self._store, self._signals, self._store.n
+        if len(sig.low) != len(sig.names) or len(sig.high) != len(sig.names):
+            raise ValueError("signals: low, high and names differ in length")
+        if np.isnan(sig.low).any() or np.isnan(sig.high).any():
+            raise ValueError("signals: a domain bound is not a number")
+        actions = store.action[:n]
+        if n and (actions.min() < 0 or actions.max() >= len(self._actions.values)):
+            raise ValueError("agents: an action index is outside the actions table")
+        ids = store.ids[:n]
+        if n and (ids.min() < 0 or len(np.unique(ids)) != n or ids.max() >= self._next_id):
+            raise ValueError("agents: ids must be distinct, non-negative and below next_id")
+        conf = store.confidence[:n]
+        if not (np.isfinite(conf) & (conf >= 0) & (conf <= 1)).all():
+            raise ValueError("agents: a confidence is outside [0, 1]")
+        lo, hi = store.lo[:n], store.hi[:n]
+        ranged = np.isfinite(lo)
+        if np.isnan(lo).any() or np.isnan(hi).any() or (ranged & ~(np.isfinite(hi) & (lo <= hi))).any():
+            raise ValueError("agents: a validity range is not an ordered pair of numbers")
+        if not (np.isfinite(store.dlo[:n]).all() and np.isfinite(store.dhi[:n]).all()):
+            raise ValueError("agents: a tracker step is not a number")
+        for name, v in (("next_id", self._next_id), ("steps", self.steps), ("created_count", self.created_count),
+                        ("destroyed_count", self.destroyed_count)):
+            if not 0 <= v < 2**62:
+                raise ValueError(f"{name} {v} is out of range")
+        if self.last_action is not None:
+            check_action(self.last_action, self.action_space, self.action_tolerance)
 
 
 _DEFAULTS = {k: v.default for k, v in inspect.signature(Alex.__init__).parameters.items() if k != "self"}

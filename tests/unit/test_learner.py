@@ -397,3 +397,28 @@ def test_from_dict_rejects_garbage():
         Alex.from_dict({"version": 1})
     with pytest.raises(ValueError, match="version"):
         Alex.from_dict({"version": 99})
+
+
+@pytest.mark.parametrize("spoil", [
+    lambda d: d["agents"][0].update(action=99),
+    lambda d: d.update(actions=[]),
+    lambda d: d["agents"][0].update(id=2**70),
+    lambda d: d["agents"][0].update(selections=2**70),
+    lambda d: d.update(next_id=10**300),
+    lambda d: d.update(steps=-1),
+    lambda d: d["agents"][0].update(confidence=1.5),
+    lambda d: d["agents"][1].update(id=d["agents"][0]["id"]),
+    lambda d: d["signals"].update(low=[0.0, 1.0]),
+])
+def test_from_dict_refuses_a_snapshot_whose_parts_do_not_fit(spoil):
+    d = json.loads(json.dumps(grown().to_dict()))
+    spoil(d)
+    with pytest.raises(ValueError):
+        Alex.from_dict(d)
+
+
+def test_snapshots_hold_only_json_numbers():
+    a = Alex(seed=0)
+    a.step({}, 1)  # no signal at all: nothing observed, every scale undefined
+    text = json.dumps(a.to_dict(), allow_nan=False)
+    assert Alex.from_dict(json.loads(text)).to_dict() == a.to_dict()
