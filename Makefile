@@ -26,6 +26,7 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) bench/decision_cycle.py
 	$(PY) bench/rover_speed.py
+	$(PY) bench/server_load.py
 
 lint: $(STAMP)
 	$(PY) -m ruff check alex sim app tests bench

@@ -30,6 +30,9 @@ ERRORS: dict[int | str, dict[str, Any]] = {
     422: {"model": s.Error, "description": "the request does not fit"},
 }
 READ_ERRORS = {k: ERRORS[k] for k in (404, 422)}
+#: A world's state has the fields of its kind only (the other kind's are left out, not null), as the WebSocket
+#: pushes it.
+STATE: dict[str, Any] = {"response_model": s.WorldState, "response_model_exclude_unset": True}
 
 router = APIRouter(prefix="/api")
 mutating = [Depends(require_token)]
@@ -67,7 +70,7 @@ def health() -> dict[str, str]:
     return {"status": "ok"}
 
 
-@router.post("/worlds", status_code=201, response_model=s.WorldState, responses=ERRORS, dependencies=mutating)
+@router.post("/worlds", status_code=201, **STATE, responses=ERRORS, dependencies=mutating)
 def create_world(body: s.CreateWorld, reg: Reg) -> dict[str, Any]:
     try:
         owner = reg.create(body.kind, body.seed, body.realtime)
@@ -76,17 +79,17 @@ def create_world(body: s.CreateWorld, reg: Reg) -> dict[str, Any]:
     return owner.state()
 
 
-@router.get("/worlds", response_model=list[s.WorldState])
+@router.get("/worlds", response_model=list[s.WorldState], response_model_exclude_unset=True)
 def list_worlds(reg: Reg) -> list[dict[str, Any]]:
     return [o.state() for o in reg.owners()]
 
 
-@router.get("/worlds/{world_id}", response_model=s.WorldState, responses=READ_ERRORS)
+@router.get("/worlds/{world_id}", **STATE, responses=READ_ERRORS)
 def get_world(world_id: str, reg: Reg) -> dict[str, Any]:
     return owner_of(reg, world_id).state()
 
 
-@router.post("/worlds/{world_id}/step", response_model=s.WorldState, responses=ERRORS, dependencies=mutating)
+@router.post("/worlds/{world_id}/step", **STATE, responses=ERRORS, dependencies=mutating)
 def step_world(world_id: str, reg: Reg, body: s.StepRequest | None = None) -> dict[str, Any]:
     """Advance the world ``steps`` decisions; a tutor action given is a demonstration or a correction."""
     body = body or s.StepRequest()
@@ -97,18 +100,18 @@ def step_world(world_id: str, reg: Reg, body: s.StepRequest | None = None) -> di
         raise refused(e) from None
 
 
-@router.put("/worlds/{world_id}/mode", response_model=s.WorldState, responses=ERRORS, dependencies=mutating)
+@router.put("/worlds/{world_id}/mode", **STATE, responses=ERRORS, dependencies=mutating)
 def set_mode(world_id: str, body: s.ModeRequest, reg: Reg) -> dict[str, Any]:
     return owner_of(reg, world_id).set_mode(body.mode)
 
 
-@router.put("/worlds/{world_id}/paused", response_model=s.WorldState, responses=ERRORS, dependencies=mutating)
+@router.put("/worlds/{world_id}/paused", **STATE, responses=ERRORS, dependencies=mutating)
 def set_paused(world_id: str, body: s.PausedRequest, reg: Reg) -> dict[str, Any]:
     """Pause or resume a real-time world (a paused world is still stepped by ``step``)."""
     return owner_of(reg, world_id).set_paused(body.paused)
 
 
-@router.post("/worlds/{world_id}/reset", response_model=s.WorldState, responses=ERRORS, dependencies=mutating)
+@router.post("/worlds/{world_id}/reset", **STATE, responses=ERRORS, dependencies=mutating)
 def reset_world(world_id: str, reg: Reg, body: s.ResetRequest | None = None) -> dict[str, Any]:
     """The world at its start again; the learners keep what they learned."""
     return owner_of(reg, world_id).reset()
@@ -168,7 +171,7 @@ def get_snapshot(world_id: str, name: str, reg: Reg) -> dict[str, Any]:
         return owner.learner(name).to_dict()
 
 
-@router.put("/worlds/{world_id}/learners/{name}/snapshot", response_model=s.WorldState, responses=ERRORS,
+@router.put("/worlds/{world_id}/learners/{name}/snapshot", **STATE, responses=ERRORS,
             dependencies=mutating)
 def put_snapshot(world_id: str, name: str, reg: Reg, snapshot: Annotated[s.Snapshot, Body()]) -> dict[str, Any]:
     """Replace the learner by one rebuilt from a snapshot (``to_dict`` of a learner with its action space)."""
@@ -193,7 +196,7 @@ def demonstrations(world_id: str, reg: Reg, offset: Annotated[int, Query(ge=0, l
             "steps": store.page(world_id, offset, limit)}
 
 
-@router.post("/worlds/{world_id}/replay", response_model=s.WorldState, responses=ERRORS, dependencies=mutating)
+@router.post("/worlds/{world_id}/replay", **STATE, responses=ERRORS, dependencies=mutating)
 def replay(world_id: str, reg: Reg, body: s.ReplayRequest | None = None) -> dict[str, Any]:
     """Feed the recorded demonstration to fresh learners (with the same parameters) that replace the old."""
     owner = owner_of(reg, world_id)
@@ -203,15 +206,24 @@ def replay(world_id: str, reg: Reg, body: s.ReplayRequest | None = None) -> dict
     return owner.replay(name)
 
 
+def what_is_wrong(e: ValidationError) -> str:
+    """A live message's validation errors as the REST routes word them: where, and what is wrong there."""
+    return "; ".join(f"{'.'.join(str(p) for p in err['loc']) or 'message'}: {err['msg']}" for err in e.errors())
+
+
 @router.websocket("/worlds/{world_id}/live")
 async def live(ws: WebSocket, world_id: str) -> None:
     """Pushes the state at every tick; takes ``{"tutor": {learner: value | null}}`` as the live tutor input."""
+    # Refusals are closes after the handshake: a close before it is an HTTP 403 to the client, which never
+    # sees the code (a browser only learns that the connection failed).
     if not websocket_token_ok(ws):
+        await ws.accept()
         await ws.close(code=4401, reason="this server needs its access token (?token=...)")
         return
     try:
         owner = ws.app.state.registry.get(world_id)
     except KeyError:
+        await ws.accept()
         await ws.close(code=4404, reason=f"no world {world_id!r}")
         return
     await ws.accept()
@@ -228,7 +240,7 @@ async def live(ws: WebSocket, world_id: str) -> None:
             try:
                 owner.live_input(s.LiveMessage.model_validate(message).tutor)
             except (ValidationError, ValueError) as e:
-                await ws.send_json({"error": str(e).splitlines()[0] if isinstance(e, ValidationError) else str(e)})
+                await ws.send_json({"error": what_is_wrong(e) if isinstance(e, ValidationError) else str(e)})
     except (WebSocketDisconnect, RuntimeError):
         pass
     except ValueError:  # not JSON

@@ -15,14 +15,16 @@ import sys
 from collections.abc import AsyncIterator
 from dataclasses import dataclass, field
 
-from fastapi import FastAPI, Request
+from fastapi import FastAPI, Request, Response
+from fastapi.exception_handlers import http_exception_handler
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, RedirectResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from .api import router
 from .owner import RATES
 from .registry import Registry
-from .security import MAX_BODY_BYTES, BodyLimit, is_loopback
+from .security import MAX_BODY_BYTES, BodyLimit, FiniteJSON, is_loopback
 from .store import Store
 
 DEFAULT_DB = "alex.db"
@@ -81,16 +83,33 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                   description="Worlds taught by demonstration: REST for scripted tutors, a WebSocket for live "
                               "state and input. See CONTRACT.md.", lifespan=lifespan)
     app.state.settings = settings
-    app.add_middleware(BodyLimit, limit=settings.max_body)
+    app.add_middleware(FiniteJSON)
+    app.add_middleware(BodyLimit, limit=settings.max_body)  # added last: outside FiniteJSON, bounds what it reads
     app.include_router(router)
 
     @app.exception_handler(RequestValidationError)
     async def validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:
         parts = []
         for e in exc.errors():
+            if e.get("type") == "json_invalid":
+                at = e.get("loc", ())[-1]
+                parts.append(f"body: not valid JSON ({(e.get('ctx') or {}).get('error', 'decode error')} at "
+                             f"character {at})")
+                continue
             where = ".".join(str(p) for p in e.get("loc", ()) if p != "body") or "body"
-            parts.append(f"{where}: {e.get('msg', 'invalid')}")
+            parts.append(f"{where}: {e.get('msg', 'invalid').removeprefix('Value error, ')}")
         return JSONResponse(status_code=422, content={"detail": "; ".join(parts) or "invalid request"})
+
+    @app.exception_handler(StarletteHTTPException)
+    async def http_error(request: Request, exc: StarletteHTTPException) -> Response:
+        # FastAPI answers 400 for a body it cannot decode at all (not UTF-8, nested too deeply): for the
+        # contract that is a body that does not fit, 422.
+        if exc.status_code == 400:
+            cause = exc.__cause__
+            why = ("not UTF-8 text" if isinstance(cause, UnicodeError) else
+                   "nested too deeply" if isinstance(cause, RecursionError) else "it cannot be decoded")
+            return JSONResponse(status_code=422, content={"detail": f"body: not valid JSON ({why})"})
+        return await http_exception_handler(request, exc)
 
     @app.get("/", include_in_schema=False)
     def root() -> RedirectResponse:

@@ -10,6 +10,9 @@ is :data:`IDLE_AFTER_S` old (a dropped connection never means "full speed for ev
 from __future__ import annotations
 
 import asyncio
+import contextlib
+import json
+import math
 import threading
 import time
 from collections.abc import Hashable, Mapping
@@ -23,6 +26,54 @@ from .worlds import MODES, World, WorldDone
 IDLE_AFTER_S = 0.5
 #: Decisions per second of a real-time world: the arena's is its 250 ms cycle.
 RATES = {"mountain_car": 20.0, "arena": 4.0}
+
+
+def usable_learner(world: World, name: str, snapshot: Mapping[str, Any]) -> Alex:
+    """The learner rebuilt from ``snapshot`` for ``world``'s learner ``name``, or ``ValueError`` naming why not.
+
+    ``Alex.from_dict`` rebuilds whatever has the right keys; a learner the world then cannot serve, save or
+    step (an agent's action outside the world's actions or past the action table, a signal without a
+    domain, an id past 64 bits) would break every later request on the world, and a restart too. So the
+    learner shows first, on a throwaway copy, that it can do what the world will ask of it.
+    """
+    try:
+        learner = Alex.from_dict(snapshot)
+    except ValueError:
+        raise
+    except Exception as e:  # from_dict lets some of what bad snapshots raise through
+        raise ValueError(f"not an ALEX snapshot: {type(e).__name__}: {e}") from None
+    old = world.learners[name]
+    if learner.action_space != old.action_space:
+        raise ValueError(f"the snapshot's action space {learner.action_space!r} is not {name}'s {old.action_space!r}")
+    try:
+        if learner.last_action is not None:
+            world.check_action(name, learner.last_action)
+        for agent in learner.agents:
+            world.check_action(name, agent.action)
+            for signal, r in agent.ranges.items():
+                if not (math.isfinite(r.validable_lo) and math.isfinite(r.validable_hi)
+                        and r.validable_lo <= r.lo <= r.hi <= r.validable_hi):
+                    raise ValueError(f"agent {agent.id}'s range of {signal!r} is not validable_lo <= lo <= hi <= "
+                                     f"validable_hi: {r}")
+        for signal in learner.signals:
+            lo, hi = learner.domain(signal)
+            if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+                raise ValueError(f"signal {signal!r} has no observed domain")
+        probe = Alex.from_dict(json.loads(json.dumps(learner.to_dict(), allow_nan=False)))
+        here = dict(world.observations)
+        far = {s: hi + 2.0 * (hi - lo) + 1.0 for s in (*probe.signals, *here)
+               for lo, hi in [probe.domain(s) if s in probe.signals else (here[s], here[s])]}
+        probe.propose(here, fallback=False)
+        for obs, tutor in ((here, None), (here, world.rest[name]), (far, None), (far, world.rest[name])):
+            action = probe.step(obs, tutor)
+            if action is not None:
+                world.check_action(name, action)
+        json.dumps(probe.to_dict(), allow_nan=False)
+    except ValueError as e:
+        raise ValueError(f"the learner it makes cannot act in this world: {e}") from None
+    except Exception as e:
+        raise ValueError(f"the learner it makes cannot act in this world: {type(e).__name__}: {e}") from None
+    return learner
 
 
 class Subscriber:
@@ -116,12 +167,8 @@ class WorldOwner:
 
     def replace_learner(self, name: str, snapshot: Mapping[str, Any]) -> dict[str, Any]:
         """Put a learner rebuilt from ``snapshot`` in place of ``name`` (``ValueError``: nothing changes)."""
-        learner = Alex.from_dict(snapshot)
         with self.lock:
-            old = self.world.learners[name]
-            if learner.action_space != old.action_space:
-                raise ValueError(f"the snapshot's action space {learner.action_space!r} is not {name}'s "
-                                 f"{old.action_space!r}")
+            learner = usable_learner(self.world, name, snapshot)
             self.world.learners[name] = learner
             self._dirty = True
             state = self.state()
@@ -130,7 +177,9 @@ class WorldOwner:
 
     def replay(self, name: str | None = None) -> dict[str, Any]:
         """Feed the whole recorded demonstration to fresh learners (all, or ``name``) and keep them."""
-        with self.lock:
+        # The store's flush lock first: the flusher takes it and then each world's lock, so the other
+        # order (this world's lock, then a flush for its record) would deadlock with it.
+        with self.store.flushing() if self.store is not None else contextlib.nullcontext(), self.lock:
             names = list(self.world.learner_names) if name is None else [name]
             fresh = {n: self.world.learners[n].clone() for n in names}
             for record in self._all_records():

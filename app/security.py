@@ -1,8 +1,9 @@
-"""Safe defaults: loopback binding, a bearer token off loopback, bounded request bodies."""
+"""Safe defaults: loopback binding, a bearer token off loopback, bounded request bodies, finite JSON numbers."""
 
 from __future__ import annotations
 
 import ipaddress
+import json
 import secrets
 
 from fastapi import HTTPException, Request, WebSocket
@@ -69,12 +70,12 @@ class BodyLimit:
             if message["type"] == "http.request":
                 seen += len(message.get("body", b""))
                 if seen > self.limit:
-                    raise BodyTooLarge
+                    raise BodyTooLarge(self.limit)
             return message
 
         try:
             await self.app(scope, limited, send)
-        except BodyTooLarge:
+        except BodyTooLarge:  # read outside a route (a route's body reading answers the HTTPException itself)
             await self._refuse(send)
 
     async def _refuse(self, send: Send) -> None:
@@ -84,5 +85,77 @@ class BodyLimit:
         await send({"type": "http.response.body", "body": body})
 
 
-class BodyTooLarge(Exception):
+class BodyTooLarge(HTTPException):
+    """A body past the limit, found while it is read (a chunked body declares no length).
+
+    An ``HTTPException``: FastAPI turns any other error raised while it reads a route's body into a 400,
+    but lets this one through to its 413 answer.
+    """
+
+    def __init__(self, limit: int) -> None:
+        super().__init__(413, detail=f"request body larger than {limit} bytes")
+
+
+class FiniteJSON:
+    """ASGI middleware: refuse with 422 a JSON body that holds ``NaN`` or ``Infinity``.
+
+    JSON has no such numbers, but Python's parser (FastAPI's) reads them, and a body typed ``Any`` (a learner
+    snapshot) would let them in: a learner holding one serves ``null`` in its place. The body is read whole
+    (under :class:`BodyLimit`, which goes outside this one) and handed on unchanged; a body that is not JSON
+    at all is left to the route to refuse.
+    """
+
+    def __init__(self, app: ASGIApp) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        chunks = []
+        while True:
+            message = await receive()
+            if message["type"] != "http.request":  # the client went away: let the app see it
+                await self.app(scope, _replay([message], receive), send)
+                return
+            chunks.append(message.get("body", b""))
+            if not message.get("more_body", False):
+                break
+        body = b"".join(chunks)
+        constant = _non_finite_constant(body)
+        if constant is not None:
+            detail = json.dumps({"detail": f"body: not valid JSON ({constant} is not a JSON number)"}).encode()
+            await send({"type": "http.response.start", "status": 422,
+                        "headers": [(b"content-type", b"application/json"),
+                                    (b"content-length", str(len(detail)).encode())]})
+            await send({"type": "http.response.body", "body": detail})
+            return
+        await self.app(scope, _replay([{"type": "http.request", "body": body, "more_body": False}], receive), send)
+
+
+def _replay(messages: list[Message], receive: Receive) -> Receive:
+    async def replayed() -> Message:
+        return messages.pop(0) if messages else await receive()
+
+    return replayed
+
+
+class _NonFinite(Exception):
     pass
+
+
+def _raise_non_finite(constant: str) -> float:
+    raise _NonFinite(constant)
+
+
+def _non_finite_constant(body: bytes) -> str | None:
+    """The first ``NaN``, ``Infinity`` or ``-Infinity`` of a JSON ``body`` (``None``: none, or not JSON)."""
+    if not body or not (b"NaN" in body or b"Infinity" in body):
+        return None
+    try:
+        json.loads(body, parse_constant=_raise_non_finite)
+    except _NonFinite as e:
+        return str(e)
+    except (ValueError, RecursionError):
+        return None
+    return None

@@ -70,7 +70,8 @@ class Store:
         self.path = path
         self._db = sqlite3.connect(path, check_same_thread=False, isolation_level=None)
         self._lock = threading.Lock()
-        self._flush_lock = threading.Lock()
+        # Reentrant, and always taken before any world's lock (the flusher holds it while it collects).
+        self._flush_lock = threading.RLock()
         with self._lock:
             self._db.execute("PRAGMA journal_mode=WAL")
             self._db.execute("PRAGMA synchronous=NORMAL")
@@ -109,6 +110,10 @@ class Store:
         older snapshot never overwrites a newer one)."""
         with self._flush_lock:
             self.write(collect())
+
+    def flushing(self) -> threading.RLock:
+        """Hold off every flush (``with store.flushing(): ...``); take it before a world's lock, never inside."""
+        return self._flush_lock
 
     def write(self, batches: list[Batch]) -> None:
         """Write ``batches`` in one transaction."""

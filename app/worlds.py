@@ -76,6 +76,11 @@ class World:
     def restore_env(self, state: Mapping[str, Any]) -> None:
         raise NotImplementedError
 
+    def saved_actions(self, state: Mapping[str, Any]) -> dict[str, Hashable | None]:
+        """The last applied actions kept by :meth:`env_state` (none in a database from before they were kept)."""
+        saved = state.get("actions") or {}
+        return {n: saved.get(n) for n in self.learner_names}
+
     # -- shared behaviour -------------------------------------------------------------------------------
 
     def check_tutor(self, tutor: Mapping[str, Any] | None) -> dict[str, Hashable | None]:
@@ -159,12 +164,14 @@ class MountainCarWorld(World):
         return {"position": self.env.position, "velocity": self.env.velocity}
 
     def env_state(self) -> dict[str, Any]:
-        return {"position": self.env.position, "velocity": self.env.velocity, "episode_steps": self.env.steps}
+        return {"position": self.env.position, "velocity": self.env.velocity, "episode_steps": self.env.steps,
+                "actions": dict(self.actions)}
 
     def restore_env(self, state: Mapping[str, Any]) -> None:
         self.env.reset(options={"position": state["position"], "velocity": state["velocity"]})
         self.env.steps = int(state.get("episode_steps", 0))
         self.observations = self.env.observation
+        self.actions = self.saved_actions(state)
 
 
 class ArenaWorld(World):
@@ -205,13 +212,17 @@ class ArenaWorld(World):
     def env_state(self) -> dict[str, Any]:
         pose = self.env.pose
         return {"rover": [pose.x, pose.y, pose.heading], "box": list(self.env.box_position),
-                "boxes": self.env.boxes, "episode_steps": self.env.steps}
+                "boxes": self.env.boxes, "episode_steps": self.env.steps, "actions": dict(self.actions),
+                "observations": dict(self.observations)}
 
     def restore_env(self, state: Mapping[str, Any]) -> None:
         self.observations, _ = self.env.reset(seed=self.seed, options={"rover": state["rover"], "box": state["box"]})
         self.env.boxes = int(state["boxes"])
         self.env.steps = int(state["episode_steps"])
         self.env.time_s = self.env.steps * Arena.STEP_S
+        if "observations" in state:  # what the camera showed last, not a new (differently noisy) look
+            self.observations = {k: float(v) for k, v in state["observations"].items()}
+        self.actions = self.saved_actions(state)
 
 
 def make_world(kind: str, world_id: str, seed: int | None = None, realtime: bool = False) -> World:

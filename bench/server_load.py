@@ -1,0 +1,251 @@
+"""Whether the server keeps its real-time worlds on time under live and scripted tutors at once.
+
+Starts the real ``alex-server`` (a subprocess on a free loopback port, a temporary database, ``--no-ui``),
+whose fresh database gets the default real-time worlds: a Mountain Car at 20 Hz and an arena at 4 Hz. For
+``--seconds`` (30 by default) it then runs, together:
+
+- 20 WebSocket clients, 10 on each real-time world, each sending its live tutor input at 30 Hz (Mountain Car
+  ``{"motor": 1}``, arena ``{"left": 50, "right": 50}``) and counting the states pushed to it;
+- 5 REST scripted tutors, each on a non-real-time Mountain Car of its own, looping ``POST step`` with the
+  paper's tutor action (and ``reset`` when the car is at the goal), timing every request.
+
+Prints per real-time world the ticks achieved against the expected rate x seconds (from its ``step`` before
+and after) and whether within 10%; the REST latency p50/p95/p99/max and requests per second; the states
+received per WebSocket client per second (min/mean); the errors (any refused request, error message or
+dropped connection: must be 0). Exits 1 if a world is off by more than 10% or there was an error. The server
+is always terminated.
+
+Run: ``make bench`` or ``python bench/server_load.py [--seconds 30]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import contextlib
+import json
+import os
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import httpx
+import numpy as np
+from websockets.asyncio.client import connect
+
+ROOT = Path(__file__).resolve().parents[1]
+LIVE_HZ = 30.0
+LIVE_INPUT = {"mountain_car": {"motor": 1}, "arena": {"left": 50, "right": 50}}
+TOLERANCE = 0.10
+START_TIMEOUT_S = 30.0
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start_server(db: Path, log: Path) -> tuple[subprocess.Popen, str]:
+    """``alex-server --no-ui`` on a free loopback port, once ``/api/health`` answers."""
+    port = free_port()
+    env = {k: v for k, v in os.environ.items() if k not in ("ALEX_TOKEN", "ALEX_DB")}
+    with log.open("wb") as out:
+        proc = subprocess.Popen([sys.executable, "-m", "app.main", "--host", "127.0.0.1", "--port", str(port),
+                                 "--no-ui", "--db", str(db)], cwd=ROOT, env=env, stdout=out, stderr=subprocess.STDOUT)
+    url = f"http://127.0.0.1:{port}"
+    deadline = time.monotonic() + START_TIMEOUT_S
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise SystemExit(f"alex-server exited with {proc.returncode}:\n{log.read_text(errors='replace')}")
+        with contextlib.suppress(httpx.HTTPError):
+            if httpx.get(f"{url}/api/health", timeout=1.0).status_code == 200:
+                return proc, url
+        time.sleep(0.1)
+    proc.kill()
+    raise SystemExit(f"alex-server not healthy after {START_TIMEOUT_S} s:\n{log.read_text(errors='replace')}")
+
+
+def stop_server(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=10)
+
+
+class Errors:
+    """Every error of the run, counted (and the first few kept to show)."""
+
+    def __init__(self) -> None:
+        self.count = 0
+        self.first: list[str] = []
+        self._lock = threading.Lock()
+
+    def add(self, what: str) -> None:
+        with self._lock:
+            self.count += 1
+            if len(self.first) < 5:
+                self.first.append(what)
+
+
+# -- the live tutors ----------------------------------------------------------------------------------------------
+
+
+async def live_client(url: str, world_id: str, tutor: dict, start: asyncio.Event, stop: asyncio.Event,
+                      counts: list[int], slot: int, errors: Errors, connected: asyncio.Semaphore) -> None:
+    """One WebSocket tutor: sends ``tutor`` at :data:`LIVE_HZ` from ``start`` to ``stop``, counts the states."""
+    ws_url = url.replace("http://", "ws://") + f"/api/worlds/{world_id}/live"
+    try:
+        async with connect(ws_url, open_timeout=10, close_timeout=2, max_size=1 << 20) as ws:
+            connected.release()
+
+            async def receive() -> None:
+                async for raw in ws:
+                    message = json.loads(raw)
+                    if "error" in message:
+                        errors.add(f"{world_id} live: {message['error']}")
+                    elif start.is_set() and not stop.is_set():
+                        counts[slot] += 1
+
+            receiver = asyncio.create_task(receive())
+            period, text = 1.0 / LIVE_HZ, json.dumps({"tutor": tutor})
+            next_at = time.monotonic()
+            while not stop.is_set():
+                await ws.send(text)
+                next_at += period
+                await asyncio.sleep(max(0.0, next_at - time.monotonic()))
+            receiver.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await receiver
+    except Exception as e:  # a dropped or refused connection
+        errors.add(f"{world_id} live: {type(e).__name__}: {e}")
+        connected.release()
+
+
+# -- the scripted tutors ------------------------------------------------------------------------------------------
+
+
+def rest_tutor(url: str, start: threading.Event, stop: threading.Event, latencies: list[float],
+               errors: Errors) -> None:
+    """One REST tutor on a Mountain Car of its own: ``POST step`` with the paper's tutor, timed, until ``stop``."""
+    with httpx.Client(base_url=url, timeout=10.0) as client:
+        r = client.post("/api/worlds", json={"kind": "mountain_car", "seed": 0})
+        if r.status_code != 201:
+            errors.add(f"create: {r.status_code} {r.text[:200]}")
+            return
+        state = r.json()
+        path = f"/api/worlds/{state['id']}"
+        start.wait()
+        while not stop.is_set():
+            t = time.perf_counter()
+            try:
+                if state["done"]:
+                    r = client.post(f"{path}/reset", json={})
+                else:
+                    r = client.post(f"{path}/step", json={"tutor": {"motor": -1 if state["velocity"] < 0 else 1}})
+            except httpx.HTTPError as e:
+                errors.add(f"rest: {type(e).__name__}: {e}")
+                continue
+            latencies.append(time.perf_counter() - t)
+            if r.status_code != 200:
+                errors.add(f"rest: {r.status_code} {r.text[:200]}")
+                continue
+            state = r.json()
+
+
+# -- the run ------------------------------------------------------------------------------------------------------
+
+
+async def run(url: str, seconds: float, clients_per_world: int, rest_tutors: int) -> int:
+    with httpx.Client(base_url=url, timeout=10.0) as client:
+        worlds = {w["kind"]: w for w in client.get("/api/worlds").json() if w["realtime"]}
+    if sorted(worlds) != ["arena", "mountain_car"]:
+        raise SystemExit(f"expected the default real-time Mountain Car and arena, found {sorted(worlds)}")
+
+    errors = Errors()
+    start, stop = asyncio.Event(), asyncio.Event()
+    live = [(kind, w["id"]) for kind, w in worlds.items() for _ in range(clients_per_world)]
+    counts = [0] * len(live)
+    connected = asyncio.Semaphore(0)
+    tasks = [asyncio.create_task(live_client(url, wid, LIVE_INPUT[kind], start, stop, counts, i, errors, connected))
+             for i, (kind, wid) in enumerate(live)]
+    rest_start, rest_stop = threading.Event(), threading.Event()
+    latencies: list[list[float]] = [[] for _ in range(rest_tutors)]
+    threads = [threading.Thread(target=rest_tutor, args=(url, rest_start, rest_stop, latencies[i], errors),
+                                name=f"rest-{i}", daemon=True) for i in range(rest_tutors)]
+    for t in threads:
+        t.start()
+    try:
+        await asyncio.wait_for(asyncio.gather(*(connected.acquire() for _ in live)), timeout=20)
+        async with httpx.AsyncClient(base_url=url, timeout=10.0) as aclient:
+            async def steps() -> dict[str, int]:
+                return {kind: (await aclient.get(f"/api/worlds/{w['id']}")).json()["step"] for kind, w in worlds.items()}
+
+            before, t0 = await steps(), time.monotonic()
+            start.set()
+            rest_start.set()
+            await asyncio.sleep(seconds)
+            stop.set()
+            rest_stop.set()
+            after, elapsed = await steps(), time.monotonic() - t0
+    finally:
+        stop.set()
+        rest_start.set()
+        rest_stop.set()
+        await asyncio.wait_for(asyncio.gather(*tasks, return_exceptions=True), timeout=15)
+        for t in threads:
+            t.join(timeout=15)
+
+    ok = True
+    print(f"{seconds:.0f} s: {len(live)} WebSocket tutors at {LIVE_HZ:.0f} Hz, {rest_tutors} REST tutors "
+          f"(measured over {elapsed:.2f} s)")
+    print(f"{'world':>14} {'rate Hz':>8} {'ticks':>6} {'expected':>9} {'ratio':>6} {'within 10%':>10}")
+    for kind, w in worlds.items():
+        ticks, expected = after[kind] - before[kind], w["rate"] * elapsed
+        within = abs(ticks / expected - 1.0) <= TOLERANCE
+        ok &= within
+        print(f"{w['id']:>14} {w['rate']:>8.1f} {ticks:>6} {expected:>9.1f} {ticks / expected:>6.3f} "
+              f"{'yes' if within else 'NO':>10}")
+    lat = np.array([x for per in latencies for x in per]) * 1e3
+    if lat.size:
+        p50, p95, p99 = np.percentile(lat, [50, 95, 99])
+        print(f"REST step: {lat.size} requests, {lat.size / elapsed:.1f} req/s; latency ms p50 {p50:.2f} "
+              f"p95 {p95:.2f} p99 {p99:.2f} max {lat.max():.2f}")
+    else:
+        print("REST step: no request completed")
+        ok = False
+    for kind, w in worlds.items():
+        per_s = np.array([c for c, (k, _) in zip(counts, live) if k == kind]) / elapsed
+        print(f"WebSocket {w['id']}: states per client per second min {per_s.min():.2f} mean {per_s.mean():.2f} "
+              f"(ticks {w['rate']:.0f}/s)")
+    print(f"errors: {errors.count}" + "".join(f"\n  {e}" for e in errors.first))
+    return 0 if ok and errors.count == 0 else 1
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=30.0, help="how long the load runs (default 30)")
+    parser.add_argument("--clients", type=int, default=10, help="WebSocket tutors per real-time world (default 10)")
+    parser.add_argument("--rest", type=int, default=5, help="REST scripted tutors (default 5)")
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory(prefix="alex-load-") as tmp:
+        proc, url = start_server(Path(tmp) / "alex.db", Path(tmp) / "server.log")
+        try:
+            code = asyncio.run(asyncio.wait_for(run(url, args.seconds, args.clients, args.rest),
+                                                timeout=args.seconds + 90))
+        finally:
+            stop_server(proc)
+        if proc.returncode not in (0, -15):
+            print(f"server exited with {proc.returncode}:\n{(Path(tmp) / 'server.log').read_text(errors='replace')}")
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,232 @@
+"""The live WebSocket (``WS /api/worlds/{id}/live``): pushed states, and the live tutor of a real-time world.
+
+A real-time Mountain Car runs at 50 decisions per second here; which tutor action each tick took is read back
+from the record (``GET .../demonstrations``), each tick's ``step`` telling it apart from the others. Every wait
+is bounded.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import socket
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import httpx
+import pytest
+import uvicorn
+import websockets
+from fastapi.testclient import TestClient
+from starlette.websockets import WebSocketDisconnect
+
+import app.owner
+
+from .support import create, make_app, record, serve, step
+
+RATE = 50.0
+
+
+@pytest.fixture
+def client(tmp_path: Path):
+    with serve(tmp_path, rates={"mountain_car": RATE, "arena": 4.0}) as c:
+        yield c
+
+
+def live(client: TestClient, world_id: str):
+    return client.websocket_connect(f"/api/worlds/{world_id}/live")
+
+
+def sync(ws: Any, timeout_s: float = 10.0) -> None:
+    """Wait until the server has taken every message sent so far: they are handled in order, and this one
+    (a tutor for a learner nobody has) is answered with an error and changes nothing."""
+    ws.send_json({"tutor": {"nobody": 1}})
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        message = ws.receive_json()
+        if "error" in message:
+            assert "nobody" in message["error"]
+            return
+    raise AssertionError("no answer to the sync message")
+
+
+def current_step(client: TestClient, world_id: str) -> int:
+    return client.get(f"/api/worlds/{world_id}").json()["step"]
+
+
+def tutors_between(client: TestClient, world_id: str, first: int, end: int) -> list[Any]:
+    """The motor tutor of every tick whose step is in [first, end)."""
+    return [s["tutor"]["motor"] for s in record(client, world_id) if first <= s["step"] < end]
+
+
+def hold(ws: Any, message: dict[str, Any], seconds: float) -> None:
+    """Keep sending ``message`` every 0.1 s for ``seconds`` (a live tutor holding the controls)."""
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        ws.send_json(message)
+        time.sleep(0.1)
+
+
+def test_an_unknown_world_closes_with_4404(client: TestClient) -> None:
+    with pytest.raises(WebSocketDisconnect) as closed:
+        with live(client, "no-such-world") as ws:
+            ws.receive_json()
+    assert closed.value.code == 4404
+
+
+def test_the_state_is_pushed_on_connect_and_after_each_step(client: TestClient) -> None:
+    wid = create(client, "mountain_car")["id"]
+    with live(client, wid) as ws:
+        assert ws.receive_json() == client.get(f"/api/worlds/{wid}").json()
+        after = step(client, wid, {"motor": 1})
+        assert ws.receive_json() == after and after["step"] == 1
+        after = step(client, wid, steps=3)
+        assert ws.receive_json() == after and after["step"] == 4
+        after = client.post(f"/api/worlds/{wid}/reset").json()
+        assert ws.receive_json() == after and after["position"] == -0.5
+    # a connection that comes later gets the state now
+    with live(client, wid) as ws:
+        assert ws.receive_json() == client.get(f"/api/worlds/{wid}").json()
+
+
+def test_a_real_time_world_pushes_every_tick(client: TestClient) -> None:
+    wid = create(client, "mountain_car", realtime=True)["id"]
+    with live(client, wid) as ws:
+        steps = [ws.receive_json()["step"] for _ in range(10)]
+    assert steps == sorted(steps) and steps[-1] > steps[0]
+
+
+def test_the_live_tutor_teaches_a_real_time_world_until_it_goes_idle(client: TestClient) -> None:
+    wid = create(client, "mountain_car", realtime=True)["id"]
+    with live(client, wid) as ws:
+        ws.send_json({"tutor": {"motor": 1}})
+        sync(ws)
+        start = current_step(client, wid)
+        hold(ws, {"tutor": {"motor": 1}}, 0.6)  # held for longer than IDLE_AFTER_S: it does not time out
+        held = current_step(client, wid)
+        time.sleep(app.owner.IDLE_AFTER_S + 0.6)  # then the tutor's hands leave the controls
+        end = current_step(client, wid)
+
+    during = tutors_between(client, wid, start, held)
+    assert len(during) >= 5 and set(during) == {1}
+    assert all(s["applied"]["motor"] == 1 for s in record(client, wid) if start <= s["step"] < held)
+    after = tutors_between(client, wid, held, end)
+    # at most IDLE_AFTER_S of ticks still take the last input, then the tutor is idle
+    still = after.index(None) if None in after else len(after)
+    assert still <= app.owner.IDLE_AFTER_S * RATE + 5, after
+    assert len(after) - still >= 10 and set(after[still:]) == {None}, after
+
+
+def test_a_tutor_at_rest_is_idle_in_autonomy_and_the_action_0_in_demonstration(client: TestClient) -> None:
+    wid = create(client, "mountain_car", realtime=True)["id"]
+    assert client.put(f"/api/worlds/{wid}/mode", json={"mode": "autonomy"}).status_code == 200
+    with live(client, wid) as ws:
+        phases = {}
+        for mode, message in (("autonomy", {"motor": 0}), ("autonomy", {"motor": -1}),
+                              ("demonstration", {"motor": 0}), ("demonstration", {"motor": None})):
+            assert client.put(f"/api/worlds/{wid}/mode", json={"mode": mode}).status_code == 200
+            ws.send_json({"tutor": message})
+            sync(ws)
+            first = current_step(client, wid)
+            hold(ws, {"tutor": message}, 0.3)
+            phases[mode, message["motor"]] = (first, current_step(client, wid))
+    expected = {("autonomy", 0): None,  # at rest: idle, the learner acts
+                ("autonomy", -1): -1,  # a correction
+                ("demonstration", 0): 0,  # at rest, and that is what the tutor shows
+                ("demonstration", None): 0}  # a control left alone is at rest
+    for phase, (first, end) in phases.items():
+        tutors = tutors_between(client, wid, first, end)
+        assert len(tutors) >= 5 and set(tutors) == {expected[phase]}, (phase, tutors)
+
+
+def test_a_bad_message_is_answered_and_the_connection_stays(client: TestClient) -> None:
+    wid = create(client, "mountain_car")["id"]
+    with live(client, wid) as ws:
+        ws.receive_json()
+        for message, names in (({"tutor": {"motor": 5}}, "motor"), ({"tutor": {"motor": "left"}}, "motor"),
+                               ({"tutor": {"wheel": 1}}, "wheel"), ({"steer": 1}, "steer"), ({"tutor": 3}, "tutor"),
+                               ([1, 2], "message")):
+            ws.send_json(message)
+            answer = ws.receive_json()
+            assert set(answer) == {"error"} and names in answer["error"], (message, answer)
+        ws.send_text('{"tutor": {"motor": NaN}}')
+        answer = ws.receive_json()
+        assert set(answer) == {"error"} and "motor" in answer["error"], answer
+        # still open, still pushing
+        after = step(client, wid, {"motor": -1})
+        assert ws.receive_json() == after
+
+
+def test_a_bad_message_leaves_the_live_input_alone(client: TestClient) -> None:
+    wid = create(client, "mountain_car", realtime=True)["id"]
+    with live(client, wid) as ws:
+        ws.send_json({"tutor": {"motor": -1}})
+        sync(ws)  # a bad message itself
+        first = current_step(client, wid)
+        hold(ws, {"tutor": {"motor": 7}}, 0.3)  # only bad messages now, for less than IDLE_AFTER_S
+        end = current_step(client, wid)
+    tutors = tutors_between(client, wid, first, end)
+    assert len(tutors) >= 5 and set(tutors) == {-1}, tutors
+
+
+def test_a_disconnect_makes_the_tutor_idle(client: TestClient, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(app.owner, "IDLE_AFTER_S", 60.0)  # so that only the disconnect can make it idle
+    wid = create(client, "mountain_car", realtime=True)["id"]
+    with live(client, wid) as ws:
+        ws.send_json({"tutor": {"motor": 1}})
+        sync(ws)
+        first = current_step(client, wid)
+        time.sleep(0.2)
+        held = current_step(client, wid)
+    gone = current_step(client, wid)  # the server has seen the connection close
+    time.sleep(0.4)
+    end = current_step(client, wid)
+    during = tutors_between(client, wid, first, held)
+    assert len(during) >= 5 and set(during) == {1}, during
+    after = tutors_between(client, wid, gone, end)
+    assert len(after) >= 10 and set(after) == {None}, after
+
+
+def test_a_real_client_sees_why_it_was_closed(tmp_path: Path) -> None:
+    """Over a real socket (uvicorn on 127.0.0.1, a ``websockets`` client): the refusals are close codes with
+    a reason, not a failed handshake (which a browser cannot tell apart from a server that is down)."""
+    sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    sock.bind(("127.0.0.1", 0))
+    port = sock.getsockname()[1]
+    server = uvicorn.Server(uvicorn.Config(make_app(tmp_path, token="s3cret"), log_level="warning", lifespan="on"))
+    thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, daemon=True)
+    thread.start()
+
+    async def close_of(url: str) -> tuple[int | None, str]:
+        async with websockets.connect(f"ws://127.0.0.1:{port}{url}", open_timeout=5) as ws:
+            try:
+                await asyncio.wait_for(ws.recv(), 5)
+            except websockets.ConnectionClosed as closed:
+                return closed.rcvd.code if closed.rcvd else None, closed.rcvd.reason if closed.rcvd else ""
+        return None, "not closed"
+
+    async def first_state(url: str) -> dict[str, Any]:
+        async with websockets.connect(f"ws://127.0.0.1:{port}{url}", open_timeout=5) as ws:
+            return json.loads(await asyncio.wait_for(ws.recv(), 5))
+
+    try:
+        deadline = time.monotonic() + 10
+        while not server.started:
+            assert time.monotonic() < deadline and thread.is_alive(), "uvicorn did not start"
+            time.sleep(0.02)
+        code, reason = asyncio.run(close_of("/api/worlds/none/live"))
+        assert code == 4401 and "token" in reason
+        code, reason = asyncio.run(close_of("/api/worlds/none/live?token=s3cret"))
+        assert code == 4404 and "none" in reason
+        r = httpx.post(f"http://127.0.0.1:{port}/api/worlds", json={"kind": "mountain_car"},
+                       headers={"Authorization": "Bearer s3cret"}, timeout=10)
+        assert r.status_code == 201, r.text
+        wid = r.json()["id"]
+        assert asyncio.run(first_state(f"/api/worlds/{wid}/live?token=s3cret"))["id"] == wid
+    finally:
+        server.should_exit = True
+        thread.join(10)
+        sock.close()
+    assert not thread.is_alive()

@@ -1,0 +1,235 @@
+"""What the server keeps: worlds and learners across a restart, the record of every step, and replays of it.
+
+A restart is a clean shutdown (leaving the ``TestClient`` context runs the lifespan's end: the store's last
+flush) followed by a new application on the same database file. (``test_process.py`` kills a real server.)
+"""
+
+from __future__ import annotations
+
+import sqlite3
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+from fastapi.testclient import TestClient
+
+import app.store
+from app.registry import Registry
+from app.store import Batch, Store
+
+from .support import agents, create, record, serve, step, teach_mountain_car
+
+FEEDBACK = {"good", "no_good", "nothing", "none"}
+
+
+def snapshot(client: TestClient, world_id: str, learner: str) -> dict[str, Any]:
+    r = client.get(f"/api/worlds/{world_id}/learners/{learner}/snapshot")
+    assert r.status_code == 200, r.text
+    return r.json()
+
+
+def learned(client: TestClient, world_id: str) -> dict[str, Any]:
+    """A world's state and, per learner, its snapshot and agents."""
+    state = client.get(f"/api/worlds/{world_id}").json()
+    return {"state": state, "snapshots": {n: snapshot(client, world_id, n) for n in state["learners"]},
+            "agents": {n: agents(client, world_id, n) for n in state["learners"]}}
+
+
+def test_a_taught_world_comes_back_after_a_restart(tmp_path: Path) -> None:
+    with serve(tmp_path) as client:
+        car = create(client, "mountain_car")["id"]
+        teach_mountain_car(client, car, 60)
+        client.put(f"/api/worlds/{car}/mode", json={"mode": "autonomy"})
+        arena = create(client, "arena", seed=4)["id"]
+        step(client, arena, {"left": 70.0, "right": 40.0}, steps=12)
+        step(client, arena, {"left": -30.0, "right": 30.0}, steps=4)
+        create(client, "mountain_car", seed=9, realtime=True)
+        before = {w: learned(client, w) for w in (car, arena)}
+        records = {w: record(client, w) for w in (car, arena)}
+        listed = [(w["id"], w["kind"], w["seed"], w["realtime"]) for w in client.get("/api/worlds").json()]
+
+    with serve(tmp_path) as client:
+        assert [(w["id"], w["kind"], w["seed"], w["realtime"]) for w in client.get("/api/worlds").json()] == listed
+        for w in (car, arena):
+            after = learned(client, w)
+            assert after["snapshots"] == before[w]["snapshots"]
+            assert after["agents"] == before[w]["agents"]
+            # the whole state: mode, steps, where the car or the rover is, the inputs, the last actions
+            assert after["state"] == before[w]["state"]
+            assert record(client, w) == records[w]
+        assert client.get(f"/api/worlds/{car}").json()["mode"] == "autonomy"
+
+        # the world goes on where it was, and its record goes on after the old one
+        state = step(client, car, steps=5)
+        assert state["step"] == before[car]["state"]["step"] + 5
+        steps = record(client, car)
+        assert steps[:len(records[car])] == records[car]
+        assert [s["seq"] for s in steps] == list(range(len(records[car]) + 5))
+        assert [s["step"] for s in steps[-5:]] == list(range(60, 65))
+
+
+def test_the_flusher_writes_without_being_asked(tmp_path: Path) -> None:
+    """Steps reach the database within a flush period, with no request reading them (a kill loses at most
+    one batch)."""
+    with serve(tmp_path) as client:
+        car = create(client, "mountain_car")["id"]
+        teach_mountain_car(client, car, 20)
+        time.sleep(app.store.FLUSH_S * 2 + 0.3)
+        with sqlite3.connect(tmp_path / "t.db") as db:
+            (count,) = db.execute("SELECT COUNT(*) FROM steps WHERE world_id = ?", (car,)).fetchone()
+            (snapshots,) = db.execute("SELECT COUNT(*) FROM snapshots WHERE world_id = ?", (car,)).fetchone()
+        assert (count, snapshots) == (20, 1)
+
+
+def test_demonstrations_are_paged_in_order(tmp_path: Path) -> None:
+    with serve(tmp_path) as client:
+        car = create(client, "mountain_car")["id"]
+        teach_mountain_car(client, car, 20)
+        step(client, car, steps=5)  # then alone
+        url = f"/api/worlds/{car}/demonstrations"
+        pages = [client.get(url, params={"offset": o, "limit": 10}).json() for o in (0, 10, 20, 30)]
+        assert [(p["total"], p["offset"], p["limit"], len(p["steps"])) for p in pages] == \
+            [(25, 0, 10, 10), (25, 10, 10, 10), (25, 20, 10, 5), (25, 30, 10, 0)]
+        steps = [s for p in pages for s in p["steps"]]
+        assert [s["seq"] for s in steps] == list(range(25)) and [s["step"] for s in steps] == list(range(25))
+        default = client.get(url).json()
+        assert default["offset"] == 0 and default["steps"] == steps  # default limit: more than 25
+        assert client.get(url, params={"offset": 7, "limit": 3}).json()["steps"] == steps[7:10]
+
+        for s in steps:
+            assert set(s["observations"]) == {"position", "velocity"}
+            assert set(s["tutor"]) == set(s["applied"]) == set(s["feedback"]) == {"motor"}
+            assert s["feedback"]["motor"] in FEEDBACK
+        first = steps[0]["observations"]
+        assert first == {"position": -0.5, "velocity": 0.0}
+        assert all(s["tutor"]["motor"] == (-1 if s["observations"]["velocity"] < 0 else 1) for s in steps[:20])
+        assert all(s["applied"] == s["tutor"] for s in steps[:20])
+        assert all(s["tutor"] == {"motor": None} and s["feedback"]["motor"] in ("nothing", "none")
+                   and s["applied"]["motor"] in (-1, 1) for s in steps[20:])  # the tutor idle, the learner acts
+        assert steps[0]["feedback"]["motor"] == "no_good"  # nothing known yet: the tutor shows something new
+
+        arena = create(client, "arena")["id"]
+        step(client, arena, {"left": 50.0}, steps=3)
+        for s in record(client, arena):
+            assert set(s["tutor"]) == set(s["applied"]) == set(s["feedback"]) == {"left", "right"}
+            assert s["tutor"] == {"left": 50.0, "right": None}
+
+
+def blank(client: TestClient, kind: str, learner: str, seed: int = 0) -> dict[str, Any]:
+    """The snapshot of a learner that has learned nothing (from a world made for it, then deleted)."""
+    wid = create(client, kind, seed=seed)["id"]
+    snap = snapshot(client, wid, learner)
+    assert client.delete(f"/api/worlds/{wid}").status_code == 204
+    assert snap["agents"] == []
+    return snap
+
+
+def test_replay_makes_the_same_learners(tmp_path: Path) -> None:
+    with serve(tmp_path) as client:
+        car = create(client, "mountain_car")["id"]
+        state = client.get(f"/api/worlds/{car}").json()
+        while not state["done"]:
+            state = step(client, car, {"motor": -1 if state["velocity"] < 0 else 1})
+        client.post(f"/api/worlds/{car}/reset")
+        step(client, car, steps=40)  # alone, after the demonstration
+        original = learned(client, car)
+        assert original["agents"]["motor"]
+
+        r = client.put(f"/api/worlds/{car}/learners/motor/snapshot", json=blank(client, "mountain_car", "motor"))
+        assert r.status_code == 200 and agents(client, car, "motor") == []
+        r = client.post(f"/api/worlds/{car}/replay", json={})
+        assert r.status_code == 200, r.text
+        assert r.json()["agents"] == {"motor": len(original["agents"]["motor"])}
+        assert agents(client, car, "motor") == original["agents"]["motor"]
+        assert snapshot(client, car, "motor") == original["snapshots"]["motor"]
+        # a replay leaves the world where it is, and is not recorded itself
+        after = client.get(f"/api/worlds/{car}").json()
+        assert (after["step"], after["position"], after["velocity"]) == \
+            (original["state"]["step"], original["state"]["position"], original["state"]["velocity"])
+        assert len(record(client, car)) == original["state"]["step"]
+        assert client.post(f"/api/worlds/{car}/replay").status_code == 200  # the body is optional
+        assert agents(client, car, "motor") == original["agents"]["motor"]
+
+    with serve(tmp_path) as client:  # and from the record kept in the database
+        client.put(f"/api/worlds/{car}/learners/motor/snapshot", json=blank(client, "mountain_car", "motor"))
+        assert client.post(f"/api/worlds/{car}/replay", json={}).status_code == 200
+        assert agents(client, car, "motor") == original["agents"]["motor"]
+
+
+def test_replay_of_one_learner(tmp_path: Path) -> None:
+    with serve(tmp_path) as client:
+        arena = create(client, "arena", seed=2)["id"]
+        step(client, arena, {"left": 80.0, "right": 40.0}, steps=20)
+        step(client, arena, {"left": -40.0, "right": 40.0}, steps=8)
+        step(client, arena, steps=10)
+        original = learned(client, arena)
+        assert original["agents"]["left"] and original["agents"]["right"]
+        left_blank, right_blank = blank(client, "arena", "left", seed=2), blank(client, "arena", "right", seed=2)
+        for name, snap in (("left", left_blank), ("right", right_blank)):
+            assert client.put(f"/api/worlds/{arena}/learners/{name}/snapshot", json=snap).status_code == 200
+
+        r = client.post(f"/api/worlds/{arena}/replay", json={"learner": "left"})
+        assert r.status_code == 200, r.text
+        assert agents(client, arena, "left") == original["agents"]["left"]
+        assert snapshot(client, arena, "right") == right_blank  # the other is left alone
+        r = client.post(f"/api/worlds/{arena}/replay", json={"learner": "right"})
+        assert r.status_code == 200, r.text
+        assert learned(client, arena)["snapshots"] == original["snapshots"]
+
+
+def test_a_deleted_world_stays_deleted(tmp_path: Path) -> None:
+    with serve(tmp_path) as client:
+        kept = create(client, "mountain_car")["id"]
+        gone = create(client, "mountain_car", seed=1)["id"]
+        teach_mountain_car(client, gone, 10)
+        teach_mountain_car(client, kept, 5)
+        assert client.delete(f"/api/worlds/{gone}").status_code == 204
+    with serve(tmp_path) as client:
+        assert [w["id"] for w in client.get("/api/worlds").json()] == [kept]
+        assert client.get(f"/api/worlds/{gone}").status_code == 404
+        assert client.get(f"/api/worlds/{gone}/demonstrations").status_code == 404
+        assert len(record(client, kept)) == 5
+    with sqlite3.connect(tmp_path / "t.db") as db:
+        assert db.execute("SELECT COUNT(*) FROM steps WHERE world_id = ?", (gone,)).fetchone() == (0,)
+        assert db.execute("SELECT COUNT(*) FROM snapshots WHERE world_id = ?", (gone,)).fetchone() == (0,)
+
+
+def test_a_batch_of_a_deleted_world_does_not_lose_the_others(tmp_path: Path) -> None:
+    """A world deleted between a flush's collect and its write: the other worlds' steps are still written."""
+    store = Store(str(tmp_path / "s.db"))
+    try:
+        for wid in ("a", "b"):
+            store.add_world({"id": wid, "kind": "mountain_car", "seed": 0, "realtime": False}, "demonstration", 0.0)
+        store.delete_world("a")
+        rec = {"step": 0, "observations": {"position": -0.5}, "tutor": {"motor": 1}, "applied": {"motor": 1},
+               "feedback": {"motor": "no_good"}}
+        store.write([Batch("a", 0, [rec], "demonstration", 1, None, {"motor": {}}), Batch("b", 0, [rec, rec])])
+        assert store.count("a") == 0 and store.count("b") == 2
+    finally:
+        store.close()
+
+
+def test_a_replay_while_the_flusher_runs_does_not_deadlock(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The flusher takes its lock, then each world's; a replay holds its world and reads the record."""
+    monkeypatch.setattr(app.store, "FLUSH_S", 0.0005)
+    store = Store(str(tmp_path / "s.db"))
+    registry = Registry(store)
+    owner = registry.create("mountain_car", seed=0)
+    owner.step(30, {"motor": 1})
+    store.start(registry.collect)
+    done: list[int] = []
+
+    def replays() -> None:
+        for _ in range(100):
+            owner.replay()
+        done.append(1)
+
+    worker = threading.Thread(target=replays, daemon=True)
+    worker.start()
+    worker.join(20.0)
+    assert done, "replay and flusher deadlocked"  # (the stuck threads are daemons: the run goes on)
+    assert len(owner.world.learners["motor"].agents) > 0
+    registry.stop()
+    store.close()

@@ -1,0 +1,116 @@
+"""The real ``alex-server`` process: what it learned survives a ``kill -9``.
+
+A Mountain Car world is taught the paper's tutor over HTTP until the car is at the goal; the learner's agents
+and its policy on a 20 x 20 grid are recorded; after the store's flush (every 0.5 s) the process is killed
+with SIGKILL and started again on the same database: the world is back, with the same agents and the same
+policy. Servers listen on 127.0.0.1 only, on free ports; every wait is bounded and the processes are always
+killed.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import httpx
+
+ROOT = Path(__file__).resolve().parents[2]
+START_TIMEOUT_S = 30.0
+MAX_STEPS = 2000  # the tutor brings the car to the goal in about 120 decisions
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start_server(db: Path, log: Path) -> tuple[subprocess.Popen, str]:
+    """``alex-server --no-ui`` on a free loopback port; returns the process and its base URL once healthy."""
+    port = free_port()
+    env = {k: v for k, v in os.environ.items() if k not in ("ALEX_TOKEN", "ALEX_DB")}
+    out = log.open("ab")
+    proc = subprocess.Popen([sys.executable, "-m", "app.main", "--host", "127.0.0.1", "--port", str(port),
+                             "--no-ui", "--db", str(db)], cwd=ROOT, env=env, stdout=out, stderr=subprocess.STDOUT)
+    out.close()
+    url = f"http://127.0.0.1:{port}"
+    deadline = time.monotonic() + START_TIMEOUT_S
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise AssertionError(f"alex-server exited with {proc.returncode}:\n{log.read_text(errors='replace')}")
+        try:
+            if httpx.get(f"{url}/api/health", timeout=1.0).json() == {"status": "ok"}:
+                return proc, url
+        except httpx.HTTPError:
+            pass
+        time.sleep(0.1)
+    proc.kill()
+    raise AssertionError(f"alex-server not healthy after {START_TIMEOUT_S} s:\n{log.read_text(errors='replace')}")
+
+
+def kill(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=10)
+
+
+def learned(client: httpx.Client, world_id: str) -> tuple[dict[str, Any], list[dict[str, Any]], dict[str, Any]]:
+    """The world's state, the motor learner's agents and its policy on a 20 x 20 grid."""
+    state = client.get(f"/api/worlds/{world_id}")
+    agents = client.get(f"/api/worlds/{world_id}/learners/motor/agents")
+    policy = client.get(f"/api/worlds/{world_id}/learners/motor/policy",
+                        params={"x": "position", "y": "velocity", "nx": 20, "ny": 20})
+    for r in (state, agents, policy):
+        assert r.status_code == 200, r.text
+    return state.json(), agents.json(), policy.json()
+
+
+def test_what_was_taught_survives_a_kill(tmp_path: Path) -> None:
+    db, log = tmp_path / "alex.db", tmp_path / "server.log"
+    procs: list[subprocess.Popen] = []
+    try:
+        proc, url = start_server(db, log)
+        procs.append(proc)
+        with httpx.Client(base_url=url, timeout=10.0) as client:
+            defaults = client.get("/api/worlds").json()
+            assert sorted((w["kind"], w["realtime"]) for w in defaults) == [("arena", True), ("mountain_car", True)]
+            r = client.post("/api/worlds", json={"kind": "mountain_car", "seed": 0})
+            assert r.status_code == 201, r.text
+            state = r.json()
+            world_id = state["id"]
+            for _ in range(MAX_STEPS):  # the paper's tutor: push the way the car already goes
+                r = client.post(f"/api/worlds/{world_id}/step",
+                                json={"tutor": {"motor": -1 if state["velocity"] < 0 else 1}})
+                assert r.status_code == 200, r.text
+                state = r.json()
+                if state["done"]:
+                    break
+            assert state["done"] and state["position"] >= 0.6, state
+            before, agents, policy = learned(client, world_id)
+            assert agents and before["agents"]["motor"] == len(agents)
+            assert len(policy["x"]) == len(policy["y"]) == 20 and len(policy["actions"]) == 20
+            assert {a for row in policy["actions"] for a in row} - {None} <= {-1, 0, 1}
+            assert any(a is not None for row in policy["actions"] for a in row)
+        time.sleep(1.5 + 0.5)  # the store flushes every 0.5 s
+        kill(proc)
+        assert proc.returncode == -signal.SIGKILL
+
+        proc, url = start_server(db, log)
+        procs.append(proc)
+        with httpx.Client(base_url=url, timeout=10.0) as client:
+            ids = sorted(w["id"] for w in client.get("/api/worlds").json())
+            assert ids == sorted([w["id"] for w in defaults] + [world_id])  # nothing new on a database in use
+            after, agents_after, policy_after = learned(client, world_id)
+            assert agents_after == agents
+            assert policy_after == policy
+            for key in ("kind", "seed", "realtime", "step", "done", "mode", "position", "velocity", "agents"):
+                assert after[key] == before[key], key
+    finally:
+        for p in procs:
+            kill(p)

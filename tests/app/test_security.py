@@ -1,0 +1,198 @@
+"""Safe defaults: no serving beyond this machine without a token, the token on every change, bounded bodies,
+and no viser unless the UI runs."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import pytest
+from fastapi.testclient import TestClient
+from starlette.websockets import WebSocketDisconnect
+
+from app.main import Settings, create_app
+
+from .support import JSON, create, everything, serve, step, teach_mountain_car
+
+ROOT = Path(__file__).resolve().parents[2]
+TOKEN = "s3cret"
+AUTH = {"Authorization": f"Bearer {TOKEN}"}
+
+
+@pytest.mark.parametrize("host", ["0.0.0.0", "::", "192.168.1.20", "example.org"])
+def test_no_token_beyond_this_machine_is_refused(host: str, tmp_path: Path) -> None:
+    with pytest.raises(SystemExit) as refused:
+        Settings(host=host, token=None).check()
+    assert "ALEX_TOKEN" in str(refused.value.code)
+    with pytest.raises(SystemExit):
+        create_app(Settings(host=host, token=None, db=str(tmp_path / "t.db"), ui=False))
+    Settings(host=host, token=TOKEN).check()  # with a token it may
+
+
+@pytest.mark.parametrize("host", ["127.0.0.1", "localhost", "::1"])
+def test_loopback_needs_no_token(host: str) -> None:
+    Settings(host=host, token=None).check()
+
+
+def test_the_default_is_loopback() -> None:
+    assert Settings(token=None).host == "127.0.0.1"
+
+
+@contextmanager
+def guarded_server(tmp_path: Path) -> Iterator[tuple[TestClient, str]]:
+    """A server with a token, and a taught Mountain Car world on it."""
+    with serve(tmp_path, token=TOKEN) as client:
+        wid = create(client, "mountain_car", headers=AUTH)["id"]
+        state = client.get(f"/api/worlds/{wid}").json()
+        for _ in range(20):
+            state = step(client, wid, {"motor": -1 if state["velocity"] < 0 else 1}, headers=AUTH)
+        yield client, wid
+
+
+@pytest.fixture(scope="module")
+def guarded(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[TestClient, str]]:
+    """Shared by the tests that change nothing (each checks that it did not)."""
+    with guarded_server(tmp_path_factory.mktemp("guarded")) as server:
+        yield server
+
+
+CHANGES = [("POST", "", {"json": {"kind": "arena"}}), ("POST", "/{id}/step", {"json": {"tutor": {"motor": 1}}}),
+           ("PUT", "/{id}/mode", {"json": {"mode": "autonomy"}}), ("POST", "/{id}/reset", {"json": {}}),
+           ("PUT", "/{id}/paused", {"json": {"paused": True}}), ("DELETE", "/{id}", {}),
+           ("PUT", "/{id}/learners/motor/snapshot", {"json": "<its own snapshot>"}),
+           ("POST", "/{id}/replay", {"json": {}})]
+
+
+@pytest.mark.parametrize(("method", "path", "options"), CHANGES, ids=[f"{m} {p}" for m, p, _ in CHANGES])
+@pytest.mark.parametrize("authorization", [None, "Bearer wrong", TOKEN, f"Bearer {TOKEN}x"])
+def test_a_change_without_the_token_is_a_401(guarded: tuple[TestClient, str], method: str, path: str,
+                                              options: dict[str, Any], authorization: str | None) -> None:
+    client, wid = guarded
+    if options.get("json") == "<its own snapshot>":
+        options = {"json": client.get(f"/api/worlds/{wid}/learners/motor/snapshot").json()}
+    headers = {} if authorization is None else {"Authorization": authorization}
+    before, listed = everything(client, wid), client.get("/api/worlds").content
+    r = client.request(method, "/api/worlds" + path.format(id=wid), headers=headers, **options)
+    assert r.status_code == 401, r.text
+    assert "token" in r.json()["detail"]
+    assert everything(client, wid) == before and client.get("/api/worlds").content == listed
+
+
+def test_a_change_with_the_token_goes_through(tmp_path: Path) -> None:
+    with guarded_server(tmp_path) as (client, wid):
+        for method, path, options in sorted(CHANGES, key=lambda change: change[0] == "DELETE"):  # delete last
+            if options.get("json") == "<its own snapshot>":
+                options = {"json": client.get(f"/api/worlds/{wid}/learners/motor/snapshot").json()}
+            r = client.request(method, "/api/worlds" + path.format(id=wid), headers=AUTH, **options)
+            assert r.status_code in (200, 201, 204), (method, path, r.text)
+        assert client.get(f"/api/worlds/{wid}").status_code == 404
+        assert [w["kind"] for w in client.get("/api/worlds").json()] == ["arena"]
+
+
+def test_reading_needs_no_token(guarded: tuple[TestClient, str]) -> None:
+    client, wid = guarded
+    for url, params in (("/api/health", {}), ("/api/worlds", {}), (f"/api/worlds/{wid}", {}),
+                        (f"/api/worlds/{wid}/learners/motor/agents", {}),
+                        (f"/api/worlds/{wid}/learners/motor/policy", {"x": "position", "y": "velocity"}),
+                        (f"/api/worlds/{wid}/learners/motor/snapshot", {}), (f"/api/worlds/{wid}/demonstrations", {})):
+        r = client.get(url, params=params)
+        assert r.status_code == 200, (url, r.text)
+    assert client.get(f"/api/worlds/{wid}/demonstrations").json()["total"] == 20
+
+
+@pytest.mark.parametrize("url", ["/api/worlds/{id}/live", "/api/worlds/{id}/live?token=wrong",
+                                 "/api/worlds/no-such-world/live"])
+def test_the_live_socket_without_the_token_closes_with_4401(guarded: tuple[TestClient, str], url: str) -> None:
+    client, wid = guarded
+    with pytest.raises(WebSocketDisconnect) as closed:
+        with client.websocket_connect(url.format(id=wid)) as ws:
+            ws.receive_json()
+    assert closed.value.code == 4401
+
+
+def test_the_live_socket_with_the_token(guarded: tuple[TestClient, str]) -> None:
+    client, wid = guarded
+    state = client.get(f"/api/worlds/{wid}").json()
+    with client.websocket_connect(f"/api/worlds/{wid}/live?token={TOKEN}") as ws:
+        assert ws.receive_json() == state
+        ws.send_json({"tutor": {"motor": 9}})
+        assert "motor" in ws.receive_json()["error"]
+    with client.websocket_connect(f"/api/worlds/{wid}/live", headers=AUTH) as ws:
+        assert ws.receive_json() == state
+
+
+def test_a_token_in_the_query_is_only_for_the_socket(guarded: tuple[TestClient, str]) -> None:
+    """Browsers cannot set a WebSocket's headers; REST clients can, and a URL ends up in logs."""
+    client, wid = guarded
+    before = everything(client, wid)
+    r = client.post(f"/api/worlds/{wid}/step?token={TOKEN}", json={})
+    assert r.status_code == 401
+    assert everything(client, wid) == before
+
+
+@pytest.fixture
+def small(tmp_path: Path) -> Iterator[tuple[TestClient, str]]:
+    with serve(tmp_path, max_body=1000) as client:
+        wid = create(client, "mountain_car")["id"]
+        teach_mountain_car(client, wid, 10)
+        yield client, wid
+
+
+def padded(size: int) -> bytes:
+    """A step request of ``size`` bytes that would be a valid one but for its length (spaces are JSON)."""
+    body = json.dumps({"tutor": {"motor": 1}}).encode()
+    return body[:-1] + b" " * (size - len(body)) + b"}"
+
+
+def test_a_body_over_the_limit_is_a_413(small: tuple[TestClient, str]) -> None:
+    client, wid = small
+    before = everything(client, wid)
+    r = client.post(f"/api/worlds/{wid}/step", content=padded(1001), headers=JSON)
+    assert r.status_code == 413 and "1000" in r.json()["detail"], r.text
+    assert r.headers["content-type"].startswith("application/json")
+    snap = client.get(f"/api/worlds/{wid}/learners/motor/snapshot").json()
+    r = client.put(f"/api/worlds/{wid}/learners/motor/snapshot", json=snap | {"padding": "x" * 1000})
+    assert r.status_code == 413 and "1000" in r.json()["detail"], r.text
+    assert everything(client, wid) == before
+    # at the limit it is read
+    r = client.post(f"/api/worlds/{wid}/step", content=padded(1000), headers=JSON)
+    assert r.status_code == 200 and r.json()["step"] == 11
+
+
+def test_a_chunked_body_over_the_limit_is_a_413(small: tuple[TestClient, str]) -> None:
+    client, wid = small
+    before = everything(client, wid)
+    body = padded(5000)
+
+    def chunks() -> Iterator[bytes]:  # no content-length: the limit is found while reading
+        for i in range(0, len(body), 500):
+            yield body[i:i + 500]
+
+    r = client.post(f"/api/worlds/{wid}/step", content=chunks(), headers=JSON)
+    assert r.status_code == 413 and "1000" in r.json()["detail"], r.text
+    assert everything(client, wid) == before
+
+
+def test_viser_is_imported_only_for_the_ui(tmp_path: Path) -> None:
+    script = f"""
+import sys
+import app.main
+assert "viser" not in sys.modules, "importing app.main imported viser"
+from fastapi.testclient import TestClient
+application = app.main.create_app(app.main.Settings(db={str(tmp_path / 't.db')!r}, ui=False, token=None))
+assert "viser" not in sys.modules, "create_app imported viser"
+with TestClient(application) as client:
+    assert client.get("/api/health").json() == {{"status": "ok"}}
+    assert len(client.get("/api/worlds").json()) == 2  # the default worlds
+assert "viser" not in sys.modules, "the lifespan without the UI imported viser"
+"""
+    env = {k: v for k, v in os.environ.items() if k not in ("ALEX_TOKEN", "ALEX_DB")}
+    done = subprocess.run([sys.executable, "-c", script], cwd=ROOT, env=env, capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
