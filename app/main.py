@@ -18,7 +18,8 @@ from dataclasses import dataclass, field
 from fastapi import FastAPI, Request, Response
 from fastapi.exception_handlers import http_exception_handler
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse, RedirectResponse
+from fastapi.responses import HTMLResponse, JSONResponse
+from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from .api import router
@@ -28,6 +29,8 @@ from .security import MAX_BODY_BYTES, BodyLimit, FiniteJSON, is_loopback
 from .store import Store
 
 DEFAULT_DB = "alex.db"
+#: The browser assets (the drive page), served at ``/static``.
+STATIC = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "static")
 
 
 @dataclass
@@ -111,9 +114,17 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             return JSONResponse(status_code=422, content={"detail": f"body: not valid JSON ({why})"})
         return await http_exception_handler(request, exc)
 
+    app.mount("/static", StaticFiles(directory=STATIC, html=True), name="static")
+
     @app.get("/", include_in_schema=False)
-    def root() -> RedirectResponse:
-        return RedirectResponse("/docs")
+    def root(request: Request) -> HTMLResponse:
+        """Where to go: the drive page, the viser UI, the API's docs."""
+        host = request.url.hostname or "127.0.0.1"
+        ui = f'<li><a href="http://{host}:{settings.viser_port}">the teaching UI</a> (viser)</li>' if settings.ui else ""
+        return HTMLResponse(f"""<!doctype html><html lang="en"><head><meta charset="utf-8"><title>ALEX</title></head>
+<body style="font-family: system-ui, sans-serif"><h1>ALEX teaching server</h1><ul>
+<li><a href="/static/drive.html">drive</a>: joysticks, gamepad or keyboard</li>{ui}
+<li><a href="/docs">the API</a> (interactive docs)</li></ul></body></html>""")
 
     return app
 
