@@ -25,7 +25,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from .api import router
 from .owner import RATES
 from .registry import Registry
-from .security import MAX_BODY_BYTES, BodyLimit, FiniteJSON, is_loopback
+from .security import MAX_BODY_BYTES, BodyLimit, FiniteJSON, TokenGate, is_loopback
 from .store import Store
 
 DEFAULT_DB = "alex.db"
@@ -87,7 +87,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                               "state and input. See CONTRACT.md.", lifespan=lifespan)
     app.state.settings = settings
     app.add_middleware(FiniteJSON)
-    app.add_middleware(BodyLimit, limit=settings.max_body)  # added last: outside FiniteJSON, bounds what it reads
+    app.add_middleware(BodyLimit, limit=settings.max_body)  # added after FiniteJSON: outside it, bounds what it reads
+    app.add_middleware(TokenGate, token=settings.token)  # outermost: no body is read for someone without the token
     app.include_router(router)
 
     @app.exception_handler(RequestValidationError)
@@ -139,8 +140,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--db", default=os.environ.get("ALEX_DB", DEFAULT_DB),
                         help=f"SQLite database (default $ALEX_DB or {DEFAULT_DB})")
     parser.add_argument("--no-ui", action="store_true", help="do not start the viser UI")
+    parser.add_argument("--car-rate", type=float, default=RATES["mountain_car"], metavar="HZ",
+                        help=f"decisions per second of a real-time Mountain Car (default {RATES['mountain_car']:g})")
     args = parser.parse_args(argv)
-    settings = Settings(host=args.host, port=args.port, viser_port=args.viser_port, db=args.db, ui=not args.no_ui)
+    if not 0.1 <= args.car_rate <= 200:
+        parser.error(f"--car-rate must be in [0.1, 200] decisions per second, not {args.car_rate}")
+    settings = Settings(host=args.host, port=args.port, viser_port=args.viser_port, db=args.db, ui=not args.no_ui,
+                        rates={**RATES, "mountain_car": args.car_rate})
     app = create_app(settings)
 
     import uvicorn

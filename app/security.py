@@ -159,3 +159,30 @@ def _non_finite_constant(body: bytes) -> str | None:
     except (ValueError, RecursionError):
         return None
     return None
+
+
+class TokenGate:
+    """ASGI middleware: with a token, a mutating request without it is refused (401) before its body is read.
+
+    (The routes' own :func:`require_token` dependency runs only after the body is parsed, so a bad body
+    would otherwise answer 422 to someone who may not write at all.)
+    """
+
+    MUTATING = {"POST", "PUT", "PATCH", "DELETE"}
+
+    def __init__(self, app: ASGIApp, token: str | None) -> None:
+        self.app = app
+        self.token = token
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if (self.token and scope["type"] == "http" and scope.get("method") in self.MUTATING
+                and scope.get("path", "").startswith("/api/")):
+            auth = dict(scope.get("headers") or []).get(b"authorization", b"").decode("latin-1")
+            if not token_ok(self.token, auth):
+                body = b'{"detail": "this server needs its access token: send \'Authorization: Bearer <token>\'"}'
+                await send({"type": "http.response.start", "status": 401,
+                            "headers": [(b"content-type", b"application/json"), (b"www-authenticate", b"Bearer"),
+                                        (b"content-length", str(len(body)).encode())]})
+                await send({"type": "http.response.body", "body": body})
+                return
+        await self.app(scope, receive, send)

@@ -196,3 +196,15 @@ assert "viser" not in sys.modules, "the lifespan without the UI imported viser"
     done = subprocess.run([sys.executable, "-c", script], cwd=ROOT, env=env, capture_output=True, text=True,
                           timeout=120)
     assert done.returncode == 0, done.stderr
+
+
+def test_without_the_token_a_bad_body_is_refused_as_unauthorised_before_it_is_read(tmp_path):
+    from fastapi.testclient import TestClient
+
+    from app.main import Settings, create_app
+
+    app = create_app(Settings(db=str(tmp_path / "g.db"), ui=False, default_worlds=False, token="s3cret"))
+    with TestClient(app) as client:
+        r = client.post("/api/worlds", content=b"{not json", headers={"content-type": "application/json"})
+        assert r.status_code == 401 and "token" in r.json()["detail"]
+        assert client.get("/api/worlds").json() == []
