@@ -73,7 +73,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         if settings.ui:
             from .ui import TeachingUI  # viser is imported only when the UI runs
 
-            ui = TeachingUI(registry, settings.host, settings.viser_port)
+            ui = TeachingUI(registry, settings.host, settings.viser_port, api_port=settings.port)
         try:
             yield
         finally:

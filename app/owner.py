@@ -158,6 +158,24 @@ class WorldOwner:
         self._publish(state)
         return state
 
+    #: Bounds of a real-time world's decisions per second (the UI's speed control).
+    MIN_RATE, MAX_RATE = 0.1, 200.0
+
+    def set_rate(self, rate: float) -> dict[str, Any]:
+        """The simulation speed of a real-time world, in decisions per second."""
+        if not self.MIN_RATE <= rate <= self.MAX_RATE:
+            raise ValueError(f"rate must be in [{self.MIN_RATE}, {self.MAX_RATE}] decisions per second, not {rate!r}")
+        with self.lock:
+            self.rate = float(rate)
+            state = self.state()
+        self._publish(state)
+        return state
+
+    def marks(self) -> list[tuple[float, float]]:
+        """Where Context agents were created (for the UI)."""
+        with self.lock:
+            return list(self.world.creations)
+
     def set_paused(self, paused: bool) -> dict[str, Any]:
         with self.lock:
             self.paused = bool(paused)
@@ -228,9 +246,9 @@ class WorldOwner:
             return
 
         def loop() -> None:
-            period = 1.0 / self.rate
             next_at = time.monotonic()
             while not self._stop.is_set():
+                period = 1.0 / self.rate  # read at every tick: the speed may change
                 next_at += period
                 self.tick()
                 delay = next_at - time.monotonic()

@@ -31,6 +31,7 @@ class World:
     """The common part of the two kinds; subclasses bind a simulation and name the learners."""
 
     kind = ""
+    MAX_MARKS = 2000
     learner_names: tuple[str, ...] = ()
     #: The tutor's input with the controls at rest (what a live tutor sends when touching nothing).
     rest: dict[str, Hashable] = {}
@@ -45,6 +46,8 @@ class World:
         self.learners: dict[str, Alex] = self.make_learners()
         self.observations: dict[str, float] = {}
         self.actions: dict[str, Hashable | None] = {n: None for n in self.learner_names}
+        #: Where the world was when a learner created a Context agent (the most recent :attr:`MAX_MARKS`).
+        self.creations: list[tuple[float, float]] = []
 
     # -- what subclasses provide ------------------------------------------------------------------------
 
@@ -60,6 +63,10 @@ class World:
         raise NotImplementedError
 
     def reset(self) -> None:
+        raise NotImplementedError
+
+    def where(self) -> tuple[float, float]:
+        """A 2-D place for marks: the car's position and height, the rover's (x, y)."""
         raise NotImplementedError
 
     @property
@@ -102,10 +109,15 @@ class World:
         obs = dict(self.observations)
         applied: dict[str, Hashable | None] = {}
         feedback: dict[str, str] = {}
+        created = False
         for name, learner in self.learners.items():
             applied[name] = learner.step(obs, tutor.get(name))
             decision = learner.last_decision
             feedback[name] = decision.feedback.name.lower() if decision else "none"
+            created = created or (decision is not None and decision.created is not None)
+        if created:
+            self.creations.append(self.where())
+            del self.creations[: -self.MAX_MARKS]
         record = {"step": self.steps, "observations": obs, "tutor": dict(tutor), "applied": applied,
                   "feedback": feedback}
         self.apply(applied)
@@ -160,6 +172,9 @@ class MountainCarWorld(World):
     def done(self) -> bool:
         return self.env.done
 
+    def where(self) -> tuple[float, float]:
+        return self.env.position, MountainCar.height(self.env.position)
+
     def extra_state(self) -> dict[str, Any]:
         return {"position": self.env.position, "velocity": self.env.velocity}
 
@@ -202,6 +217,10 @@ class ArenaWorld(World):
     def reset(self) -> None:
         self.observations, _ = self.env.reset(seed=self.seed)
         self.actions = {n: None for n in self.learner_names}
+
+    def where(self) -> tuple[float, float]:
+        pose = self.env.pose
+        return pose.x, pose.y
 
     def extra_state(self) -> dict[str, Any]:
         pose = self.env.pose

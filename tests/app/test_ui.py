@@ -1,0 +1,72 @@
+"""The viser UI goes through the worlds' owners: its controls change the world, its scene follows it."""
+
+from __future__ import annotations
+
+import socket
+import time
+
+import pytest
+
+pytest.importorskip("viser")
+
+from app.registry import Registry  # noqa: E402
+from app.ui import TeachingUI  # noqa: E402
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_for(condition, timeout: float = 5.0) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if condition():
+            return True
+        time.sleep(0.02)
+    return False
+
+
+@pytest.fixture
+def ui():
+    registry = Registry(store=None)
+    registry.create("mountain_car", seed=0)
+    registry.create("arena", seed=0)
+    ui = TeachingUI(registry, "127.0.0.1", free_port(), api_port=8000)
+    yield ui
+    ui.stop()
+
+
+def test_lists_the_worlds_and_selects_the_arena(ui):
+    assert "mountain-car-1" in ui.world_list.content and "arena-2" in ui.world_list.content
+    assert ui.selector.value == "arena-2"
+    assert wait_for(lambda: ui._kind == "arena" and "arena-2" in ui.figures.content)
+    assert 'allow="gamepad"' in ui.drive.content and "world=arena-2" in ui.drive.content
+
+
+def test_the_scene_follows_the_world(ui):
+    owner = ui.registry.get("arena-2")
+    assert wait_for(lambda: ui._kind == "arena")
+    owner.step(8, {"left": 100.0, "right": 100.0})
+    x, y = owner.state()["rover"]["x"], owner.state()["rover"]["y"]
+    assert wait_for(lambda: abs(ui.rover.position[1] - y) < 1e-6 and abs(ui.rover.position[0] - x) < 1e-6)
+    assert wait_for(lambda: ui.marks is not None)  # the agents created by that demonstration are marked
+
+
+def test_the_controls_go_through_the_owner(ui):
+    owner = ui.registry.get("arena-2")
+    ui.autonomy.value = True
+    assert wait_for(lambda: owner.state()["mode"] == "autonomy")
+    ui.pause.value = True
+    assert wait_for(lambda: owner.state()["paused"])
+    ui.speed.value = 10.0
+    assert wait_for(lambda: owner.state()["rate"] == 10.0)
+
+
+def test_switching_to_the_car(ui):
+    ui.selector.value = "mountain-car-1"
+    assert wait_for(lambda: ui._kind == "mountain_car" and "position" in ui.figures.content)
+    ui.registry.get("mountain-car-1").step(5, {"motor": 1})
+    p = ui.registry.get("mountain-car-1").state()["position"]
+    assert wait_for(lambda: abs(ui.car.position[0] - p) < 1e-9)
