@@ -1,0 +1,144 @@
+"""The drive page in a real browser (playwright driving Debian's chromium) against a real server.
+
+A pad dragged with the mouse, a faked gamepad and the keyboard each become the tutor's commands on the
+world's WebSocket, which the server applies and records; releasing the pad springs it back to rest.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+
+import httpx
+import pytest
+
+playwright_api = pytest.importorskip("playwright.sync_api")
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed (.ci/run installs it)")
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    port = free_port()
+    db = tmp_path_factory.mktemp("drive") / "drive.db"
+    proc = subprocess.Popen([sys.executable, "-m", "app.main", "--port", str(port), "--no-ui", "--db", str(db)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env={**os.environ, "ALEX_TOKEN": ""})
+    base = f"http://127.0.0.1:{port}"
+    try:
+        for _ in range(100):
+            try:
+                if httpx.get(f"{base}/api/health", timeout=0.5).status_code == 200:
+                    break
+            except httpx.HTTPError:
+                time.sleep(0.1)
+        else:
+            pytest.fail("the server did not start")
+        yield base
+    finally:
+        proc.kill()
+        proc.wait(timeout=10)
+
+
+@pytest.fixture(scope="module")
+def browser():
+    with playwright_api.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM,
+                              args=["--no-sandbox", "--disable-gpu", "--disable-background-networking"])
+        yield b
+        b.close()
+
+
+def open_page(browser, url: str, init_script: str | None = None):
+    page = browser.new_page()
+    if init_script:
+        page.add_init_script(init_script)
+    page.goto(url)
+    page.wait_for_function("window.drive && window.drive.connected() && window.drive.state() !== null", timeout=10000)
+    return page
+
+
+def last_tutor(base: str, world: str) -> dict:
+    total = httpx.get(f"{base}/api/worlds/{world}/demonstrations", params={"limit": 1}).json()["total"]
+    page = httpx.get(f"{base}/api/worlds/{world}/demonstrations", params={"offset": total - 1, "limit": 1}).json()
+    return page["steps"][0]["tutor"]
+
+
+def wait_until(condition, timeout: float = 5.0) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if condition():
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def test_dragging_a_pad_drives_the_rover_and_it_springs_back(server, browser):
+    page = open_page(browser, f"{server}/static/drive.html?world=arena-2")
+    before = httpx.get(f"{server}/api/worlds/arena-2").json()["rover"]
+    pad = page.locator("#pad-left").bounding_box()
+    cx, cy = pad["x"] + pad["width"] / 2, pad["y"] + pad["height"] / 2
+    page.mouse.move(cx, cy)
+    page.mouse.down()
+    page.mouse.move(cx, pad["y"] + 10, steps=5)  # all the way up: left wheel full ahead
+    assert page.evaluate("window.drive.current()") == {"source": "pads", "tutor": {"left": 100, "right": 0}}
+    assert wait_until(lambda: last_tutor(server, "arena-2") == {"left": 100.0, "right": 0.0})
+    page.wait_for_timeout(1000)
+    page.mouse.up()
+    after = httpx.get(f"{server}/api/worlds/arena-2").json()["rover"]
+    assert (after["x"], after["y"], after["heading"]) != (before["x"], before["y"], before["heading"])
+    assert page.evaluate("window.drive.current()") == {"source": "none", "tutor": {"left": 0, "right": 0}}
+    assert page.locator("#pad-left output").inner_text() == "0"
+    page.close()
+
+
+FAKE_GAMEPAD = """
+window.__axes = [0, -1, 0, -1];
+navigator.getGamepads = () => [{ id: "fake", index: 0, connected: true, mapping: "standard",
+  axes: window.__axes, buttons: Array.from({ length: 17 }, () => ({ pressed: false, value: 0 })) }];
+"""
+
+
+def test_a_gamepad_drives_with_both_sticks_and_a_deadzone(server, browser):
+    page = open_page(browser, f"{server}/static/drive.html?world=arena-2", FAKE_GAMEPAD)
+    assert page.evaluate("window.drive.current()") == {"source": "gamepad", "tutor": {"left": 100, "right": 100}}
+    assert wait_until(lambda: last_tutor(server, "arena-2") == {"left": 100.0, "right": 100.0})
+    page.evaluate("window.__axes.splice(0, 4, 0, -0.1, 0, 0.5)")  # left stick in the deadzone, right stick back
+    assert page.evaluate("window.drive.current()") == {"source": "gamepad", "tutor": {"left": 0, "right": -50}}
+    assert page.locator("#input").inner_text() == "input: gamepad"
+    page.close()
+
+
+def test_the_keyboard_is_a_fallback(server, browser):
+    page = open_page(browser, f"{server}/static/drive.html?world=arena-2")
+    page.keyboard.down("w")
+    page.keyboard.down("k")
+    assert page.evaluate("window.drive.current()") == {"source": "keyboard", "tutor": {"left": 100, "right": -100}}
+    page.keyboard.up("w")
+    page.keyboard.up("k")
+    assert page.evaluate("window.drive.current()")["source"] == "none"
+    page.close()
+
+
+def test_the_car_page_and_the_autonomy_toggle(server, browser):
+    page = open_page(browser, f"{server}/static/drive.html?world=mountain-car-1")
+    assert page.locator("#car-controls").is_visible() and not page.locator("#arena-controls").is_visible()
+    page.keyboard.down("ArrowLeft")
+    assert page.evaluate("window.drive.current()") == {"source": "keyboard", "tutor": {"motor": -1}}
+    page.keyboard.up("ArrowLeft")
+    page.click("#autonomy")
+    assert wait_until(lambda: httpx.get(f"{server}/api/worlds/mountain-car-1").json()["mode"] == "autonomy")
+    page.wait_for_function("window.drive.state().mode === 'autonomy'", timeout=5000)
+    page.click("#autonomy")
+    assert wait_until(lambda: httpx.get(f"{server}/api/worlds/mountain-car-1").json()["mode"] == "demonstration")
+    page.close()
