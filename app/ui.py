@@ -17,6 +17,7 @@ import html
 import logging
 import math
 import threading
+import time
 from collections import deque
 from typing import Any
 
@@ -28,9 +29,11 @@ from sim.mountain_car import MountainCar
 
 from .owner import WorldOwner
 from .registry import Registry
+from .ui_agents import AgentsPanel
 
 log = logging.getLogger(__name__)
 REFRESH_HZ = 20.0
+PANEL_HZ = 3.0  # the inspector and the policy map
 TRAIL = 400
 
 
@@ -51,6 +54,10 @@ class TeachingUI:
         self._selected: str | None = None
         self._kind: str | None = None
         self._trail: deque[tuple[float, float]] = deque(maxlen=TRAIL)
+        # From above, the world on the left and the policy map on the right.
+        self.server.initial_camera.position = (2.2, 1.0, 4.2)
+        self.server.initial_camera.look_at = (2.2, 1.0, 0.0)
+        self.server.initial_camera.up = (0.0, 1.0, 0.0)
         self._build_panel()
         registry.on_change(self.refresh_worlds)
         self.refresh_worlds()
@@ -70,6 +77,8 @@ class TeachingUI:
         self.reset = gui.add_button("Reset", hint="the world at its start; the learners keep what they learned")
         self.figures = gui.add_markdown("")
         self.drive = gui.add_html("")
+        self.agents_panel = AgentsPanel(self.server)
+        self._panel_at = 0.0
 
         self.selector.on_update(lambda _: self.select(self.selector.value))
         self.autonomy.on_update(lambda _: self._command(
@@ -113,7 +122,7 @@ class TeachingUI:
     def select(self, world_id: str) -> None:
         with self._lock:
             self._selected = None if world_id == "(none)" else world_id
-            self._kind = None
+            self._kind = None  # the next refresh rebuilds the scene and the panel for this world
             self._trail.clear()
         owner = self._owner()
         if owner is None:
@@ -177,6 +186,11 @@ class TeachingUI:
         if self._kind != state["kind"]:
             self._build_arena() if state["kind"] == "arena" else self._build_car()
             self._kind = state["kind"]
+            self.agents_panel.world_changed(owner)
+        now = time.monotonic()
+        if now - self._panel_at >= 1.0 / PANEL_HZ:
+            self._panel_at = now
+            self.agents_panel.update(owner)
         marks = owner.marks()
         if state["kind"] == "arena":
             rv, bx = state["rover"], state["box"]

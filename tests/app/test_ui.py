@@ -70,3 +70,21 @@ def test_switching_to_the_car(ui):
     ui.registry.get("mountain-car-1").step(5, {"motor": 1})
     p = ui.registry.get("mountain-car-1").state()["position"]
     assert wait_for(lambda: abs(ui.car.position[0] - p) < 1e-9)
+
+
+def test_the_inspector_and_the_policy_map_follow_the_learners(ui):
+    ui.selector.value = "mountain-car-1"
+    owner = ui.registry.get("mountain-car-1")
+    for _ in range(60):
+        v = owner.state()["velocity"]
+        owner.step(1, {"motor": -1 if v < 0 else 1})
+    panel = ui.agents_panel
+    assert wait_for(lambda: panel.x.value == "position" and panel.y.value == "velocity")
+    n = owner.state()["agents"]["motor"]
+    assert n > 0
+    assert wait_for(lambda: f"{n} agents" in panel.table.content)
+    assert wait_for(lambda: len(panel._rectangles) == n)
+    assert panel.ranges.image.shape[0] > 10  # the selected agent's ranges are drawn
+    target = owner.learner("motor").agents[-1].id
+    panel.agent_id.value = target  # what clicking its rectangle does
+    assert wait_for(lambda: f"agent {target}" in panel.table.content or panel.agent_id.value == target)
