@@ -113,6 +113,7 @@ class WorldOwner:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.ticks = 0
+        self._part = 0
 
     # -- reading ----------------------------------------------------------------------------------------
 
@@ -132,6 +133,7 @@ class WorldOwner:
             checked = self.world.check_tutor(tutor)
             if self.world.done:
                 raise WorldDone(f"world {self.world.id} is done: reset it to go on")
+            self._end_partial_period()
             for _ in range(steps):
                 if self.world.done:
                     break
@@ -153,6 +155,7 @@ class WorldOwner:
     def reset(self) -> dict[str, Any]:
         with self.lock:
             self.world.reset()
+            self._part = 0
             self._dirty = True
             state = self.state()
         self._publish(state)
@@ -231,14 +234,36 @@ class WorldOwner:
     # -- the real-time loop -----------------------------------------------------------------------------
 
     def tick(self) -> None:
-        """One real-time decision cycle (nothing while paused or done)."""
+        """One real-time part of a decision period (nothing while paused or done).
+
+        The learners decide at the first part of each period. A live tutor's command drives the
+        simulation at every part, so it takes effect within one part (50 ms in the arena), and it is
+        the tutor's action at the next decision.
+        """
         with self.lock:
-            if self.paused or self.world.done:
+            w = self.world
+            if self.paused or w.done:
                 return
-            self._record(self.world.step(self.world.check_tutor(self.live_tutor())))
+            if self._part == 0:
+                self._record(w.decide(w.check_tutor(self.live_tutor())))
+            command = dict(w.actions)
+            live = self.live_tutor()
+            if live is not None:
+                command.update({k: v for k, v in live.items() if v is not None})
+            w.advance(command, w.PARTS)
+            self._part += 1
+            if self._part == w.PARTS:
+                w.finish()
+                self._part = 0
             self.ticks += 1
             state = self.state()
         self._publish(state)
+
+    def _end_partial_period(self) -> None:
+        """Before a whole step by hand on a real-time world: close the period its loop had begun."""
+        if self._part:
+            self.world.finish()
+            self._part = 0
 
     def start(self) -> None:
         """Step the world at :attr:`rate` in a thread of its own, if it is a real-time world."""
@@ -248,7 +273,7 @@ class WorldOwner:
         def loop() -> None:
             next_at = time.monotonic()
             while not self._stop.is_set():
-                period = 1.0 / self.rate  # read at every tick: the speed may change
+                period = 1.0 / (self.rate * self.world.PARTS)  # read at every tick: the speed may change
                 next_at += period
                 self.tick()
                 delay = next_at - time.monotonic()

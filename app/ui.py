@@ -231,10 +231,11 @@ class TeachingUI:
                 continue
             try:
                 state = owner.state()
-                if state["step"] != last_step or self._kind != state["kind"]:
+                moment = (state["id"], state["step"], state.get("time_s"))
+                if moment != last_step or self._kind != state["kind"]:
                     with self._lock:
                         self._draw(owner, state)
-                    last_step = state["step"]
+                    last_step = moment
             except Exception:  # never let the refresh thread die; say what went wrong
                 log.exception("could not draw world %s", self._selected)
                 last_step = None

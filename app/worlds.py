@@ -58,8 +58,12 @@ class World:
         """The action as the learner takes it, or ``ValueError`` naming what is wrong."""
         raise NotImplementedError
 
-    def apply(self, actions: dict[str, Hashable | None]) -> None:
-        """Drive the simulation one decision period with the learners' actions (``None``: at rest)."""
+    def advance(self, actions: Mapping[str, Hashable | None], parts: int = 1) -> None:
+        """Drive the simulation ``1 / parts`` of a decision period with these actions (``None``: at rest)."""
+        raise NotImplementedError
+
+    def end_period(self) -> None:
+        """The decision period is over: the observations of the next decision."""
         raise NotImplementedError
 
     def reset(self) -> None:
@@ -102,8 +106,24 @@ class World:
             out[name] = None if action is None else self.check_action(name, action)
         return out
 
+    #: Parts a real-time decision period is cut into: the simulation is shown (and a live tutor's command
+    #: takes effect) at each part, the learners decide once per period.
+    PARTS = 1
+
     def step(self, tutor: Mapping[str, Hashable | None]) -> dict[str, Any]:
-        """One decision cycle with checked tutor actions; returns the step's record."""
+        """One whole decision cycle with checked tutor actions; returns the step's record."""
+        record = self.decide(tutor)
+        self.advance(self.actions)
+        self.finish()
+        return record
+
+    def finish(self) -> None:
+        """End the decision period begun by :meth:`decide`."""
+        self.end_period()
+        self.steps += 1
+
+    def decide(self, tutor: Mapping[str, Hashable | None]) -> dict[str, Any]:
+        """The learners' decision on the current observations (the simulation does not move yet)."""
         if self.done:
             raise WorldDone(f"world {self.id} is done: reset it to go on")
         obs = dict(self.observations)
@@ -120,9 +140,7 @@ class World:
             del self.creations[: -self.MAX_MARKS]
         record = {"step": self.steps, "observations": obs, "tutor": dict(tutor), "applied": applied,
                   "feedback": feedback}
-        self.apply(applied)
         self.actions = applied
-        self.steps += 1
         return record
 
     def state(self) -> dict[str, Any]:
@@ -160,9 +178,12 @@ class MountainCarWorld(World):
             raise ValueError(f"action {action!r} for {learner} is not one of {list(MountainCar.actions)}")
         return int(action)
 
-    def apply(self, actions: dict[str, Hashable | None]) -> None:
+    def advance(self, actions: Mapping[str, Hashable | None], parts: int = 1) -> None:
         a = actions["motor"]
         self.observations, *_ = self.env.step(0 if a is None else int(a))  # type: ignore[arg-type]
+
+    def end_period(self) -> None:
+        pass  # the car's update is one step: its observations are already there
 
     def reset(self) -> None:
         self.observations, _ = self.env.reset(seed=self.seed)
@@ -210,9 +231,15 @@ class ArenaWorld(World):
             raise ValueError(f"wheel command {action!r} for {learner} is not a number in [-100, 100]")
         return float(action)
 
-    def apply(self, actions: dict[str, Hashable | None]) -> None:
-        self.observations, *_ = self.env.step(tuple(0.0 if actions[w] is None else float(actions[w])  # type: ignore[arg-type]
-                                                    for w in WHEELS))
+    #: Shown at 20 Hz in real time: 50 ms of physics per part, a decision every 250 ms.
+    PARTS = 5
+
+    def advance(self, actions: Mapping[str, Hashable | None], parts: int = 1) -> None:
+        command = tuple(0.0 if actions.get(w) is None else float(actions[w]) for w in WHEELS)  # type: ignore[arg-type]
+        self.env.drive(command, Arena.STEP_S / parts)
+
+    def end_period(self) -> None:
+        self.observations = self.env.end_period()
 
     def reset(self) -> None:
         self.observations, _ = self.env.reset(seed=self.seed)

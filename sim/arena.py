@@ -225,12 +225,22 @@ class Arena:
         ``action`` is ``{"left": l, "right": r}`` or ``(l, r)``, each in [-100, 100]; reward is the
         number of boxes collected during the period.
         """
+        collected = self.drive(action, self.STEP_S)
+        return self.end_period(), collected, False, self._truncated(), self.info()
+
+    def drive(self, action: Mapping[str, float] | Sequence[float], seconds: float) -> int:
+        """Physics only: hold the wheel commands for ``seconds`` (a part of a decision period, for a live
+        view or a live tutor whose commands take effect at once); returns the boxes collected. The
+        decision period ends with :meth:`end_period`."""
         left, right = self._check_action(action)
+        substeps = round(seconds * self.PHYSICS_HZ)
+        if not 0 < substeps <= self._substeps:
+            raise ValueError(f"seconds must be within one decision period (0, {self.STEP_S}], not {seconds!r}")
         self.command = (left, right)
         v_l, v_r = left / 100 * self.MAX_WHEEL_SPEED * CM, right / 100 * self.MAX_WHEEL_SPEED * CM
         forward, turn = (v_l + v_r) / 2, (v_r - v_l) / (self.WHEEL_TRACK * CM)
         collected = 0
-        for _ in range(self._substeps):
+        for _ in range(substeps):
             heading = self._rover.angle
             self._control.velocity = (forward * math.cos(heading), forward * math.sin(heading))
             self._control.angular_velocity = turn
@@ -239,11 +249,18 @@ class Arena:
                 collected += 1
                 self._place_box(*self._spawn_point())
         self.boxes += collected
+        self.time_s += substeps * self._dt
+        return collected
+
+    def end_period(self) -> dict[str, float]:
+        """A decision period is over: count it; the camera sends a new frame (returned)."""
         self.steps += 1
         self.time_s = self.steps * self.STEP_S
-        truncated = self.max_steps is not None and self.steps >= self.max_steps
         self._obs = self._look()
-        return self.observe(), collected, False, truncated, self.info()
+        return self.observe()
+
+    def _truncated(self) -> bool:
+        return self.max_steps is not None and self.steps >= self.max_steps
 
     def observe(self) -> dict[str, float]:
         """What the camera sent at the last step: a (distance, angle) pair per artefact in front."""
