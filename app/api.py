@@ -17,7 +17,7 @@ from fastapi import APIRouter, Body, Depends, HTTPException, Query, Request, Res
 from pydantic import ValidationError
 
 from . import schemas as s
-from .owner import WorldOwner
+from .owner import GONE, WorldOwner
 from .registry import Registry, TooManyWorlds
 from .security import require_token, websocket_token_ok
 from .worlds import WorldDone
@@ -227,24 +227,37 @@ async def live(ws: WebSocket, world_id: str) -> None:
         await ws.close(code=4404, reason=f"no world {world_id!r}")
         return
     await ws.accept()
-    sub = owner.subscribe(asyncio.get_running_loop())
+    try:
+        # In a thread: the first state needs the world's lock, which a long operation may hold.
+        sub = await asyncio.to_thread(owner.subscribe, asyncio.get_running_loop())
+    except OverflowError as e:
+        await ws.close(code=1013, reason=str(e))
+        return
 
     async def push() -> None:
         while True:
-            await ws.send_json(await sub.queue.get())
+            state = await sub.queue.get()
+            if state is GONE:
+                await ws.close(code=4404, reason=f"world {world_id!r} was deleted")
+                return
+            await ws.send_json(state)
 
     sender = asyncio.create_task(push())
     try:
         while True:
-            message = await ws.receive_json()
+            message = await ws.receive()
+            if message["type"] == "websocket.disconnect":
+                break
+            text = message.get("text")
+            if text is None:
+                await ws.close(code=1003, reason="messages must be JSON text")
+                break
             try:
-                owner.live_input(s.LiveMessage.model_validate(message).tutor)
+                owner.live_input(s.LiveMessage.model_validate_json(text).tutor)
             except (ValidationError, ValueError) as e:
                 await ws.send_json({"error": what_is_wrong(e) if isinstance(e, ValidationError) else str(e)})
     except (WebSocketDisconnect, RuntimeError):
         pass
-    except ValueError:  # not JSON
-        await ws.close(code=1003, reason="messages must be JSON")
     finally:
         sender.cancel()
         owner.unsubscribe(sub)

@@ -68,7 +68,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         if registry.restore() == 0 and settings.default_worlds:
             registry.create("mountain_car", seed=0, realtime=True)
             registry.create("arena", seed=0, realtime=True)
-        store.start(registry.collect)
+        store.start(registry.collect, registry.requeue)
         ui = None
         if settings.ui:
             from .ui import TeachingUI  # viser is imported only when the UI runs

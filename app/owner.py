@@ -24,6 +24,9 @@ from .store import Batch, Store
 from .worlds import MODES, World, WorldDone
 
 IDLE_AFTER_S = 0.5
+COLLECT_WAIT_S = 0.1
+#: What a live connection receives when its world is deleted.
+GONE: dict[str, Any] = {"gone": True}
 #: Decisions per second of a real-time world: the arena's is its 250 ms cycle.
 RATES = {"mountain_car": 20.0, "arena": 4.0}
 
@@ -110,6 +113,7 @@ class WorldOwner:
         self._seq = next_seq
         self._dirty = False
         self._subscribers: set[Subscriber] = set()
+        self._io_lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.ticks = 0
@@ -216,14 +220,15 @@ class WorldOwner:
     def live_input(self, tutor: Mapping[str, Any] | None) -> None:
         """The live tutor's controls now (a WebSocket message or a UI event): checked, then kept."""
         checked = self.world.check_tutor(tutor) if tutor is not None else None
-        with self.lock:
+        with self._io_lock:  # not the world's lock: a WebSocket must never wait for a long operation
             self._live = checked
             self._live_at = time.monotonic()
 
     def live_tutor(self) -> dict[str, Hashable | None] | None:
         """The tutor's action for a real-time tick from the live input and the mode (``None``: idle)."""
-        live = self._live
-        if live is None or time.monotonic() - self._live_at > IDLE_AFTER_S:
+        with self._io_lock:
+            live, at = self._live, self._live_at
+        if live is None or time.monotonic() - at > IDLE_AFTER_S:
             return None
         at_rest = all(v is None or v == self.world.rest[n] for n, v in live.items())
         if self.world.mode == "autonomy" and at_rest:
@@ -286,6 +291,8 @@ class WorldOwner:
         self._thread.start()
 
     def stop(self) -> None:
+        """Stop the loop; the live connections are told the world is gone (they close)."""
+        self._publish(GONE)
         self._stop.set()
         if self._thread is not None:
             self._thread.join()
@@ -293,19 +300,27 @@ class WorldOwner:
 
     # -- live state -------------------------------------------------------------------------------------
 
+    #: WebSocket connections one world accepts at once.
+    MAX_SUBSCRIBERS = 64
+
     def subscribe(self, loop: asyncio.AbstractEventLoop) -> Subscriber:
+        """A mailbox for a new WebSocket, with the state now in it (``OverflowError`` past the bound)."""
         sub = Subscriber(loop)
-        with self.lock:
+        with self._io_lock:
+            if len(self._subscribers) >= self.MAX_SUBSCRIBERS:
+                raise OverflowError(f"world {self.world.id} already has {self.MAX_SUBSCRIBERS} live connections")
             self._subscribers.add(sub)
-            sub.offer(self.state())
+        sub.offer(self.state())
         return sub
 
     def unsubscribe(self, sub: Subscriber) -> None:
-        with self.lock:
+        with self._io_lock:
             self._subscribers.discard(sub)
 
     def _publish(self, state: dict[str, Any]) -> None:
-        for sub in list(self._subscribers):
+        with self._io_lock:
+            subs = list(self._subscribers)
+        for sub in subs:
             sub.offer(state)
 
     # -- persistence ------------------------------------------------------------------------------------
@@ -315,22 +330,39 @@ class WorldOwner:
         self._dirty = True
 
     def collect(self) -> Batch:
-        """The batch of new records and, if anything changed, the state to save (for the store)."""
-        with self.lock:
+        """The batch of new records and, if anything changed, the state to save (for the store).
+
+        A world busy for more than :data:`COLLECT_WAIT_S` (a long replay, a big policy map) gives an
+        empty batch: it is saved at the next flush, and the other worlds are not held up meanwhile.
+        """
+        if not self.lock.acquire(timeout=COLLECT_WAIT_S):
+            return Batch(self.world.id, self._seq, [])
+        try:
             batch = Batch(self.world.id, self._seq, self._pending)
             self._seq += len(self._pending)
             self._pending = []
             if self._dirty:
                 w = self.world
-                batch.mode, batch.steps, batch.env = w.mode, w.steps, w.env_state()
+                # In the middle of a real-time period the decision is recorded but not yet counted.
+                batch.mode, batch.steps, batch.env = w.mode, w.steps + (1 if self._part else 0), w.env_state()
                 batch.snapshots = {n: learner.to_dict() for n, learner in w.learners.items()}
                 self._dirty = False
+        finally:
+            self.lock.release()
         return batch
+
+    def requeue(self, batch: Batch) -> None:
+        """A batch the store could not write comes back, to go with the next one (nothing is lost)."""
+        with self.lock:
+            self._pending = batch.records + self._pending
+            self._seq = batch.first_seq
+            if batch.snapshots is not None:
+                self._dirty = True
 
     def flush(self) -> None:
         """Write what is pending now (before reading the record)."""
         if self.store is not None:
-            self.store.flush(lambda: [self.collect()])
+            self.store.flush(lambda: [self.collect()], lambda b: self.requeue(b))
 
     def _all_records(self):
         self.flush()

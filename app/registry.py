@@ -87,6 +87,13 @@ class Registry:
     def collect(self) -> list[Batch]:
         return [o.collect() for o in self.owners()]
 
+    def requeue(self, batch: Batch) -> None:
+        """A batch the store could not write goes back to its world (if it still exists)."""
+        try:
+            self.get(batch.world_id).requeue(batch)
+        except KeyError:
+            pass
+
     def stop(self) -> None:
         for owner in self.owners():
             owner.stop()

@@ -82,14 +82,15 @@ class Store:
 
     # -- the flusher ------------------------------------------------------------------------------------
 
-    def start(self, collect: Callable[[], list[Batch]]) -> None:
+    def start(self, collect: Callable[[], list[Batch]], requeue: Callable[[Batch], None] | None = None) -> None:
         """Flush what ``collect()`` returns every :data:`FLUSH_S` seconds, in a background thread."""
         self._collect = collect
+        self._requeue = requeue
 
         def loop() -> None:
             while not self._stop.wait(FLUSH_S):
                 try:
-                    self.flush(collect)
+                    self.flush(collect, requeue)
                 except Exception:  # keep flushing: a failed batch must not end persistence
                     log.exception("could not write a batch to %s", self.path)
 
@@ -101,15 +102,22 @@ class Store:
         self._stop.set()
         if self._thread is not None:
             self._thread.join()
-            self.flush(self._collect)
+            self.flush(self._collect, self._requeue)
         with self._lock:
             self._db.close()
 
-    def flush(self, collect: Callable[[], list[Batch]]) -> None:
+    def flush(self, collect: Callable[[], list[Batch]], requeue: Callable[[Batch], None] | None = None) -> None:
         """Collect and write as one: batches reach the database in the order they were collected (an
-        older snapshot never overwrites a newer one)."""
+        older snapshot never overwrites a newer one). Batches that cannot be written go to ``requeue``."""
         with self._flush_lock:
-            self.write(collect())
+            batches = collect()
+            try:
+                self.write(batches)
+            except Exception:
+                if requeue is not None:
+                    for b in reversed(batches):
+                        requeue(b)
+                raise
 
     def flushing(self) -> threading.RLock:
         """Hold off every flush (``with store.flushing(): ...``); take it before a world's lock, never inside."""
