@@ -180,6 +180,10 @@ class Alex:
         """A fresh learner with the same parameters and nothing learned."""
         return Alex(**self.params)
 
+    def clone_state(self) -> Alex:
+        """An independent copy of this learner, with everything it learned (unlike :meth:`clone`)."""
+        return copy.deepcopy(self)
+
     def __repr__(self) -> str:
         changed = {k: v for k, v in self.params.items() if v != _DEFAULTS.get(k)}
         args = ", ".join(f"{k}={v!r}" for k, v in changed.items())

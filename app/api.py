@@ -159,7 +159,8 @@ def policy(world_id: str, name: str, reg: Reg, x: Annotated[str, Query(min_lengt
                                                 f"it knows {list(learner.signals)}")
         xs = np.linspace(*learner.domain(x), nx).tolist()
         ys = np.linspace(*learner.domain(y), ny).tolist()
-        grid = [[learner.propose({x: a, y: b}, fallback=False) for a in xs] for b in ys]
+        learner = learner.clone_state()  # the grid is computed on a copy, without holding up the world
+    grid = [[learner.propose({x: a, y: b}, fallback=False) for a in xs] for b in ys]
     return {"x": xs, "y": ys, "actions": grid}
 
 

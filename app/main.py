@@ -25,7 +25,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from .api import router
 from .owner import RATES
 from .registry import Registry
-from .security import MAX_BODY_BYTES, BodyLimit, FiniteJSON, TokenGate, is_loopback
+from .security import MAX_BODY_BYTES, BodyLimit, FiniteJSON, LocalOnly, TokenGate, is_loopback
 from .store import Store
 
 DEFAULT_DB = "alex.db"
@@ -88,7 +88,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings
     app.add_middleware(FiniteJSON)
     app.add_middleware(BodyLimit, limit=settings.max_body)  # added after FiniteJSON: outside it, bounds what it reads
-    app.add_middleware(TokenGate, token=settings.token)  # outermost: no body is read for someone without the token
+    app.add_middleware(TokenGate, token=settings.token)  # no body is read for someone without the token
+    if is_loopback(settings.host):
+        app.add_middleware(LocalOnly, names={settings.host})  # outermost: nothing from another site
     app.include_router(router)
 
     @app.exception_handler(RequestValidationError)

@@ -186,3 +186,48 @@ class TokenGate:
                 await send({"type": "http.response.body", "body": body})
                 return
         await self.app(scope, receive, send)
+
+
+LOCAL_NAMES = {"localhost", "127.0.0.1", "::1", "[::1]", "testserver"}  # testserver: Starlette's TestClient
+
+
+def _hostname(value: str) -> str:
+    """``host[:port]`` or ``scheme://host[:port]`` to ``host``, lower case."""
+    v = value.lower().split("://", 1)[-1].split("/", 1)[0]
+    if v.startswith("["):
+        return v.split("]", 1)[0] + "]"
+    return v.rsplit(":", 1)[0] if v.count(":") == 1 else v
+
+
+class LocalOnly:
+    """ASGI middleware for a server bound to loopback: only this machine's names, only its pages.
+
+    A loopback server needs no token, so two things must not reach it: a request whose ``Host`` is some
+    other name (DNS rebinding: a web page that made its own name point at 127.0.0.1) and a mutating
+    request or a WebSocket sent by a page of another site (``Origin``). Both are refused with 403.
+    """
+
+    MUTATING = {"POST", "PUT", "PATCH", "DELETE"}
+
+    def __init__(self, app: ASGIApp, names: set[str] | None = None) -> None:
+        self.app = app
+        self.names = LOCAL_NAMES | (names or set())
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] in ("http", "websocket"):
+            headers = dict(scope.get("headers") or [])
+            host = _hostname(headers.get(b"host", b"").decode("latin-1"))
+            origin = headers.get(b"origin", b"").decode("latin-1")
+            checks_origin = scope["type"] == "websocket" or scope.get("method") in self.MUTATING
+            if (host and host not in self.names) or (checks_origin and origin and origin != "null"
+                                                        and _hostname(origin) not in self.names):
+                if scope["type"] == "websocket":
+                    await send({"type": "websocket.close", "code": 4403, "reason": "only this machine's pages"})
+                    return
+                body = b'{"detail": "this server only answers this machine (Host and Origin must be local)"}'
+                await send({"type": "http.response.start", "status": 403,
+                            "headers": [(b"content-type", b"application/json"),
+                                        (b"content-length", str(len(body)).encode())]})
+                await send({"type": "http.response.body", "body": body})
+                return
+        await self.app(scope, receive, send)

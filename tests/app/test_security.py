@@ -208,3 +208,26 @@ def test_without_the_token_a_bad_body_is_refused_as_unauthorised_before_it_is_re
         r = client.post("/api/worlds", content=b"{not json", headers={"content-type": "application/json"})
         assert r.status_code == 401 and "token" in r.json()["detail"]
         assert client.get("/api/worlds").json() == []
+
+
+def test_a_loopback_server_refuses_other_sites_and_other_names(tmp_path):
+    from fastapi.testclient import TestClient
+
+    from app.main import Settings, create_app
+
+    app = create_app(Settings(db=str(tmp_path / "o.db"), ui=False, default_worlds=False))
+    with TestClient(app) as client:
+        r = client.post("/api/worlds", json={"kind": "mountain_car"}, headers={"Origin": "http://evil.example"})
+        assert r.status_code == 403 and "local" in r.json()["detail"]
+        assert client.get("/api/worlds", headers={"Host": "evil.example"}).status_code == 403  # DNS rebinding
+        assert client.get("/api/worlds").json() == []
+        ok = client.post("/api/worlds", json={"kind": "mountain_car"}, headers={"Origin": "http://127.0.0.1:8000"})
+        assert ok.status_code == 201
+        assert client.get("/api/worlds", headers={"Origin": "http://evil.example"}).status_code == 200  # reading is fine
+        from starlette.websockets import WebSocketDisconnect
+
+        live = f"/api/worlds/{ok.json()['id']}/live"
+        with pytest.raises(WebSocketDisconnect) as refused:
+            with client.websocket_connect(live, headers={"Origin": "http://evil.example"}) as ws:
+                ws.receive_json()
+        assert refused.value.code == 4403

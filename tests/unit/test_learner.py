@@ -422,3 +422,11 @@ def test_snapshots_hold_only_json_numbers():
     a.step({}, 1)  # no signal at all: nothing observed, every scale undefined
     text = json.dumps(a.to_dict(), allow_nan=False)
     assert Alex.from_dict(json.loads(text)).to_dict() == a.to_dict()
+
+
+def test_clone_state_is_an_independent_copy_with_what_was_learned():
+    a = grown()
+    b = a.clone_state()
+    assert b.to_dict() == a.to_dict()
+    b.step({"x": 0.25}, "b")
+    assert b.to_dict() != a.to_dict() and a.propose({"x": 0.25}) == "a"
