@@ -2,30 +2,14 @@
 
 from __future__ import annotations
 
-import socket
-import time
-
 import pytest
 
 pytest.importorskip("viser")
 
 from app.registry import Registry  # noqa: E402
 from app.ui import TeachingUI  # noqa: E402
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def wait_for(condition, timeout: float = 5.0) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if condition():
-            return True
-        time.sleep(0.02)
-    return False
+from tests.net import free_port  # noqa: E402
+from tests.net import wait_until as wait_for  # noqa: E402
 
 
 @pytest.fixture

@@ -6,57 +6,16 @@ world's WebSocket, which the server applies and records; releasing the pad sprin
 
 from __future__ import annotations
 
-import os
-import shutil
-import socket
-import subprocess
-import sys
-import time
-
 import httpx
 import pytest
 
-playwright_api = pytest.importorskip("playwright.sync_api")
-
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed (.ci/run installs it)")
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+from tests.net import running_server, wait_until
 
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    port = free_port()
-    db = tmp_path_factory.mktemp("drive") / "drive.db"
-    proc = subprocess.Popen([sys.executable, "-m", "app.main", "--port", str(port), "--no-ui", "--db", str(db)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env={**os.environ, "ALEX_TOKEN": ""})
-    base = f"http://127.0.0.1:{port}"
-    try:
-        for _ in range(100):
-            try:
-                if httpx.get(f"{base}/api/health", timeout=0.5).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                time.sleep(0.1)
-        else:
-            pytest.fail("the server did not start")
+    with running_server(str(tmp_path_factory.mktemp("drive") / "drive.db"), "--no-ui") as base:
         yield base
-    finally:
-        proc.kill()
-        proc.wait(timeout=10)
-
-
-@pytest.fixture(scope="module")
-def browser():
-    with playwright_api.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM,
-                              args=["--no-sandbox", "--disable-gpu", "--disable-background-networking"])
-        yield b
-        b.close()
 
 
 def open_page(browser, url: str, init_script: str | None = None):
@@ -72,15 +31,6 @@ def last_tutor(base: str, world: str) -> dict:
     total = httpx.get(f"{base}/api/worlds/{world}/demonstrations", params={"limit": 1}).json()["total"]
     page = httpx.get(f"{base}/api/worlds/{world}/demonstrations", params={"offset": total - 1, "limit": 1}).json()
     return page["steps"][0]["tutor"]
-
-
-def wait_until(condition, timeout: float = 5.0) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if condition():
-            return True
-        time.sleep(0.05)
-    return False
 
 
 def test_dragging_a_pad_drives_the_rover_and_it_springs_back(server, browser):

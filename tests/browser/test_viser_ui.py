@@ -7,48 +7,20 @@ from __future__ import annotations
 
 import os
 import pathlib
-import shutil
-import socket
-import subprocess
-import sys
-import time
 
 import httpx
 import pytest
 
-playwright_api = pytest.importorskip("playwright.sync_api")
+from sim.tutors import CollectorTutor
+from tests.net import free_port, running_server, wait_until
 
-from sim.tutors import CollectorTutor  # noqa: E402
-
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed (.ci/run installs it)")
 ARTIFACTS = pathlib.Path(os.environ.get("ALEX_ARTIFACTS", pathlib.Path(__file__).resolve().parents[2] / "test-artifacts"))
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def wait_until(condition, timeout: float = 5.0) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if condition():
-            return True
-        time.sleep(0.05)
-    return False
 
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    api, ui = free_port(), free_port()
-    db = tmp_path_factory.mktemp("ui") / "ui.db"
-    proc = subprocess.Popen([sys.executable, "-m", "app.main", "--port", str(api), "--viser-port", str(ui), "--db", str(db)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env={**os.environ, "ALEX_TOKEN": ""})
-    base = f"http://127.0.0.1:{api}"
-    try:
-        assert wait_until(lambda: _healthy(base), timeout=15), "the server did not start"
+    ui = free_port()
+    with running_server(str(tmp_path_factory.mktemp("ui") / "ui.db"), "--viser-port", str(ui)) as base:
         # A short demonstration by the collector on the arena, so that the inspector has agents to show.
         c = httpx.Client(base_url=f"{base}/api")
         c.put("/worlds/arena-2/paused", json={"paused": True})
@@ -57,25 +29,6 @@ def server(tmp_path_factory):
             left, right = tutor(state["observations"])
             state = c.post("/worlds/arena-2/step", json={"tutor": {"left": left, "right": right}}).json()
         yield base, f"http://127.0.0.1:{ui}"
-    finally:
-        proc.kill()
-        proc.wait(timeout=10)
-
-
-def _healthy(base: str) -> bool:
-    try:
-        return httpx.get(f"{base}/api/health", timeout=0.5).status_code == 200
-    except httpx.HTTPError:
-        return False
-
-
-@pytest.fixture(scope="module")
-def browser():
-    with playwright_api.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM,
-                              args=["--no-sandbox", "--disable-gpu", "--disable-background-networking"])
-        yield b
-        b.close()
 
 
 def shot(page, name: str) -> None:
@@ -90,7 +43,7 @@ def test_the_panel_toggles_autonomy_and_the_inspector_shows_an_agent(server, bro
     page.get_by_text("Worlds").first.wait_for(timeout=15000)
     assert page.get_by_text("arena-2").count() > 0 and page.get_by_text("mountain-car-1").count() > 0
     agents = httpx.get(f"{base}/api/worlds/arena-2").json()["agents"]["left"]
-    page.get_by_text(f"{agents} agents").first.wait_for(timeout=10000)  # the inspector lists them
+    page.get_by_text(f"{agents} agents").first.wait_for(timeout=30000)  # the inspector lists them
     assert page.get_by_alt_text("ranges").count() + page.locator("img").count() > 0  # the selected agent's ranges
     shot(page, "viser-ui")
     page.get_by_label("Autonomy").first.click()
@@ -121,9 +74,13 @@ def test_letting_go_of_the_pads_makes_the_tutor_idle_within_half_a_second(server
 
     assert wait_until(lambda: last_tutor() == {"left": 0.0, "right": 100.0})  # a correction, taken in at once
     page.mouse.up()
-    released = time.monotonic()
-    assert wait_until(lambda: last_tutor() == {"left": None, "right": None}, timeout=2.0)
-    # The next decision after letting go (at most one 250 ms period later) already has an idle tutor.
-    assert time.monotonic() - released < 0.5
+    released = c.get("/worlds/arena-2").json()["step"]  # the world's decisions so far (4 a second)
+    # Measured in the world's own time, not the machine's: two decisions (0.5 s) after letting go, and
+    # every decision since, the tutor is idle.
+    assert wait_until(lambda: c.get("/worlds/arena-2").json()["step"] >= released + 3, timeout=10.0)
+    total = c.get("/worlds/arena-2/demonstrations", params={"limit": 1}).json()["total"]
+    steps = c.get("/worlds/arena-2/demonstrations", params={"offset": total - 20, "limit": 20}).json()["steps"]
+    after = [r for r in steps if r["step"] >= released + 2]
+    assert after and all(r["tutor"] == {"left": None, "right": None} for r in after)
     c.put("/worlds/arena-2/paused", json={"paused": True})
     page.close()

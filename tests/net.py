@@ -1,0 +1,53 @@
+"""Helpers for tests that run servers: a free loopback port, waiting for a condition, a live server."""
+
+from __future__ import annotations
+
+import os
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+
+import httpx
+
+
+def free_port() -> int:
+    """A loopback port free right now."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_until(condition: Callable[[], bool], timeout: float = 5.0) -> bool:
+    """Poll ``condition`` every 20 ms until it holds (True) or ``timeout`` seconds pass (False)."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if condition():
+            return True
+        time.sleep(0.02)
+    return False
+
+
+def healthy(base: str) -> bool:
+    try:
+        return httpx.get(f"{base}/api/health", timeout=0.5).status_code == 200
+    except httpx.HTTPError:
+        return False
+
+
+@contextmanager
+def running_server(db: str, *args: str, start_timeout: float = 15.0) -> Iterator[str]:
+    """The real ``alex-server`` on a free loopback port (``args`` added), killed on exit; yields its URL."""
+    port = free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "app.main", "--port", str(port), "--db", db, *args],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env={**os.environ, "ALEX_TOKEN": ""})
+    base = f"http://127.0.0.1:{port}"
+    try:
+        if not wait_until(lambda: healthy(base), timeout=start_timeout):
+            raise RuntimeError("the server did not start")
+        yield base
+    finally:
+        proc.kill()
+        proc.wait(timeout=10)
