@@ -9,24 +9,23 @@ import sys
 from .experiments import mountain_car, rover
 
 
-def _minutes(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number of minutes: {text!r}") from None
-    if not 0 <= v <= 600:
-        raise argparse.ArgumentTypeError(f"minutes must be in [0, 600], not {text}")
-    return v
+def _bounded(kind: type, lo: float, hi: float, what: str):
+    """An argparse type: a ``kind`` number in [``lo``, ``hi``], or an error that names ``what``."""
+
+    def parse(text: str):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not {what}: {text!r}") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"{what} must be in [{lo:g}, {hi:g}], not {text}")
+        return v
+
+    return parse
 
 
-def _count(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
-    if not 0 <= v <= 100:
-        raise argparse.ArgumentTypeError(f"must be in [0, 100], not {text}")
-    return v
+_minutes = _bounded(float, 0, 600, "a number of minutes")
+_count = _bounded(int, 0, 100, "a whole number of windows")
 
 
 def _mountain_car(args: argparse.Namespace) -> int:
