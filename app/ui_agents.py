@@ -4,8 +4,8 @@ The inspector lists a learner's Context agents (id, action, confidence, how ofte
 marking the ones valid or validable right now; for the selected agent it draws each signal's validity
 range (filled) and validable range (light) with the signal's current value as a marker. The policy map
 draws, in the 3-D scene beside the world, the agents of two chosen signals as rectangles coloured by
-action, with the current situation and the recent trajectory on top; clicking a rectangle selects that
-agent in the inspector. Everything is read through the world's owner, as copies.
+action (the ones valid or validable now stand out), with the current situation and the recent trajectory
+on top; clicking a rectangle selects that agent in the inspector. Everything is read through the world's owner, as copies.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ PALETTE = [(31, 119, 180), (214, 39, 40), (44, 160, 44), (148, 103, 189), (255, 
 MAP_ORIGIN = (2.4, 0.0)  # the policy map's lower-left corner in the scene (metres), beside the arena
 MAP_SIZE = 2.0
 MAX_RECTANGLES = 300
+UNLIT, LIT = 0.3, 0.9  # the opacity of an agent's rectangle, and of one valid or validable now
 SORT_KEYS = ("selections", "confidence", "id", "action")
 
 
@@ -88,7 +89,8 @@ class AgentsPanel:
             self.legend = gui.add_markdown("")
         self._lock = threading.Lock()
         self._drawn_key: Any = None
-        self._rectangles: list[Any] = []
+        self._rectangles: dict[int, Any] = {}
+        self._lit: set[int] = set()
         self._trajectory: deque[tuple[float, float]] = deque(maxlen=200)
         self._actions: dict[Any, tuple[int, int, int]] = {}
         self._kind: str | None = None
@@ -171,23 +173,29 @@ class AgentsPanel:
         agents = sorted(agents, key=lambda a: -a.selections)[:MAX_RECTANGLES]
         key = (x, y, dx, dy, tuple((a.id, a.ranges[x], a.ranges[y]) for a in agents))
         if key != self._drawn_key:
-            for handle in self._rectangles:
+            for handle in self._rectangles.values():
                 handle.remove()
-            self._rectangles = []
+            self._rectangles = {}
+            self._lit = set()
             scene.add_box("/policy/frame", (250, 250, 250), (MAP_SIZE, MAP_SIZE, 0.002),
                           position=(MAP_ORIGIN[0] + MAP_SIZE / 2, MAP_ORIGIN[1] + MAP_SIZE / 2, -0.002))
             for a in agents:
                 x0, y0 = self._scene_xy(a.ranges[x].lo, a.ranges[y].lo, dx, dy)
                 x1, y1 = self._scene_xy(a.ranges[x].hi, a.ranges[y].hi, dx, dy)
                 h = scene.add_box(f"/policy/agent/{a.id}", self.colour(a.action),
-                                  (max(x1 - x0, 0.004), max(y1 - y0, 0.004), 0.004), opacity=0.45,
+                                  (max(x1 - x0, 0.004), max(y1 - y0, 0.004), 0.004), opacity=UNLIT,
                                   position=((x0 + x1) / 2, (y0 + y1) / 2, 0.002 + 0.0001 * (a.id % 50)))
                 h.on_click(lambda _, agent_id=a.id: setattr(self.agent_id, "value", agent_id))
-                self._rectangles.append(h)
+                self._rectangles[a.id] = h
             self.legend.content = (f"{len(agents)} agents on **{x}** (across) x **{y}** (up); "
                                    + ", ".join(f"{k}: rgb{c}" for k, c in self._actions.items())
                                    + ". Click a rectangle to inspect it.")
             self._drawn_key = key
+        # The agents valid or validable right now stand out (only the changes are sent).
+        lit = (data["valid"] | data["validable"]) & set(self._rectangles)
+        for agent_id in lit ^ self._lit:
+            self._rectangles[agent_id].opacity = LIT if agent_id in lit else UNLIT
+        self._lit = lit
         if x in obs and y in obs:
             px, py = self._scene_xy(obs[x], obs[y], dx, dy)
             self._trajectory.append((px, py))
