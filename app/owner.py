@@ -186,6 +186,7 @@ class WorldOwner:
     def set_paused(self, paused: bool) -> dict[str, Any]:
         with self.lock:
             self.paused = bool(paused)
+            self._dirty = True
             state = self.state()
         self._publish(state)
         return state
@@ -344,7 +345,8 @@ class WorldOwner:
             if self._dirty:
                 w = self.world
                 # In the middle of a real-time period the decision is recorded but not yet counted.
-                batch.mode, batch.steps, batch.env = w.mode, w.steps + (1 if self._part else 0), w.env_state()
+                batch.mode, batch.steps = w.mode, w.steps + (1 if self._part else 0)
+                batch.env = {**w.env_state(), "paused": self.paused}
                 batch.snapshots = {n: learner.to_dict() for n, learner in w.learners.items()}
                 self._dirty = False
         finally:
@@ -380,4 +382,5 @@ class WorldOwner:
             if name in w.learners:
                 w.learners[name] = Alex.from_dict(snap)
         if env is not None:
+            self.paused = bool(env.get("paused", False))
             w.restore_env(env)

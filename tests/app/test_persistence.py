@@ -233,3 +233,15 @@ def test_a_replay_while_the_flusher_runs_does_not_deadlock(tmp_path: Path, monke
     assert len(owner.world.learners["motor"].agents) > 0
     registry.stop()
     store.close()
+
+
+def test_a_paused_real_time_world_stays_paused_after_a_restart(tmp_path: Path) -> None:
+    with serve(tmp_path) as client:
+        world = create(client, "mountain_car", realtime=True)["id"]
+        assert client.put(f"/api/worlds/{world}/paused", json={"paused": True}).json()["paused"] is True
+        steps = client.get(f"/api/worlds/{world}").json()["step"]
+    with serve(tmp_path) as client:
+        state = client.get(f"/api/worlds/{world}").json()
+        assert state["paused"] is True
+        time.sleep(0.3)  # a running world would take about 6 steps meanwhile
+        assert client.get(f"/api/worlds/{world}").json()["step"] == state["step"] >= steps
