@@ -422,8 +422,12 @@ class Alex:
         ranged = np.isfinite(lo)
         if np.isnan(lo).any() or np.isnan(hi).any() or (ranged & ~(np.isfinite(hi) & (lo <= hi))).any():
             raise ValueError("agents: a validity range is not an ordered pair of numbers")
-        if not (np.isfinite(store.dlo[:n]).all() and np.isfinite(store.dhi[:n]).all()):
-            raise ValueError("agents: a tracker step is not a number")
+        if not (np.isfinite(store.dlo[:n]).all() and np.isfinite(store.dhi[:n]).all()
+                and (store.dlo[:n] >= 0).all() and (store.dhi[:n] >= 0).all()):
+            raise ValueError("agents: a tracker step is not a non-negative number")
+        observed = np.isfinite(sig.low) & np.isfinite(sig.high) & (sig.low <= sig.high)
+        if not observed.all():
+            raise ValueError(f"signals: {sig.names[int(np.flatnonzero(~observed)[0])]!r} has no observed domain")
         for name, v in (("next_id", self._next_id), ("steps", self.steps), ("created_count", self.created_count),
                         ("destroyed_count", self.destroyed_count)):
             if not 0 <= v < 2**62:

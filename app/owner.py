@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import json
-import math
 import threading
 import time
 from collections.abc import Hashable, Mapping
@@ -34,48 +32,19 @@ RATES = {"mountain_car": 20.0, "arena": 4.0}
 def usable_learner(world: World, name: str, snapshot: Mapping[str, Any]) -> Alex:
     """The learner rebuilt from ``snapshot`` for ``world``'s learner ``name``, or ``ValueError`` naming why not.
 
-    ``Alex.from_dict`` rebuilds whatever has the right keys; a learner the world then cannot serve, save or
-    step (an agent's action outside the world's actions or past the action table, a signal without a
-    domain, an id past 64 bits) would break every later request on the world, and a restart too. So the
-    learner shows first, on a throwaway copy, that it can do what the world will ask of it.
+    ``Alex.from_dict`` refuses a snapshot whose parts do not fit together; here the learner must also fit
+    the world: its action space, and every action it holds, must be the world's.
     """
-    try:
-        learner = Alex.from_dict(snapshot)
-    except ValueError:
-        raise
-    except Exception as e:  # from_dict lets some of what bad snapshots raise through
-        raise ValueError(f"not an ALEX snapshot: {type(e).__name__}: {e}") from None
+    learner = Alex.from_dict(snapshot)
     old = world.learners[name]
     if learner.action_space != old.action_space:
         raise ValueError(f"the snapshot's action space {learner.action_space!r} is not {name}'s {old.action_space!r}")
-    try:
-        if learner.last_action is not None:
-            world.check_action(name, learner.last_action)
-        for agent in learner.agents:
-            world.check_action(name, agent.action)
-            for signal, r in agent.ranges.items():
-                if not (math.isfinite(r.validable_lo) and math.isfinite(r.validable_hi)
-                        and r.validable_lo <= r.lo <= r.hi <= r.validable_hi):
-                    raise ValueError(f"agent {agent.id}'s range of {signal!r} is not validable_lo <= lo <= hi <= "
-                                     f"validable_hi: {r}")
-        for signal in learner.signals:
-            lo, hi = learner.domain(signal)
-            if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
-                raise ValueError(f"signal {signal!r} has no observed domain")
-        probe = Alex.from_dict(json.loads(json.dumps(learner.to_dict(), allow_nan=False)))
-        here = dict(world.observations)
-        far = {s: hi + 2.0 * (hi - lo) + 1.0 for s in (*probe.signals, *here)
-               for lo, hi in [probe.domain(s) if s in probe.signals else (here[s], here[s])]}
-        probe.propose(here, fallback=False)
-        for obs, tutor in ((here, None), (here, world.rest[name]), (far, None), (far, world.rest[name])):
-            action = probe.step(obs, tutor)
-            if action is not None:
-                world.check_action(name, action)
-        json.dumps(probe.to_dict(), allow_nan=False)
-    except ValueError as e:
-        raise ValueError(f"the learner it makes cannot act in this world: {e}") from None
-    except Exception as e:
-        raise ValueError(f"the learner it makes cannot act in this world: {type(e).__name__}: {e}") from None
+    actions = [a.action for a in learner.agents] + ([learner.last_action] if learner.last_action is not None else [])
+    for action in actions:
+        try:
+            world.check_action(name, action)
+        except ValueError as e:
+            raise ValueError(f"the learner it makes cannot act in this world: {e}") from None
     return learner
 
 
