@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+import numpy as np
+
 
 def mountain_car_tutor(observations: Mapping[str, float]) -> int:
     """The virtual tutor of the paper's Algorithm 2: push in the direction of the velocity.
@@ -103,8 +105,6 @@ class HumanTutor:
 
     def __init__(self, seed: int | None = None, reaction: int = 1, jitter: float = 10.0, mistake_rate: float = 0.02,
                  delay: int = 0) -> None:
-        import numpy as np
-
         for name, v in (("reaction", reaction), ("delay", delay)):
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise ValueError(f"{name} must be a non-negative int of steps, not {v!r}")
