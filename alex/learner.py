@@ -19,6 +19,12 @@ Car); ``"ask"`` keeps the last action and sets :attr:`Alex.tutor_needed` so the 
 the tutor (the paper's collaborative approach). The nearest agent is the validable concept carried
 one step further; experiments found it necessary on the rover (NOTES.md, "When no agent is valid").
 
+**Stalls.** A nearest-agent guess that brings the learner back to the situation it was made in, again
+and again (``stall_repeats`` times, default 2; 0 turns it off), sets that agent aside there for a few
+seconds, and the next nearest acts (:mod:`alex.stalls`; NOTES.md, pitfall 6). On rover seeds 0-19 it
+took the autonomous windows below half the tutor's count from 6 in 60 to none (collector tutor, 5
+supervised minutes) and from 8 to 3 (human-like tutor).
+
 Without the tutor nothing is learned by default (``learn_in_autonomy=False``): growing or cutting
 ranges with no one to confirm made the learnt behaviour drift (NOTES.md, pitfall 5). With
 ``learn_in_autonomy=True`` the paper's literal rules apply in autonomy too: a selected validable agent
@@ -65,6 +71,7 @@ from .cooperation import Cooperation
 from .exploitation import exploit
 from .feedback import Feedback
 from .signals import Signals
+from .stalls import StallMemory
 
 AUTONOMY_MODES = ("nearest", "maintain", "ask")
 SNAPSHOT_VERSION = 1
@@ -88,6 +95,8 @@ class Decision:
     #: The previous step's agent, extended to include the situation instead of creating one.
     extended: int | None = None
     destroyed: tuple[int, ...] = field(default_factory=tuple)
+    #: Agents set aside for this situation: their decisions here led back to it (:mod:`alex.stalls`).
+    set_aside: tuple[int, ...] = ()
 
 
 class Alex:
@@ -112,6 +121,7 @@ class Alex:
         autonomy: str = "nearest",
         learn_in_autonomy: bool = False,
         action_tolerance: float = 0.0,
+        stall_repeats: int = 2,
         action_space: Any = None,
         seed: int | None = None,
     ) -> None:
@@ -129,6 +139,8 @@ class Alex:
                 raise ValueError(f"{name} must be a number in [{lo}, {hi}], not {v!r}")
         if delta_min > delta_max:
             raise ValueError(f"delta_min {delta_min} must not exceed delta_max {delta_max}")
+        if isinstance(stall_repeats, bool) or not isinstance(stall_repeats, int) or stall_repeats < 0:
+            raise ValueError(f"stall_repeats must be a non-negative int (0: off), not {stall_repeats!r}")
         if autonomy not in AUTONOMY_MODES:
             raise ValueError(f"autonomy must be one of {AUTONOMY_MODES}, not {autonomy!r}")
         if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
@@ -144,6 +156,7 @@ class Alex:
         self.autonomy = autonomy
         self.learn_in_autonomy = bool(learn_in_autonomy)
         self.action_tolerance = float(action_tolerance)
+        self.stall_repeats = stall_repeats
         self.action_space = make_action_space(action_space)
         self.seed = seed
 
@@ -152,6 +165,7 @@ class Alex:
         self._store = ContextAgentStore()
         self._actions = ActionTable(self.action_tolerance)
         self._next_id = 0
+        self._stalls = StallMemory(stall_repeats)
         #: Decision cycles run so far.
         self.steps = 0
         #: The action applied at the last step (``None`` before anything was demonstrated).
@@ -169,7 +183,8 @@ class Alex:
     # -- identity -------------------------------------------------------------------------------------
 
     _PARAMS = ("alpha", "initial_confidence", "death_threshold", "initial_width", "delta_init", "delta_min",
-               "delta_max", "extend_previous", "autonomy", "learn_in_autonomy", "action_tolerance", "action_space", "seed")
+               "delta_max", "extend_previous", "autonomy", "learn_in_autonomy", "action_tolerance", "stall_repeats",
+               "action_space", "seed")
 
     @property
     def params(self) -> dict[str, Any]:
@@ -222,7 +237,13 @@ class Alex:
         x = np.full(len(sig), -np.inf)
         x[cols] = values
         y = np.concatenate((-x, x))
-        rows, valid, winner = self._propose_rows(y, cols, values)
+        stalls, scale = self._stalls, sig.scale()
+        if tutor_action is None:
+            aside = stalls.set_aside(self.steps, x, scale)
+        else:
+            stalls.clear()
+            aside = np.zeros(0, dtype=np.int64)
+        rows, valid, winner = self._propose_rows(y, cols, values, aside)
         store = self._store
         proposal = None if winner < 0 else self._actions.values[store.action[winner]]
         applied, feedback = exploit(tutor_action, proposal, self._actions.same)
@@ -237,14 +258,17 @@ class Alex:
             if self.learn_in_autonomy:
                 coop.adapt_without_tutor()
         else:
-            applied, source, r = self._incompetent(x, cols)
+            applied, source, r = self._incompetent(x, cols, aside)
             if r >= 0:
                 coop.selected_id = int(store.ids[r])
+        if tutor_action is None:
+            stalls.forget(coop.destroyed_ids)
+            stalls.record(self.steps, x, coop.selected_id if source == "nearest" else None, scale)
         decision = Decision(
             step=self.steps, action=applied, tutor_action=tutor_action, feedback=feedback, source=source,
             selected=coop.selected_id, extended=coop.extended_id,
             valid=coop.valid_ids, validable=coop.validable_ids, created=coop.created_id,
-            destroyed=coop.destroyed_ids,
+            destroyed=coop.destroyed_ids, set_aside=tuple(aside.tolist()),
         )
         self.last_decision = decision
         # Only a step the tutor showed can be continued by extension (see Cooperation._extend_previous).
@@ -266,11 +290,12 @@ class Alex:
         vals = values[known]
         x = np.full(len(sig), -np.inf)
         x[cols] = vals
-        _, _, winner = self._propose_rows(np.concatenate((-x, x)), cols, vals)
+        aside = self._stalls.set_aside(self.steps, x, sig.scale())
+        _, _, winner = self._propose_rows(np.concatenate((-x, x)), cols, vals, aside)
         if winner < 0 and not fallback:
             return None
         if winner < 0:
-            winner = self._fallback_row(x, cols, vals)
+            winner = self._fallback_row(x, cols, vals, aside)
         return self.last_action if winner < 0 else self._actions.values[self._store.action[winner]]
 
     def learn_one(self, x: Mapping[str, float], y: Hashable | None) -> None:
@@ -283,9 +308,16 @@ class Alex:
 
     # -- internals ------------------------------------------------------------------------------------
 
-    def _propose_rows(self, y: np.ndarray, cols: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
-        """Validable rows, which are valid, and the winning proposer's row (-1 if none)."""
+    def _propose_rows(self, y: np.ndarray, cols: np.ndarray, values: np.ndarray,
+                      aside: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+        """Validable rows, which are valid, and the winning proposer's row (-1 if none).
+
+        The agents of ``aside`` (ids) take no part: set aside for this situation (:mod:`alex.stalls`).
+        """
         rows, valid = self._store.candidates(y)
+        if aside.size and rows.size:
+            keep = ~np.isin(self._store.ids[rows], aside)
+            rows, valid = rows[keep], valid[keep]
         if rows.size == 0:
             return rows, valid, -1
         if valid.any():
@@ -314,20 +346,22 @@ class Alex:
             top = top[[int(self._store.tiebreak[top].argmax())]]
         return int(top[0])
 
-    def _nearest_row(self, x: np.ndarray, cols: np.ndarray, values: np.ndarray) -> int:
+    def _nearest_row(self, x: np.ndarray, cols: np.ndarray, values: np.ndarray, aside: np.ndarray) -> int:
         """The eligible agent nearest to ``x`` (-1 if no agent has the present signals' pattern)."""
         rows = self._store.eligible(np.isfinite(x))
+        if aside.size and rows.size:
+            rows = rows[~np.isin(self._store.ids[rows], aside)]
         if rows.size == 0:
             return -1
         return self.closest(rows, x, cols, values)
 
-    def _fallback_row(self, x: np.ndarray, cols: np.ndarray, values: np.ndarray) -> int:
+    def _fallback_row(self, x: np.ndarray, cols: np.ndarray, values: np.ndarray, aside: np.ndarray) -> int:
         """No agent valid or validable, tutor idle: the row that acts under ``autonomy`` (-1: none)."""
-        return self._nearest_row(x, cols, values) if self.autonomy == "nearest" else -1
+        return self._nearest_row(x, cols, values, aside) if self.autonomy == "nearest" else -1
 
-    def _incompetent(self, x: np.ndarray, cols: np.ndarray) -> tuple[Hashable | None, str, int]:
+    def _incompetent(self, x: np.ndarray, cols: np.ndarray, aside: np.ndarray) -> tuple[Hashable | None, str, int]:
         """Incompetence with the tutor idle: the nearest agent, the last action, or ask the tutor."""
-        r = self._fallback_row(x, cols, x[cols])
+        r = self._fallback_row(x, cols, x[cols], aside)
         if r >= 0:
             self._store.selections[r] += 1
             return self._actions.values[self._store.action[r]], "nearest", r
@@ -373,6 +407,7 @@ class Alex:
             "rng": copy.deepcopy(self._rng.bit_generator.state),
             "clamped_scale": [float(v) if math.isfinite(v) else None for v in self._clamped_scale],
             "previous_id": self.previous_id,
+            "stalls": self._stalls.to_dict(),
         }
 
     @classmethod
@@ -397,6 +432,8 @@ class Alex:
             learner._clamped_scale = np.array([np.nan if v is None else v for v in d["clamped_scale"]], dtype=float)
             prev = d["previous_id"]
             learner.previous_id = None if prev is None else int(prev)
+            if "stalls" in d:  # snapshots written before stalls were watched have none
+                learner._stalls = StallMemory.from_dict(d["stalls"], learner.stall_repeats)
             learner._check_snapshot()
         except (KeyError, TypeError, IndexError, OverflowError, AttributeError) as e:
             raise ValueError(f"not an ALEX snapshot: {type(e).__name__}: {e}") from None

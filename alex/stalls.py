@@ -1,0 +1,128 @@
+"""Stalls (NOTES.md, pitfall 6): guesses that bring the learner back to where it guessed, for ever.
+
+When no Context agent is valid or validable and the tutor is idle, the nearest agent acts
+(:mod:`alex.learner`, ``autonomy="nearest"``): a guess in a situation nobody showed. A reactive policy
+whose guess is wrong where the world does not answer sees the same observations again and guesses the
+same again, or alternates between two guesses that undo each other: the rover spins left, then right,
+then left before a box it does not hold, and would until the batteries die. The tutor would step in;
+in autonomy nobody does. So the learner watches its guesses:
+
+* a **return** is the agent about to act on a guess having acted one step ago in the same situation
+  (every present signal within :attr:`StallMemory.STILL` of its observed domain), or two steps ago in
+  nearly the same one (within :attr:`StallMemory.BACK`) with another decision in between;
+* after ``repeats`` returns of the same agent it is **set aside**: for :attr:`StallMemory.HOLD`
+  decisions it takes no part in situations within :attr:`StallMemory.NEAR` of the one it was set aside
+  in, and the others decide as ever (valid, validable, nearest).
+
+Only guesses are watched. A valid agent acts as the tutor showed, and observations can stand still for
+good reasons: a box held between the whiskers looks the same while the rover circles in search of the
+blue area as a box pinned in a corner does (watching valid decisions too cost the rover 5% of its boxes
+over 20 seeds). Nothing is learned from a stall: no range and no confidence changes (growth without a
+tutor to confirm made the learnt behaviour drift, pitfall 5). The tutor's action clears the memory: it
+shows what to do. With no signal present nothing is judged.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+
+class StallMemory:
+    """The last two tutor-idle decisions and the agents set aside (see the module docstring)."""
+
+    #: Same situation, one step later (fraction of each signal's observed domain): the world did not move.
+    STILL = 0.01
+    #: Nearly the same situation two steps later, another agent in between: the two undid each other.
+    BACK = 0.03
+    #: How far from where it was set aside an agent stays set aside.
+    NEAR = 0.15
+    #: For how many decisions an agent stays set aside.
+    HOLD = 40
+
+    def __init__(self, repeats: int = 2) -> None:
+        self.repeats = repeats
+        #: ``(step, observation vector, acting agent id or None)`` of the last two tutor-idle steps.
+        self.recent: list[tuple[int, np.ndarray, int | None]] = []
+        #: Agent id -> (step it was set aside, the situation then).
+        self.aside: dict[int, tuple[int, np.ndarray]] = {}
+        #: Agent id -> its returns in a row (agents that acted in the last two steps).
+        self.returns: dict[int, int] = {}
+
+    def set_aside(self, step: int, x: np.ndarray, scale: np.ndarray) -> np.ndarray:
+        """Ids of the agents set aside for the situation ``x`` at ``step`` (changes nothing)."""
+        if not self.aside:
+            return np.zeros(0, dtype=np.int64)
+        ids = [k for k, (t, x0) in self.aside.items() if step - t < self.HOLD and self._near(x0, x, scale, self.NEAR)]
+        return np.array(ids, dtype=np.int64)
+
+    def record(self, step: int, x: np.ndarray, agent: int | None, scale: np.ndarray) -> bool:
+        """The agent that acted at ``step`` in ``x`` (``None``: none did); True if it is now set aside."""
+        back = False
+        if agent is not None and self.repeats and np.isfinite(x).any():
+            last = self.recent[-1] if self.recent and self.recent[-1][0] == step - 1 else None
+            before = self.recent[-2] if len(self.recent) == 2 and self.recent[-2][0] == step - 2 else None
+            if last is not None and last[2] == agent and self._near(last[1], x, scale, self.STILL):
+                back = True
+            elif (before is not None and last is not None and last[2] != agent and before[2] == agent
+                  and self._near(before[1], x, scale, self.BACK)):
+                back = True
+        recent = {k for _, _, k in self.recent[-1:]} | {agent}
+        self.returns = {k: n for k, n in self.returns.items() if k in recent}
+        if agent is not None:
+            self.returns[agent] = self.returns.get(agent, 0) + 1 if back else 0
+        self.recent = [*self.recent[-1:], (step, x.copy(), agent)]
+        self.aside = {k: v for k, v in self.aside.items() if step - v[0] < self.HOLD}
+        if agent is not None and self.repeats and self.returns[agent] >= self.repeats:
+            self.aside[agent] = (step, x.copy())
+            self.returns[agent] = 0
+            return True
+        return False
+
+    def clear(self) -> None:
+        """Forget everything (the tutor acted)."""
+        self.recent, self.aside, self.returns = [], {}, {}
+
+    def forget(self, ids: tuple[int, ...]) -> None:
+        """Agents destroyed: drop them."""
+        for k in ids:
+            self.aside.pop(k, None)
+
+    @staticmethod
+    def _near(a: np.ndarray, b: np.ndarray, scale: np.ndarray, tol: float) -> bool:
+        """Same present signals, each within ``tol`` of its domain (``a`` may predate new signals)."""
+        if a.size != b.size:
+            return False
+        present = np.isfinite(b)
+        if not np.array_equal(np.isfinite(a), present):
+            return False
+        return bool((np.abs(a[present] - b[present]) <= tol * scale[present]).all())
+
+    # -- snapshots -----------------------------------------------------------------------------------
+
+    @staticmethod
+    def _vec(x: np.ndarray) -> list[float | None]:
+        return [float(v) if math.isfinite(v) else None for v in x]
+
+    @staticmethod
+    def _unvec(v: list[float | None]) -> np.ndarray:
+        return np.array([-np.inf if e is None else float(e) for e in v], dtype=float)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "recent": [[t, self._vec(x), k] for t, x, k in self.recent],
+            "aside": [[k, t, self._vec(x)] for k, (t, x) in self.aside.items()],
+            "returns": [[k, n] for k, n in self.returns.items()],
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any], repeats: int) -> StallMemory:
+        m = cls(repeats)
+        m.recent = [(int(t), cls._unvec(x), None if k is None else int(k)) for t, x, k in d["recent"]]
+        m.aside = {int(k): (int(t), cls._unvec(x)) for k, t, x in d["aside"]}
+        m.returns = {int(k): int(n) for k, n in d["returns"]}
+        if len(m.recent) > 2 or any(n < 0 for n in m.returns.values()):
+            raise ValueError("stalls: at most two recent decisions and a non-negative count")
+        return m

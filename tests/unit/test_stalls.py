@@ -1,0 +1,155 @@
+"""Stalls: a guess that keeps bringing the learner back is set aside (alex.stalls, NOTES.md pitfall 6)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from alex import Alex
+from alex.stalls import StallMemory
+
+SCALE = np.array([10.0, 10.0])
+ABSENT = -np.inf
+
+
+def vec(*v: float) -> np.ndarray:
+    return np.array(v, dtype=float)
+
+
+def feed(memory: StallMemory, decisions: list[tuple[np.ndarray, int | None]], start: int = 0) -> list[bool]:
+    return [memory.record(start + t, x, k, SCALE) for t, (x, k) in enumerate(decisions)]
+
+
+def test_a_guess_that_changes_nothing_is_set_aside_after_three_returns() -> None:
+    m = StallMemory(repeats=3)
+    x = vec(4.0, 2.0)
+    assert feed(m, [(x, 7)] * 4) == [False, False, False, True]
+    assert m.set_aside(4, x, SCALE).tolist() == [7]
+    # Only near where it was set aside, and only for HOLD decisions.
+    assert m.set_aside(4, vec(4.0 + 0.2 * 10, 2.0), SCALE).tolist() == []
+    assert m.set_aside(3 + StallMemory.HOLD, x, SCALE).tolist() == []
+
+
+def test_two_guesses_that_undo_each_other_are_both_set_aside() -> None:
+    m = StallMemory(repeats=3)
+    a, b = vec(4.0, 2.0), vec(6.0, 2.0)
+    out = feed(m, [(a, 1), (b, 2)] * 4)
+    assert out.index(True) == 6  # agent 1's third return
+    assert out[7]  # and agent 2's
+    assert m.set_aside(8, a + 0.1, SCALE).tolist() == [1]
+    assert m.set_aside(8, b, SCALE).tolist() == [2]
+
+
+def test_a_cycle_that_drifts_slowly_is_still_a_cycle() -> None:
+    m = StallMemory(repeats=3)
+    decisions = []
+    for i in range(4):
+        drift = 0.25 * i  # 2.5% of the domain per cycle, under BACK
+        decisions += [(vec(4.0 + drift, 2.0), 1), (vec(6.0 + drift, 2.0), 2)]
+    assert any(feed(m, decisions))
+
+
+def test_progress_is_not_a_stall() -> None:
+    """The same guess again and again while the situation moves on (an approach) is never set aside."""
+    m = StallMemory(repeats=3)
+    assert not any(feed(m, [(vec(9.0 - 0.3 * t, 2.0), 5) for t in range(20)]))
+
+
+def test_nothing_is_judged_without_a_signal_or_without_a_guess() -> None:
+    m = StallMemory(repeats=3)
+    assert not any(feed(m, [(vec(ABSENT, ABSENT), 3)] * 10))
+    m = StallMemory(repeats=3)
+    assert not any(feed(m, [(vec(4.0, 2.0), None)] * 10))
+
+
+def test_a_decision_in_between_or_a_gap_in_time_breaks_the_count() -> None:
+    m = StallMemory(repeats=3)
+    x = vec(4.0, 2.0)
+    assert not any(m.record(t, x, 7, SCALE) for t in (0, 2, 4, 6, 8, 10))  # never consecutive
+
+
+def test_a_different_presence_is_a_different_situation() -> None:
+    m = StallMemory(repeats=3)
+    assert not any(feed(m, [(vec(4.0, 2.0), 1), (vec(4.0, ABSENT), 1)] * 4))
+
+
+def test_off_clear_and_forget() -> None:
+    m = StallMemory(repeats=0)
+    assert not any(feed(m, [(vec(4.0, 2.0), 7)] * 10))
+    m = StallMemory(repeats=3)
+    feed(m, [(vec(4.0, 2.0), 7)] * 4)
+    m.forget((7,))
+    assert m.set_aside(4, vec(4.0, 2.0), SCALE).size == 0
+    feed(m, [(vec(4.0, 2.0), 8)] * 4, start=10)
+    m.clear()
+    assert m.set_aside(14, vec(4.0, 2.0), SCALE).size == 0 and m.recent == []
+
+
+def test_snapshot_round_trip() -> None:
+    m = StallMemory(repeats=3)
+    feed(m, [(vec(4.0, ABSENT), 1), (vec(6.0, ABSENT), 2)] * 4)
+    copy = StallMemory.from_dict(json.loads(json.dumps(m.to_dict())), 3)
+    assert copy.to_dict() == m.to_dict()
+    assert copy.set_aside(8, vec(4.0, ABSENT), SCALE).tolist() == m.set_aside(8, vec(4.0, ABSENT), SCALE).tolist()
+    with pytest.raises(ValueError, match="stalls"):
+        StallMemory.from_dict({**m.to_dict(), "returns": [[1, -1]]}, 3)
+
+
+# -- in the learner -----------------------------------------------------------------------------------
+
+#: A world where two guesses undo each other: at s=4 the action "p" leads to s=6, at s=6 "q" leads back
+#: to 4; anything else leads out (s=9). Nobody showed 4 or 6.
+def trap(s: float, action: str) -> float:
+    if s == 4.0 and action == "p":
+        return 6.0
+    if s == 6.0 and action == "q":
+        return 4.0
+    return 9.0
+
+
+def taught(**params) -> Alex:
+    learner = Alex(seed=0, **params)
+    for s, a in ((0.0, "e"), (10.0, "z"), (3.0, "p"), (7.0, "q")):
+        learner.step({"s": s}, tutor_action=a)
+    assert len(learner.agents) == 4
+    return learner
+
+
+def run(learner: Alex, steps: int = 60) -> int | None:
+    """Steps until the learner leaves the cycle (None: it never does)."""
+    s = 4.0
+    for t in range(steps):
+        s = trap(s, learner.step({"s": s}))
+        if s == 9.0:
+            return t
+    return None
+
+
+def test_without_the_memory_the_learner_cycles_for_ever() -> None:
+    assert run(taught(stall_repeats=0)) is None
+
+
+def test_the_learner_leaves_a_two_cycle_and_reports_what_it_set_aside() -> None:
+    learner = taught()
+    t = run(learner)
+    assert t is not None and t < 12
+    d = learner.last_decision
+    assert d is not None and d.source == "nearest" and d.set_aside
+
+
+def test_the_tutor_clears_what_was_set_aside_and_propose_respects_it() -> None:
+    learner = taught(stall_repeats=3)
+    s = 4.0
+    for _ in range(8):  # "p" and "q" are set aside after their third returns, at steps 6 and 7
+        s = trap(s, learner.step({"s": s}))
+    assert s == 4.0 and learner.propose({"s": 4.0}) != "p"
+    learner.step({"s": 4.0}, tutor_action="p")
+    assert learner.propose({"s": 4.0}) == "p"
+
+
+def test_stall_repeats_is_checked() -> None:
+    for bad in (-1, 1.5, True, "3"):
+        with pytest.raises(ValueError, match="stall_repeats"):
+            Alex(stall_repeats=bad)
