@@ -249,10 +249,12 @@ class Alex:
         applied, feedback = exploit(tutor_action, proposal, self._actions.same)
         self.tutor_needed = False
         coop = Cooperation(self, x, rows, valid, winner)
+        acted = -1  # the action index of the agent that acted with the tutor idle
         if tutor_action is not None:
             coop.learn(tutor_action, feedback)
             source = "tutor"
         elif winner >= 0:
+            acted = int(store.action[winner])
             store.selections[winner] += 1
             source = "valid" if valid.any() else "validable"
             if self.learn_in_autonomy:
@@ -260,10 +262,11 @@ class Alex:
         else:
             applied, source, r = self._incompetent(x, cols, aside)
             if r >= 0:
+                acted = int(store.action[r])
                 coop.selected_id = int(store.ids[r])
         if tutor_action is None:
             stalls.forget(coop.destroyed_ids)
-            stalls.record(self.steps, x, coop.selected_id if source == "nearest" else None, scale)
+            stalls.record(self.steps, x, coop.selected_id, acted, source == "nearest", scale)
         decision = Decision(
             step=self.steps, action=applied, tutor_action=tutor_action, feedback=feedback, source=source,
             selected=coop.selected_id, extended=coop.extended_id,

@@ -9,7 +9,8 @@ in autonomy nobody does. So the learner watches its guesses:
 
 * a **return** is the agent about to act on a guess having acted one step ago in the same situation
   (every present signal within :attr:`StallMemory.STILL` of its observed domain), or two steps ago in
-  nearly the same one (within :attr:`StallMemory.BACK`) with another decision in between;
+  nearly the same one (within :attr:`StallMemory.BACK`, a slow drift included) with a decision for
+  another action in between: the two undid each other;
 * after ``repeats`` returns of the same agent it is **set aside**: for :attr:`StallMemory.HOLD`
   decisions it takes no part in situations within :attr:`StallMemory.NEAR` of the one it was set aside
   in, and the others decide as ever (valid, validable, nearest).
@@ -35,8 +36,9 @@ class StallMemory:
 
     #: Same situation, one step later (fraction of each signal's observed domain): the world did not move.
     STILL = 0.01
-    #: Nearly the same situation two steps later, another agent in between: the two undid each other.
-    BACK = 0.03
+    #: Nearly the same situation two steps later, another action in between: the two undid each other.
+    #: Wide enough for the drift of a human-like tutor's uneven spins (about 3% of a domain per cycle).
+    BACK = 0.08
     #: How far from where it was set aside an agent stays set aside.
     NEAR = 0.15
     #: For how many decisions an agent stays set aside.
@@ -58,22 +60,24 @@ class StallMemory:
         ids = [k for k, (t, x0) in self.aside.items() if step - t < self.HOLD and self._near(x0, x, scale, self.NEAR)]
         return np.array(ids, dtype=np.int64)
 
-    def record(self, step: int, x: np.ndarray, agent: int | None, scale: np.ndarray) -> bool:
-        """The agent that acted at ``step`` in ``x`` (``None``: none did); True if it is now set aside."""
+    def record(self, step: int, x: np.ndarray, agent: int | None, action: int, guess: bool,
+               scale: np.ndarray) -> bool:
+        """Agent ``agent`` (``None``: none) acted at ``step`` in ``x`` with ``action`` (an index), on a
+        ``guess`` or not; True if it is now set aside."""
         back = False
         if agent is not None and self.repeats and np.isfinite(x).any():
             last = self.recent[-1] if self.recent and self.recent[-1][0] == step - 1 else None
             before = self.recent[-2] if len(self.recent) == 2 and self.recent[-2][0] == step - 2 else None
-            if last is not None and last[2] == agent and self._near(last[1], x, scale, self.STILL):
+            if guess and last is not None and last[2] == agent and self._near(last[1], x, scale, self.STILL):
                 back = True
-            elif (before is not None and last is not None and last[2] != agent and before[2] == agent
-                  and self._near(before[1], x, scale, self.BACK)):
+            elif (before is not None and last is not None and guess and before[2] == agent
+                  and last[3] != action and last[2] is not None and self._near(before[1], x, scale, self.BACK)):
                 back = True
-        recent = {k for _, _, k in self.recent[-1:]} | {agent}
+        recent = {e[2] for e in self.recent[-1:]} | {agent}
         self.returns = {k: n for k, n in self.returns.items() if k in recent}
         if agent is not None:
             self.returns[agent] = self.returns.get(agent, 0) + 1 if back else 0
-        self.recent = [*self.recent[-1:], (step, x.copy(), agent)]
+        self.recent = [*self.recent[-1:], (step, x.copy(), agent, action)]
         self.aside = {k: v for k, v in self.aside.items() if step - v[0] < self.HOLD}
         if agent is not None and self.repeats and self.returns[agent] >= self.repeats:
             self.aside[agent] = (step, x.copy())
@@ -112,7 +116,7 @@ class StallMemory:
 
     def to_dict(self) -> dict[str, Any]:
         return {
-            "recent": [[t, self._vec(x), k] for t, x, k in self.recent],
+            "recent": [[t, self._vec(x), k, a] for t, x, k, a in self.recent],
             "aside": [[k, t, self._vec(x)] for k, (t, x) in self.aside.items()],
             "returns": [[k, n] for k, n in self.returns.items()],
         }
@@ -120,7 +124,7 @@ class StallMemory:
     @classmethod
     def from_dict(cls, d: dict[str, Any], repeats: int) -> StallMemory:
         m = cls(repeats)
-        m.recent = [(int(t), cls._unvec(x), None if k is None else int(k)) for t, x, k in d["recent"]]
+        m.recent = [(int(t), cls._unvec(x), None if k is None else int(k), int(a)) for t, x, k, a in d["recent"]]
         m.aside = {int(k): (int(t), cls._unvec(x)) for k, t, x in d["aside"]}
         m.returns = {int(k): int(n) for k, n in d["returns"]}
         if len(m.recent) > 2 or any(n < 0 for n in m.returns.values()):

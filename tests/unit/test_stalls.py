@@ -18,8 +18,10 @@ def vec(*v: float) -> np.ndarray:
     return np.array(v, dtype=float)
 
 
-def feed(memory: StallMemory, decisions: list[tuple[np.ndarray, int | None]], start: int = 0) -> list[bool]:
-    return [memory.record(start + t, x, k, SCALE) for t, (x, k) in enumerate(decisions)]
+def feed(memory: StallMemory, decisions: list[tuple[np.ndarray, int | None]], start: int = 0,
+         guess: bool = True) -> list[bool]:
+    """Record each ``(situation, agent)``; agent k acts with action k (-1 for none)."""
+    return [memory.record(start + t, x, k, -1 if k is None else k, guess, SCALE) for t, (x, k) in enumerate(decisions)]
 
 
 def test_a_guess_that_changes_nothing_is_set_aside_after_three_returns() -> None:
@@ -51,6 +53,16 @@ def test_a_cycle_that_drifts_slowly_is_still_a_cycle() -> None:
     assert any(feed(m, decisions))
 
 
+def test_only_guesses_are_watched_and_only_actions_that_undo_each_other() -> None:
+    """A valid agent acts as the tutor showed; two agents with the same action do not undo each other."""
+    m = StallMemory(repeats=3)
+    a, b = vec(4.0, 2.0), vec(6.0, 2.0)
+    assert not any(feed(m, [(a, 1), (b, 2)] * 4, guess=False))
+    assert not any(feed(m, [(a, 7)] * 6, start=20, guess=False))
+    m = StallMemory(repeats=3)
+    assert not any(m.record(t, (a, b)[t % 2], 1 + t % 2, 5, True, SCALE) for t in range(8))
+
+
 def test_progress_is_not_a_stall() -> None:
     """The same guess again and again while the situation moves on (an approach) is never set aside."""
     m = StallMemory(repeats=3)
@@ -67,7 +79,7 @@ def test_nothing_is_judged_without_a_signal_or_without_a_guess() -> None:
 def test_a_decision_in_between_or_a_gap_in_time_breaks_the_count() -> None:
     m = StallMemory(repeats=3)
     x = vec(4.0, 2.0)
-    assert not any(m.record(t, x, 7, SCALE) for t in (0, 2, 4, 6, 8, 10))  # never consecutive
+    assert not any(m.record(t, x, 7, 7, True, SCALE) for t in (0, 2, 4, 6, 8, 10))  # never consecutive
 
 
 def test_a_different_presence_is_a_different_situation() -> None:
