@@ -1,7 +1,8 @@
 """The UI's agent inspector and policy map (paper Figures 10, 4 and 6), redrawn a few times a second.
 
 The inspector lists a learner's Context agents (id, action, confidence, how often selected), sortable,
-marking the ones valid or validable right now; for the selected agent it draws each signal's validity
+marking the one acting with the tutor idle, the ones valid or validable right now, and any set aside
+(its guesses kept leading back to the same situation, :mod:`alex.stalls`); for the selected agent it draws each signal's validity
 range (filled) and validable range (light) with the signal's current value as a marker. The policy map
 draws, in the 3-D scene beside the world, the agents of two chosen signals as rectangles coloured by
 action (the ones valid or validable now stand out), with the current situation and the recent trajectory
@@ -37,6 +38,8 @@ def snapshot(owner: WorldOwner, learner: str) -> dict[str, Any]:
             "agents": list(alex.agents),
             "valid": set(decision.valid) if decision else set(),
             "validable": set(decision.validable) if decision else set(),
+            "acting": decision.selected if decision and decision.tutor_action is None else None,
+            "set_aside": set(decision.set_aside) if decision else set(),
             "observations": dict(owner.world.observations),
             "signals": list(alex.signals),
             "domains": {s: alex.domain(s) for s in alex.signals},
@@ -147,7 +150,10 @@ class AgentsPanel:
         now = data["valid"] | data["validable"]
         rows = ["| id | action | confidence | selected | now |", "|---:|---:|---:|---:|:---|"]
         for a in agents[:25]:
-            mark = "**valid**" if a.id in data["valid"] else ("validable" if a.id in data["validable"] else "")
+            marks = ["**acts**"] if a.id == data["acting"] else []
+            marks += ["valid"] if a.id in data["valid"] else (["validable"] if a.id in data["validable"] else [])
+            marks += ["set aside"] if a.id in data["set_aside"] else []  # its guesses led back here (alex.stalls)
+            mark = ", ".join(marks)
             rows.append(f"| {a.id} | {a.action} | {a.confidence:.2f} | {a.selections} | {mark} |")
         more = f"\n\n{len(agents)} agents; {len(now)} valid or validable now" if agents else "\n\nno agent yet"
         self.table.content = "\n".join(rows) + more

@@ -75,3 +75,18 @@ def test_the_inspector_and_the_policy_map_follow_the_learners(ui):
     target = owner.learner("motor").agents[-1].id
     panel.agent_id.value = target  # what clicking its rectangle does
     assert wait_for(lambda: f"agent {target}" in panel.table.content or panel.agent_id.value == target)
+
+
+def test_the_inspector_marks_the_agent_acting_with_the_tutor_idle(ui):
+    ui.selector.value = "mountain-car-1"
+    owner = ui.registry.get("mountain-car-1")
+    for _ in range(30):
+        v = owner.state()["velocity"]
+        owner.step(1, {"motor": -1 if v < 0 else 1})
+    owner.step(1, {"motor": None})
+    acting = owner.learner("motor").last_decision.selected
+    assert acting is not None
+    panel = ui.agents_panel
+    assert wait_for(lambda: f"| {acting} |" in panel.table.content and "**acts**" in panel.table.content)
+    row = next(r for r in panel.table.content.splitlines() if r.startswith(f"| {acting} |"))
+    assert "**acts**" in row
