@@ -95,7 +95,8 @@ class Decision:
     #: The previous step's agent, extended to include the situation instead of creating one.
     extended: int | None = None
     destroyed: tuple[int, ...] = field(default_factory=tuple)
-    #: Agents set aside for this situation: their decisions here led back to it (:mod:`alex.stalls`).
+    #: Agents that could not guess in this decision: their guesses near here kept leading back
+    #: (:mod:`alex.stalls`); they still act where valid or validable.
     set_aside: tuple[int, ...] = ()
 
 
@@ -243,7 +244,7 @@ class Alex:
         else:
             stalls.clear()
             aside = np.zeros(0, dtype=np.int64)
-        rows, valid, winner = self._propose_rows(y, cols, values, aside)
+        rows, valid, winner = self._propose_rows(y, cols, values)
         store = self._store
         proposal = None if winner < 0 else self._actions.values[store.action[winner]]
         applied, feedback = exploit(tutor_action, proposal, self._actions.same)
@@ -266,7 +267,7 @@ class Alex:
                 coop.selected_id = int(store.ids[r])
         if tutor_action is None:
             stalls.forget(coop.destroyed_ids)
-            stalls.record(self.steps, x, coop.selected_id, acted, source == "nearest", scale)
+            stalls.record(self.steps, x, coop.selected_id, acted, source == "nearest", scale, self._same_index)
         decision = Decision(
             step=self.steps, action=applied, tutor_action=tutor_action, feedback=feedback, source=source,
             selected=coop.selected_id, extended=coop.extended_id,
@@ -293,11 +294,15 @@ class Alex:
         vals = values[known]
         x = np.full(len(sig), -np.inf)
         x[cols] = vals
-        aside = self._stalls.set_aside(self.steps, x, sig.scale())
-        _, _, winner = self._propose_rows(np.concatenate((-x, x)), cols, vals, aside)
+        _, _, winner = self._propose_rows(np.concatenate((-x, x)), cols, vals)
         if winner < 0 and not fallback:
             return None
         if winner < 0:
+            scale = sig.scale()
+            scale[cols] = sig.scale(cols, vals)  # as step() sees it once the values are observed
+            # A signal never seen before makes the situation new to the memory too.
+            new = len(known) < len(names)
+            aside = np.zeros(0, dtype=np.int64) if new else self._stalls.set_aside(self.steps, x, scale)
             winner = self._fallback_row(x, cols, vals, aside)
         return self.last_action if winner < 0 else self._actions.values[self._store.action[winner]]
 
@@ -311,16 +316,9 @@ class Alex:
 
     # -- internals ------------------------------------------------------------------------------------
 
-    def _propose_rows(self, y: np.ndarray, cols: np.ndarray, values: np.ndarray,
-                      aside: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
-        """Validable rows, which are valid, and the winning proposer's row (-1 if none).
-
-        The agents of ``aside`` (ids) take no part: set aside for this situation (:mod:`alex.stalls`).
-        """
+    def _propose_rows(self, y: np.ndarray, cols: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+        """Validable rows, which are valid, and the winning proposer's row (-1 if none)."""
         rows, valid = self._store.candidates(y)
-        if aside.size and rows.size:
-            keep = ~np.isin(self._store.ids[rows], aside)
-            rows, valid = rows[keep], valid[keep]
         if rows.size == 0:
             return rows, valid, -1
         if valid.any():
@@ -353,7 +351,10 @@ class Alex:
         """The eligible agent nearest to ``x`` (-1 if no agent has the present signals' pattern)."""
         rows = self._store.eligible(np.isfinite(x))
         if aside.size and rows.size:
-            rows = rows[~np.isin(self._store.ids[rows], aside)]
+            free = rows[~np.isin(self._store.ids[rows], aside)]
+            if free.size == 0:  # every guess here led back: the one set aside longest ago guesses again
+                return int(rows[self._stalls.oldest(self._store.ids[rows])])
+            rows = free
         if rows.size == 0:
             return -1
         return self.closest(rows, x, cols, values)
@@ -382,6 +383,13 @@ class Alex:
         if ref.size != scale.size or (scale > ref * (1.0 + self.DOMAIN_GROWTH)).any():
             self._store.clamp_deltas(self.delta_min * scale, self.delta_max * scale)
             self._clamped_scale = scale
+
+    def _same_index(self, i: int, j: int) -> bool:
+        """Whether two indices of the actions table are the same action (-1: none)."""
+        if i < 0 or j < 0:
+            return i == j
+        values = self._actions.values
+        return self._actions.same(values[i], values[j])
 
     def new_id(self) -> int:
         """A fresh agent id (unique for the learner's life)."""
@@ -437,6 +445,8 @@ class Alex:
             learner.previous_id = None if prev is None else int(prev)
             if "stalls" in d:  # snapshots written before stalls were watched have none
                 learner._stalls = StallMemory.from_dict(d["stalls"], learner.stall_repeats)
+                learner._stalls.check(len(learner._signals.names), learner.steps, learner._next_id,
+                                      len(learner._actions.values))
             learner._check_snapshot()
         except (KeyError, TypeError, IndexError, OverflowError, AttributeError) as e:
             raise ValueError(f"not an ALEX snapshot: {type(e).__name__}: {e}") from None

@@ -26,6 +26,8 @@ shows what to do. With no signal present nothing is judged.
 from __future__ import annotations
 
 import math
+import operator
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -57,13 +59,18 @@ class StallMemory:
         """Ids of the agents set aside for the situation ``x`` at ``step`` (changes nothing)."""
         if not self.aside:
             return np.zeros(0, dtype=np.int64)
-        ids = [k for k, (t, x0) in self.aside.items() if step - t < self.HOLD and self._near(x0, x, scale, self.NEAR)]
+        ids = [k for k, (t, x0) in self.aside.items() if step - t <= self.HOLD and self._near(x0, x, scale, self.NEAR)]
         return np.array(ids, dtype=np.int64)
 
+    def oldest(self, ids: np.ndarray) -> int:
+        """The position in ``ids`` (all set aside) of the agent set aside longest ago."""
+        return int(np.argmin([self.aside[int(k)][0] for k in ids]))
+
     def record(self, step: int, x: np.ndarray, agent: int | None, action: int, guess: bool,
-               scale: np.ndarray) -> bool:
-        """Agent ``agent`` (``None``: none) acted at ``step`` in ``x`` with ``action`` (an index), on a
-        ``guess`` or not; True if it is now set aside."""
+               scale: np.ndarray, same: Callable[[int, int], bool] = operator.eq) -> bool:
+        """Agent ``agent`` (``None``: none) acted at ``step`` in ``x`` with ``action`` (an index of the
+        learner's actions, -1 for none), on a ``guess`` or not; True if it is now set aside (from the
+        next decision on). ``same`` tells whether two action indices are the same action."""
         back = False
         if agent is not None and self.repeats and np.isfinite(x).any():
             last = self.recent[-1] if self.recent and self.recent[-1][0] == step - 1 else None
@@ -71,7 +78,7 @@ class StallMemory:
             if guess and last is not None and last[2] == agent and self._near(last[1], x, scale, self.STILL):
                 back = True
             elif (before is not None and last is not None and guess and before[2] == agent
-                  and last[3] != action and last[2] is not None and self._near(before[1], x, scale, self.BACK)):
+                  and last[2] is not None and not same(last[3], action) and self._near(before[1], x, scale, self.BACK)):
                 back = True
         recent = {e[2] for e in self.recent[-1:]} | {agent}
         self.returns = {k: n for k, n in self.returns.items() if k in recent}
@@ -97,7 +104,9 @@ class StallMemory:
     @staticmethod
     def _near(a: np.ndarray, b: np.ndarray, scale: np.ndarray, tol: float) -> bool:
         """Same present signals, each within ``tol`` of its domain (``a`` may predate new signals)."""
-        if a.size != b.size:
+        if a.size < b.size:  # signals are only ever added, at the end: absent when ``a`` was seen
+            a = np.concatenate((a, np.full(b.size - a.size, -np.inf)))
+        elif a.size > b.size:
             return False
         present = np.isfinite(b)
         if not np.array_equal(np.isfinite(a), present):
@@ -122,11 +131,51 @@ class StallMemory:
         }
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any], repeats: int) -> StallMemory:
-        m = cls(repeats)
-        m.recent = [(int(t), cls._unvec(x), None if k is None else int(k), int(a)) for t, x, k, a in d["recent"]]
-        m.aside = {int(k): (int(t), cls._unvec(x)) for k, t, x in d["aside"]}
-        m.returns = {int(k): int(n) for k, n in d["returns"]}
-        if len(m.recent) > 2 or any(n < 0 for n in m.returns.values()):
-            raise ValueError("stalls: at most two recent decisions and a non-negative count")
+    def from_dict(cls, d: Any, repeats: int) -> StallMemory:
+        """Rebuild from :meth:`to_dict`; ``ValueError`` naming what does not fit (see :meth:`check`)."""
+        try:
+            m = cls(repeats)
+            m.recent = [(_int(t), cls._parse(x), None if k is None else _int(k), _int(a)) for t, x, k, a in d["recent"]]
+            aside = [(_int(k), _int(t), cls._parse(x)) for k, t, x in d["aside"]]
+            m.aside = {k: (t, x) for k, t, x in aside}
+            returns = [(_int(k), _int(n)) for k, n in d["returns"]]
+            m.returns = dict(returns)
+        except (KeyError, TypeError, ValueError) as e:
+            raise ValueError(f"stalls: not a stall memory ({type(e).__name__}: {e})") from None
+        if len(m.aside) != len(aside) or len(m.returns) != len(returns):
+            raise ValueError("stalls: an agent is listed twice")
         return m
+
+    @staticmethod
+    def _parse(v: Any) -> np.ndarray:
+        if not isinstance(v, list) or not all(e is None or (_number(e) and math.isfinite(e)) for e in v):
+            raise ValueError("an observation vector must be a list of finite numbers or null")
+        return StallMemory._unvec(v)
+
+    def check(self, n_signals: int, steps: int, next_id: int, n_actions: int) -> None:
+        """Refuse a memory that does not fit its learner (``ValueError`` naming the first misfit)."""
+        if len(self.recent) > 2:
+            raise ValueError("stalls: at most two recent decisions")
+        vectors = [x for _, x, _, _ in self.recent] + [x for _, x in self.aside.values()]
+        if any(x.size > n_signals for x in vectors):
+            raise ValueError(f"stalls: an observation vector must have at most {n_signals} entries")
+        if any(not 0 <= t < steps for t, _, _, _ in self.recent) or any(not 0 <= t < steps for t, _ in self.aside.values()):
+            raise ValueError(f"stalls: a step must be in [0, {steps})")
+        ids = [k for _, _, k, _ in self.recent if k is not None] + list(self.aside) + list(self.returns)
+        if any(not 0 <= k < next_id for k in ids):
+            raise ValueError(f"stalls: an agent id must be in [0, {next_id})")
+        if any(not -1 <= a < n_actions for _, _, _, a in self.recent):
+            raise ValueError(f"stalls: an action index must be in [-1, {n_actions})")
+        if any(n < 0 for n in self.returns.values()):
+            raise ValueError("stalls: a count of returns must not be negative")
+
+
+def _number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _int(v: Any) -> int:
+    """A JSON integer (not a bool, not a float), else ``ValueError``."""
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise ValueError(f"{v!r} is not an integer")
+    return v

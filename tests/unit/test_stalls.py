@@ -6,6 +6,8 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from alex import Alex
 from alex.stalls import StallMemory
@@ -31,7 +33,8 @@ def test_a_guess_that_changes_nothing_is_set_aside_after_three_returns() -> None
     assert m.set_aside(4, x, SCALE).tolist() == [7]
     # Only near where it was set aside, and only for HOLD decisions.
     assert m.set_aside(4, vec(4.0 + 0.2 * 10, 2.0), SCALE).tolist() == []
-    assert m.set_aside(3 + StallMemory.HOLD, x, SCALE).tolist() == []
+    assert m.set_aside(3 + StallMemory.HOLD, x, SCALE).tolist() == [7]  # HOLD decisions after step 3
+    assert m.set_aside(4 + StallMemory.HOLD, x, SCALE).tolist() == []
 
 
 def test_two_guesses_that_undo_each_other_are_both_set_aside() -> None:
@@ -105,8 +108,8 @@ def test_snapshot_round_trip() -> None:
     copy = StallMemory.from_dict(json.loads(json.dumps(m.to_dict())), 3)
     assert copy.to_dict() == m.to_dict()
     assert copy.set_aside(8, vec(4.0, ABSENT), SCALE).tolist() == m.set_aside(8, vec(4.0, ABSENT), SCALE).tolist()
-    with pytest.raises(ValueError, match="stalls"):
-        StallMemory.from_dict({**m.to_dict(), "returns": [[1, -1]]}, 3)
+    with pytest.raises(ValueError, match="stalls: a count"):
+        StallMemory.from_dict({**m.to_dict(), "returns": [[1, -1]]}, 3).check(2, 10, 3, 3)
 
 
 # -- in the learner -----------------------------------------------------------------------------------
@@ -121,11 +124,19 @@ def trap(s: float, action: str) -> float:
     return 9.0
 
 
-def taught(**params) -> Alex:
+def taught(shifted: bool = False, **params) -> Alex:
+    """Agents e (s=0), z (10), p (3) and q (7); ``shifted``: after one at s=1.5 was created and destroyed
+    (and two e's were shown beside it), so that agent ids and rows differ."""
     learner = Alex(seed=0, **params)
-    for s, a in ((0.0, "e"), (10.0, "z"), (3.0, "p"), (7.0, "q")):
+    lessons = [(0.0, "e"), (10.0, "z")]
+    if shifted:
+        lessons += [(1.5, "x"), (1.5, "e"), (1.45, "e"), (1.55, "e")]  # contradicted twice: x dies
+    for s, a in lessons + [(3.0, "p"), (7.0, "q")]:
         learner.step({"s": s}, tutor_action=a)
-    assert len(learner.agents) == 4
+        learner.step({}, None)  # an idle step between lessons: none continues another
+    if shifted:
+        assert "x" not in {a.action for a in learner.agents}
+        assert [a.id for a in learner.agents] != list(range(len(learner.agents)))
     return learner
 
 
@@ -143,22 +154,120 @@ def test_without_the_memory_the_learner_cycles_for_ever() -> None:
     assert run(taught(stall_repeats=0)) is None
 
 
-def test_the_learner_leaves_a_two_cycle_and_reports_what_it_set_aside() -> None:
-    learner = taught()
+@pytest.mark.parametrize("shifted", [False, True])
+def test_the_learner_leaves_a_two_cycle_and_reports_what_it_set_aside(shifted) -> None:
+    learner = taught(shifted)
     t = run(learner)
     assert t is not None and t < 12
     d = learner.last_decision
     assert d is not None and d.source == "nearest" and d.set_aside
 
 
-def test_the_tutor_clears_what_was_set_aside_and_propose_respects_it() -> None:
-    learner = taught(stall_repeats=3)
+def primed(**params) -> Alex:
+    """Taught, then idle in the trap until "p" is set aside at s=4 (and "q" at s=6); back at s=4."""
+    learner = taught(stall_repeats=3, **params)
     s = 4.0
     for _ in range(8):  # "p" and "q" are set aside after their third returns, at steps 6 and 7
         s = trap(s, learner.step({"s": s}))
-    assert s == 4.0 and learner.propose({"s": 4.0}) != "p"
-    learner.step({"s": 4.0}, tutor_action="p")
+    assert s == 4.0
+    p = next(a.id for a in learner.agents if a.action == "p")
+    assert p in learner._stalls.set_aside(learner.steps, np.array([4.0]), np.array([10.0]))
+    return learner
+
+
+def test_propose_respects_what_is_set_aside_and_the_tutor_clears_it() -> None:
+    learner = primed()
+    assert learner.propose({"s": 4.0}) != "p"
+    learner.step({"s": 9.0}, tutor_action="z")  # the tutor acts elsewhere: no new agent near s=4
     assert learner.propose({"s": 4.0}) == "p"
+
+
+def test_a_snapshot_keeps_what_is_set_aside() -> None:
+    learner = primed()
+    copy = Alex.from_dict(json.loads(json.dumps(learner.to_dict())))
+    assert copy.to_dict() == learner.to_dict()
+    for s in (4.0, 6.0, 4.0, 6.0):
+        assert copy.step({"s": s}) == learner.step({"s": s})
+        assert copy.last_decision == learner.last_decision
+
+
+@pytest.mark.parametrize("bad, what", [
+    ({"aside": [[0, 3, [float("nan")]]]}, "finite"),
+    ({"aside": [["2", 3, [4.0]]]}, "integer"),
+    ({"aside": [[True, 3, [4.0]]]}, "integer"),
+    ({"aside": [[99, 3, [4.0]]]}, "agent id"),
+    ({"aside": [[0, 10**9, [4.0]]]}, "step"),
+    ({"aside": [[0, 3, [4.0, 1.0, 2.0]]]}, "at most"),
+    ({"aside": [[0, 3, [4.0]], [0, 4, [4.0]]]}, "twice"),
+    ({"recent": [[3, [4.0], 0, 77]]}, "action index"),
+    ({"returns": [[0, 1.9]]}, "integer"),
+    ({"recent": [[3, [4.0], 0]]}, "not a stall memory"),
+    ({"recent": None}, "not a stall memory"),
+])
+def test_a_bad_stall_memory_in_a_snapshot_is_refused_by_name(bad, what) -> None:
+    snapshot = primed().to_dict()
+    snapshot["stalls"] = {**snapshot["stalls"], **bad}
+    with pytest.raises(ValueError, match=f"stalls.*{what}"):
+        Alex.from_dict(snapshot)
+
+
+def test_a_snapshot_without_a_stall_memory_still_loads() -> None:
+    snapshot = primed().to_dict()
+    del snapshot["stalls"]
+    assert Alex.from_dict(snapshot).propose({"s": 4.0}) == "p"
+
+
+def test_a_new_signal_does_not_make_propose_and_step_disagree_nor_free_what_is_set_aside() -> None:
+    learner = primed()
+    probe = {"s": 4.0, "new": 1.0}
+    assert learner.propose(probe) == learner.step(probe)
+    learner = primed()
+    learner.step({"other": 1.0})  # a new sensor somewhere else
+    assert learner.propose({"s": 4.0}) != "p"
+
+
+def test_valid_agents_are_trusted_even_when_they_undo_each_other() -> None:
+    """Only guesses are watched: where the tutor showed p at 4 and q at 6, the cycle is the tutor's."""
+    learner = Alex(seed=0)
+    for s, a in ((0.0, "e"), (10.0, "z"), (4.0, "p"), (6.0, "q")):
+        learner.step({"s": s}, tutor_action=a)
+    assert run(learner) is None
+
+
+def test_actions_equal_within_the_tolerance_do_not_undo_each_other() -> None:
+    """Two guesses whose actions are the same action (within ``action_tolerance``) are no cycle."""
+    learner = Alex(seed=0, action_tolerance=0.1)
+    for s, a in ((0.0, -5.0), (10.0, 5.0), (3.0, 1.0), (7.0, 1.05)):
+        learner.step({"s": s}, tutor_action=a)
+    s = 4.0
+    for _ in range(30):
+        a = learner.step({"s": s})
+        s = 6.0 if s == 4.0 and abs(a - 1.0) < 0.1 else 4.0 if s == 6.0 and abs(a - 1.0) < 0.1 else 9.0
+        assert not learner.last_decision.set_aside
+    assert s != 9.0
+
+
+def test_when_every_guess_here_was_set_aside_the_oldest_guesses_again() -> None:
+    """Not the last action kept for ever: the agent set aside longest ago acts."""
+    learner = Alex(seed=0)
+    for s, a in ((3.0, "p"), (0.0, "e")):
+        learner.step({"s": s}, tutor_action=a)
+        learner.step({}, None)
+    sources = []
+    for _ in range(12):  # s=1.5 never moves: both guesses are set aside in turn
+        learner.step({"s": 1.5})
+        sources.append(learner.last_decision.source)
+    assert set(sources) == {"nearest"}
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.sampled_from([4.0, 6.0, 4.0, 6.0, 4.2, 9.0]), min_size=1, max_size=30),
+       st.sampled_from([{"s": 4.0}, {"s": 6.0}, {"s": 4.0, "new": 1.0}, {"s": 4.0, "w": 3.0}, {"s": 40.0}, {}]))
+def test_propose_is_what_step_does_next_whatever_is_set_aside(walk, probe) -> None:
+    learner = taught()
+    for s in walk:
+        learner.step({"s": s})
+    assert learner.propose(probe) == learner.step(probe)
 
 
 def test_stall_repeats_is_checked() -> None:
