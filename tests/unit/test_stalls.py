@@ -231,7 +231,13 @@ def test_valid_agents_are_trusted_even_when_they_undo_each_other() -> None:
     learner = Alex(seed=0)
     for s, a in ((0.0, "e"), (10.0, "z"), (4.0, "p"), (6.0, "q")):
         learner.step({"s": s}, tutor_action=a)
-    assert run(learner) is None
+        learner.step({}, None)
+    s, seen = 4.0, set()
+    for _ in range(60):
+        s = trap(s, learner.step({"s": s}))
+        seen.add(learner.last_decision.source)
+        assert not learner.last_decision.set_aside and not learner._stalls.aside
+    assert s in (4.0, 6.0) and seen == {"valid"}
 
 
 def test_actions_equal_within_the_tolerance_do_not_undo_each_other() -> None:
@@ -239,6 +245,8 @@ def test_actions_equal_within_the_tolerance_do_not_undo_each_other() -> None:
     learner = Alex(seed=0, action_tolerance=0.1)
     for s, a in ((0.0, -5.0), (10.0, 5.0), (3.0, 1.0), (7.0, 1.05)):
         learner.step({"s": s}, tutor_action=a)
+        learner.step({}, None)  # two agents, 1.0 and 1.05, not one grown from 3 to 7
+    assert len(learner.agents) == 4
     s = 4.0
     for _ in range(30):
         a = learner.step({"s": s})
@@ -258,6 +266,20 @@ def test_when_every_guess_here_was_set_aside_the_oldest_guesses_again() -> None:
         learner.step({"s": 1.5})
         sources.append(learner.last_decision.source)
     assert set(sources) == {"nearest"}
+
+
+def test_propose_judges_nearness_with_the_domains_step_will_see() -> None:
+    """A value beyond a signal's observed domain widens it in step(); propose() must judge as step does."""
+    learner = Alex(seed=0, stall_repeats=3)
+    for obs, a in (((0, 0), "e"), ((10, 10), "z"), ((3, 9.4), "p"), ((7, 9.4), "q")):
+        learner.step({"s": obs[0], "w": obs[1]}, tutor_action=a)
+        learner.step({}, None)
+    s = 4.0
+    for _ in range(8):
+        s = trap(s, learner.step({"s": s, "w": 9.4}))
+    assert s == 4.0
+    probe = {"s": 4.0, "w": 11.0}  # 1.6 from where p was set aside: beyond 15% of 10, within 15% of 11
+    assert learner.propose(probe) == learner.step(probe)
 
 
 @settings(max_examples=40, deadline=None)
