@@ -4,10 +4,10 @@ The inspector lists a learner's Context agents (id, action, confidence, how ofte
 marking the one acting with the tutor idle, the ones valid or validable right now, and any set aside
 (its guesses kept leading back to the same situation, :mod:`alex.stalls`); for the selected agent it
 draws each signal's validity range (filled) and validable range (light) with the signal's current
-value as a marker. The policy map
-draws, in the 3-D scene beside the world, the agents of two chosen signals as rectangles coloured by
-action (the ones valid or validable now stand out), with the current situation and the recent trajectory
-on top; clicking a rectangle selects that agent in the inspector. Everything is read through the world's owner, as copies.
+value as a marker. The policy map draws, in the 3-D scene beside the world, the agents of two chosen
+signals as rectangles coloured by action (the ones valid or validable now stand out), with the current
+situation and the recent trajectory on top; clicking a rectangle selects that agent in the inspector.
+Everything is read through the world's owner, as copies.
 """
 
 from __future__ import annotations
