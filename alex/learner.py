@@ -355,6 +355,12 @@ class Alex:
             if free.size == 0:  # every guess here led back: the one set aside longest ago guesses again
                 return int(rows[self._stalls.oldest(self._store.ids[rows])])
             rows = free
+        # A guess carries an agent beyond where the tutor showed it: not one the tutor contradicted more
+        # than it confirmed, when another can guess (on the rover most such agents were born on the
+        # human-like tutor's slips).
+        trusted = rows[self._store.confidence[rows] >= self.initial_confidence]
+        if trusted.size:
+            rows = trusted
         if rows.size == 0:
             return -1
         return self.closest(rows, x, cols, values)

@@ -214,6 +214,20 @@ def test_incompetence_without_tutor_nearest():
     assert a.step({"x": 4.0}) == "b"
 
 
+def test_an_agent_the_tutor_contradicted_does_not_guess_while_another_can():
+    """A guess carries an agent beyond where the tutor showed it: not one the tutor contradicted there."""
+    a = Alex(seed=0)
+    for s, act in ((0.0, "e"), (10.0, "z"), (3.0, "a")):
+        a.step({"s": s}, act)
+        a.step({}, None)
+    a.step({"s": 2.85}, "b")  # "a" is valid here and contradicted: confidence 0.1, cut above 2.85
+    a.step({}, None)
+    wrong = next(g for g in a.agents if g.action == "a")
+    assert wrong.confidence < 0.5 and wrong.ranges["s"].lo > 2.85
+    # "a" is the nearest agent to 4.5, the new "b" the next: the contradicted one does not guess.
+    assert a.step({"s": 4.5}) == "b" and a.last_decision.source == "nearest"
+
+
 def test_incompetence_without_tutor_maintain():
     a = grown(autonomy="maintain")
     a.step({"x": 0.9})
