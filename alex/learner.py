@@ -18,12 +18,16 @@ per signal relative to its observed domain; ``"maintain"`` keeps the last action
 Car); ``"ask"`` keeps the last action and sets :attr:`Alex.tutor_needed` so the application can call
 the tutor (the paper's collaborative approach). The nearest agent is the validable concept carried
 one step further; experiments found it necessary on the rover (NOTES.md, "When no agent is valid").
+A guess is not taken from an agent the tutor contradicted more than it confirmed (confidence below its
+start) while another agent can guess: on the rover most of those were born on the human-like tutor's
+slips, and keeping them from guessing raised ALEX's mean ratio to that tutor from 0.88 to 0.93 (seeds
+0-19).
 
 **Stalls.** A nearest-agent guess that brings the learner back to the situation it was made in, again
 and again (``stall_repeats`` times, default 2; 0 turns it off), sets that agent aside there for a few
 seconds, and the next nearest acts (:mod:`alex.stalls`; NOTES.md, pitfall 6). On rover seeds 0-19 it
 took the autonomous windows below half the tutor's count from 6 in 60 to none (collector tutor, 5
-supervised minutes) and from 8 to 3 (human-like tutor).
+supervised minutes) and, with the rule above, from 8 to 2 (human-like tutor).
 
 Without the tutor nothing is learned by default (``learn_in_autonomy=False``): growing or cutting
 ranges with no one to confirm made the learnt behaviour drift (NOTES.md, pitfall 5). With
