@@ -29,7 +29,7 @@ from pathlib import Path
 import httpx
 import websockets
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 from server_load import start_server, stop_server  # noqa: E402  (bench scripts run as files)
 
 from sim.tutors import CollectorTutor  # noqa: E402

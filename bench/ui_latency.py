@@ -15,26 +15,20 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
-import os
-import socket
-import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
-import httpx
 import numpy as np
 import websockets
 
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from server_load import start_server, stop_server  # noqa: E402  (bench scripts run as files)
 
 
-async def measure(port: int, trials: int, seconds: float) -> tuple[float, list[float]]:
-    url = f"ws://127.0.0.1:{port}/api/worlds/arena-2/live"
+async def measure(base: str, trials: int, seconds: float) -> tuple[float, list[float]]:
+    url = base.replace("http", "ws", 1) + "/api/worlds/arena-2/live"
     async with websockets.connect(url) as ws:
         rest = json.dumps({"tutor": {"left": 0, "right": 0}})
         start, count = time.perf_counter(), 0
@@ -77,21 +71,12 @@ def main() -> int:
     parser.add_argument("--trials", type=int, default=20)
     parser.add_argument("--seconds", type=float, default=5.0, help="how long to count the updates")
     args = parser.parse_args()
-    port = free_port()
     with tempfile.TemporaryDirectory() as tmp:
-        proc = subprocess.Popen([sys.executable, "-m", "app.main", "--port", str(port), "--no-ui", "--db",
-                                 os.path.join(tmp, "bench.db")], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        proc, base = start_server(Path(tmp) / "bench.db", Path(tmp) / "server.log")
         try:
-            for _ in range(100):
-                try:
-                    httpx.get(f"http://127.0.0.1:{port}/api/health", timeout=0.5)
-                    break
-                except httpx.HTTPError:
-                    time.sleep(0.1)
-            rate, lat = asyncio.run(measure(port, args.trials, args.seconds))
+            rate, lat = asyncio.run(measure(base, args.trials, args.seconds))
         finally:
-            proc.kill()
-            proc.wait(timeout=10)
+            stop_server(proc)
     lat_a = np.array(lat)
     print(f"arena updates pushed: {rate:.1f} per second (target >= 20)  {'ok' if rate >= 20 else 'MISSED'}")
     print(f"wheel command to motion, ms over {len(lat)} trials: p50 {np.percentile(lat_a, 50):.1f}  "
