@@ -242,8 +242,9 @@ class Alex:
         x = np.full(len(sig), -np.inf)
         x[cols] = values
         y = np.concatenate((-x, x))
-        stalls, scale = self._stalls, sig.scale()
+        stalls = self._stalls
         if tutor_action is None:
+            scale = sig.scale()  # only an idle step is watched for stalls
             aside = stalls.set_aside(self.steps, x, scale)
         else:
             stalls.clear()

@@ -32,6 +32,8 @@ from typing import Any
 
 import numpy as np
 
+from .actions import is_number
+
 
 class StallMemory:
     """The last two tutor-idle decisions and the agents set aside (see the module docstring)."""
@@ -148,7 +150,7 @@ class StallMemory:
 
     @staticmethod
     def _parse(v: Any) -> np.ndarray:
-        if not isinstance(v, list) or not all(e is None or (_number(e) and math.isfinite(e)) for e in v):
+        if not isinstance(v, list) or not all(e is None or (is_number(e) and math.isfinite(e)) for e in v):
             raise ValueError("an observation vector must be a list of finite numbers or null")
         return StallMemory._unvec(v)
 
@@ -168,10 +170,6 @@ class StallMemory:
             raise ValueError(f"stalls: an action index must be in [-1, {n_actions})")
         if any(n < 0 for n in self.returns.values()):
             raise ValueError("stalls: a count of returns must not be negative")
-
-
-def _number(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
 def _int(v: Any) -> int:

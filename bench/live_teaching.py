@@ -29,10 +29,9 @@ from pathlib import Path
 import httpx
 import websockets
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from server_load import start_server, stop_server  # noqa: E402  (bench scripts run as files)
+from server_load import start_server, stop_server  # bench/ is on the path: run as a file
 
-from sim.tutors import CollectorTutor  # noqa: E402
+from sim.tutors import CollectorTutor
 
 STREAM_HZ = 30.0
 

@@ -23,8 +23,7 @@ from pathlib import Path
 import numpy as np
 import websockets
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from server_load import start_server, stop_server  # noqa: E402  (bench scripts run as files)
+from server_load import start_server, stop_server  # bench/ is on the path: run as a file
 
 
 async def measure(base: str, trials: int, seconds: float) -> tuple[float, list[float]]:

@@ -56,12 +56,18 @@ def test_switching_to_the_car(ui):
     assert wait_for(lambda: abs(ui.car.position[0] - p) < 1e-9)
 
 
-def test_the_inspector_and_the_policy_map_follow_the_learners(ui):
+def taught_car(ui, steps: int):
+    """The car selected in the UI and demonstrated ``steps`` steps of the paper's tutor; its owner."""
     ui.selector.value = "mountain-car-1"
     owner = ui.registry.get("mountain-car-1")
-    for _ in range(60):
+    for _ in range(steps):
         v = owner.state()["velocity"]
         owner.step(1, {"motor": -1 if v < 0 else 1})
+    return owner
+
+
+def test_the_inspector_and_the_policy_map_follow_the_learners(ui):
+    owner = taught_car(ui, 60)
     panel = ui.agents_panel
     assert wait_for(lambda: panel.x.value == "position" and panel.y.value == "velocity")
     n = owner.state()["agents"]["motor"]
@@ -78,11 +84,7 @@ def test_the_inspector_and_the_policy_map_follow_the_learners(ui):
 
 
 def test_the_inspector_marks_the_agent_acting_with_the_tutor_idle(ui):
-    ui.selector.value = "mountain-car-1"
-    owner = ui.registry.get("mountain-car-1")
-    for _ in range(30):
-        v = owner.state()["velocity"]
-        owner.step(1, {"motor": -1 if v < 0 else 1})
+    owner = taught_car(ui, 30)
     owner.step(1, {"motor": None})
     acting = owner.learner("motor").last_decision.selected
     assert acting is not None
