@@ -14,7 +14,9 @@ from .avrt import AdaptiveValueRangeTracker
 from .avt import AdaptiveValueTracker
 from .context_agents import ContextAgent
 from .feedback import Feedback
-from .learner import Alex, Decision
+from .decision import Decision
+from .learner import Alex
+from .parameters import Parameters
 from .validity import ValidityRange
 
 __all__ = [
@@ -25,5 +27,6 @@ __all__ = [
     "Decision",
     "Feedback",
     "Interval",
+    "Parameters",
     "ValidityRange",
 ]

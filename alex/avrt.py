@@ -6,15 +6,21 @@ nearest the current value moves:
 
 * **include** (a validable agent selected with the tutor's approval): the bound the value lies beyond
   moves outward by its tracker's step, and at least far enough to include the value;
-* **exclude** (a valid agent whose action contradicts the tutor): the nearest bound is cut just past the
-  value, the smallest change that excludes it, and its tracker is told the direction so that its step
-  (and so the validable margin on that side) adapts;
+* **exclude** (a valid agent whose action contradicts the tutor): the bound whose cut loses the least of
+  the range (the nearest one) is cut just past the value, the smallest change that excludes it, and its
+  tracker is told the direction so that its step (and so the validable margin on that side) adapts;
 * **confirm** ("good"): the nearest bound's tracker decelerates.
 
 A range whose bounds cross (``lo > hi``) is incoherent and its agent destroys itself (paper 3.3.5).
 
-The learner applies these rules to many bounds at once, so they are element-wise functions over
-arrays; :class:`AdaptiveValueRangeTracker` is the readable one-range view built on them.
+Each rule is written once, here, as a function over arrays: a Context agent's ranges are one row of
+arrays (a column per signal) and the learner applies a rule to many agents at once
+(:class:`alex.context_agents.ContextAgentStore`). :class:`AdaptiveValueRangeTracker` is the readable
+view of one range; it runs the same functions on arrays of one element, so what its tests show is what
+the learner does.
+
+Cells that are not ranged (``lo = -inf``: a signal the agent requires absent, or one it has no range for
+yet, see :mod:`alex.context_agents`) never move.
 
 >>> r = AdaptiveValueRangeTracker(0.0, 1.0, delta=0.25, delta_min=0.01, delta_max=1.0)
 >>> r.is_valid(1.2), r.is_validable(1.2)
@@ -27,10 +33,29 @@ arrays; :class:`AdaptiveValueRangeTracker` is the readable one-range view built 
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
-from .avt import GOOD, GREATER, LOWER, NONE, adapt_delta
+from .avt import GOOD, GREATER, LOWER, NONE, adapt_delta, settle
 from .validity import ValidityRange
+
+
+class Bounds(NamedTuple):
+    """The state of ranges: bounds, their trackers' steps and their trackers' last feedback.
+
+    Arrays of one shape; one row per agent and a column per signal in the learner.
+    """
+
+    lo: np.ndarray
+    hi: np.ndarray
+    dlo: np.ndarray
+    dhi: np.ndarray
+    last_lo: np.ndarray
+    last_hi: np.ndarray
+
+
+# -- one bound --------------------------------------------------------------------------------------------
 
 
 def grow(bound, delta, last, x, side, delta_min, delta_max):
@@ -56,23 +81,99 @@ def cut(bound, delta, last, x, side, delta_min, delta_max):
     return bound, delta, direction.astype(np.int8)
 
 
-def confirm(delta, last, delta_min, delta_max):
-    """A "good" feedback to bound trackers: their step decelerates. Returns ``(delta, last)``."""
-    delta = adapt_delta(delta, last, GOOD, delta_min, delta_max)
-    return delta, np.zeros(np.shape(delta), dtype=np.int8)
+# -- ranges -----------------------------------------------------------------------------------------------
+
+
+def include(b: Bounds, x: np.ndarray, delta_min: np.ndarray, delta_max: np.ndarray) -> Bounds:
+    """The ranges grown so that ``x`` is valid: on each ranged cell, the bound ``x`` lies beyond moves out.
+
+    ``b`` holds one agent (1-D) or several (2-D); ``x`` and the step clamps have one entry per signal.
+    """
+    lo, hi = b.lo, b.hi
+    below = np.isfinite(lo) & (x < lo)
+    above = np.isfinite(hi) & (x > hi)
+    out = list(b)
+    for mask, side, k in ((below, LOWER, 0), (above, GREATER, 1)):
+        if not mask.any():
+            continue
+        xs, dmin, dmax = (np.broadcast_to(v, lo.shape)[mask] for v in (x, delta_min, delta_max))
+        v, d, last = grow(b[k][mask], b[k + 2][mask], b[k + 4][mask], xs, side, dmin, dmax)
+        for j, new in ((k, v), (k + 2, d), (k + 4, last)):
+            out[j] = out[j].copy()
+            out[j][mask] = new
+    return Bounds(*out)
+
+
+def nearest_is_lo(lo: np.ndarray, hi: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Whether the lower bound is the nearer one to ``x`` (ties: the lower); False where not ranged."""
+    with np.errstate(invalid="ignore"):
+        return (x - lo) <= (hi - x)
+
+
+def confirm(b: Bounds, x: np.ndarray, delta_min: np.ndarray, delta_max: np.ndarray) -> Bounds:
+    """A "good": on each ranged cell, the tracker of the bound nearest ``x`` decelerates."""
+    ranged = np.isfinite(b.lo)
+    near_lo = nearest_is_lo(b.lo, b.hi, x)
+    on_lo, on_hi = ranged & near_lo, ranged & ~near_lo
+    dlo = np.where(on_lo, settle(b.dlo, delta_min, delta_max), b.dlo)
+    dhi = np.where(on_hi, settle(b.dhi, delta_min, delta_max), b.dhi)
+    last_lo, last_hi = b.last_lo.copy(), b.last_hi.copy()
+    last_lo[on_lo] = GOOD
+    last_hi[on_hi] = GOOD
+    return Bounds(b.lo, b.hi, dlo, dhi, last_lo, last_hi)
+
+
+def exclude(b: Bounds, x: np.ndarray, delta_min: np.ndarray, delta_max: np.ndarray) -> tuple[Bounds, np.ndarray]:
+    """Each agent (a row of 2-D ``b``) cuts **one** bound just past ``x``; returns the ranges and the rows
+    that cannot exclude anything (no range at all: created while no signal was present).
+
+    The bound cut is the one whose cut loses the smallest fraction of its range: within one range the
+    nearer bound, across an agent's ranges the signal where ``x`` sits nearest an edge. Cutting every
+    range of a wrong agent at once would leave it tiny in signals that do not matter (AMOEBA shrinks
+    the one dimension whose change loses the least volume). A zero-width range loses everything, so it
+    is cut last, and cutting it inverts the range: its agent then destroys itself.
+    """
+    lo, hi = b.lo, b.hi
+    ranged = np.isfinite(lo) & np.isfinite(hi)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        width = hi - lo
+        lose_lo = np.where(ranged, np.where(width > 0, (x - lo) / width, 1.0), np.inf)
+        lose_hi = np.where(ranged, np.where(width > 0, (hi - x) / width, 1.0), np.inf)
+    s = lo.shape[1]
+    pick = np.concatenate([lose_lo, lose_hi], axis=1).argmin(axis=1)
+    helpless = ~ranged.any(axis=1)
+    out = [a.copy() for a in b]
+    for side, k, chosen in ((LOWER, 0, pick < s), (GREATER, 1, pick >= s)):
+        rows = np.flatnonzero(chosen & ~helpless)
+        if rows.size:
+            c = pick[rows] % s
+            v, d, last = cut(b[k][rows, c], b[k + 2][rows, c], b[k + 4][rows, c], x[c], side, delta_min[c],
+                             delta_max[c])
+            out[k][rows, c], out[k + 2][rows, c], out[k + 4][rows, c] = v, d, last
+    return Bounds(*out), helpless
+
+
+# -- the readable view of one range -----------------------------------------------------------------------
 
 
 class AdaptiveValueRangeTracker:
-    """One validity range ``[lo, hi]`` with a tracker per bound."""
+    """One validity range ``[lo, hi]`` with a tracker per bound, run by the learner's own rules."""
 
     def __init__(self, lo: float, hi: float, delta: float, delta_min: float, delta_max: float) -> None:
         if not lo <= hi:
             raise ValueError(f"lo {lo} must not exceed hi {hi}")
-        self.lo, self.hi = float(lo), float(hi)
         d = float(np.clip(delta, delta_min, delta_max))
-        self.delta_lo = self.delta_hi = d
-        self.last_lo = self.last_hi = NONE
+        self._b = Bounds(np.array([[float(lo)]]), np.array([[float(hi)]]), np.array([[d]]), np.array([[d]]),
+                         np.array([[NONE]], dtype=np.int8), np.array([[NONE]], dtype=np.int8))
         self.delta_min, self.delta_max = float(delta_min), float(delta_max)
+        self._dmin, self._dmax = np.array([self.delta_min]), np.array([self.delta_max])
+
+    lo = property(lambda self: float(self._b.lo[0, 0]), doc="The lower bound.")
+    hi = property(lambda self: float(self._b.hi[0, 0]), doc="The upper bound.")
+    delta_lo = property(lambda self: float(self._b.dlo[0, 0]), doc="The lower bound's step (validable margin).")
+    delta_hi = property(lambda self: float(self._b.dhi[0, 0]), doc="The upper bound's step (validable margin).")
+    last_lo = property(lambda self: int(self._b.last_lo[0, 0]), doc="The lower tracker's last feedback.")
+    last_hi = property(lambda self: int(self._b.last_hi[0, 0]), doc="The upper tracker's last feedback.")
 
     @property
     def validity_range(self) -> ValidityRange:
@@ -92,34 +193,14 @@ class AdaptiveValueRangeTracker:
         """``lo - delta_lo <= o <= hi + delta_hi``."""
         return self.lo - self.delta_lo <= o <= self.hi + self.delta_hi
 
-    def _nearest_is_lo(self, o: float) -> bool:
-        return abs(o - self.lo) <= abs(self.hi - o)
-
     def include(self, o: float) -> None:
         """Grow the bound that ``o`` lies beyond so that ``o`` is valid (nothing if it already is)."""
-        lo_args = (self.delta_min, self.delta_max)
-        if o < self.lo:
-            b, d, last = grow(self.lo, self.delta_lo, self.last_lo, o, LOWER, *lo_args)
-            self.lo, self.delta_lo, self.last_lo = float(b), float(d), int(last)
-        elif o > self.hi:
-            b, d, last = grow(self.hi, self.delta_hi, self.last_hi, o, GREATER, *lo_args)
-            self.hi, self.delta_hi, self.last_hi = float(b), float(d), int(last)
+        self._b = include(self._b, np.array([float(o)]), self._dmin, self._dmax)
 
     def exclude(self, o: float) -> None:
         """Cut the bound nearest ``o`` just past it, so that ``o`` is no longer valid."""
-        args = (self.delta_min, self.delta_max)
-        if self._nearest_is_lo(o):
-            b, d, last = cut(self.lo, self.delta_lo, self.last_lo, o, LOWER, *args)
-            self.lo, self.delta_lo, self.last_lo = float(b), float(d), int(last)
-        else:
-            b, d, last = cut(self.hi, self.delta_hi, self.last_hi, o, GREATER, *args)
-            self.hi, self.delta_hi, self.last_hi = float(b), float(d), int(last)
+        self._b, _ = exclude(self._b, np.array([float(o)]), self._dmin, self._dmax)
 
     def confirm(self, o: float) -> None:
         """A "good" to the tracker of the bound nearest ``o``."""
-        if self._nearest_is_lo(o):
-            d, last = confirm(self.delta_lo, self.last_lo, self.delta_min, self.delta_max)
-            self.delta_lo, self.last_lo = float(d), int(last)
-        else:
-            d, last = confirm(self.delta_hi, self.last_hi, self.delta_min, self.delta_max)
-            self.delta_hi, self.last_hi = float(d), int(last)
+        self._b = confirm(self._b, np.array([float(o)]), self._dmin, self._dmax)

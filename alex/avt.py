@@ -57,6 +57,13 @@ def adapt_delta(
     return np.clip(new, delta_min, delta_max)
 
 
+def settle(delta: np.ndarray | float, delta_min: np.ndarray | float, delta_max: np.ndarray | float,
+           decrease: float = DECREASE) -> np.ndarray:
+    """:func:`adapt_delta` for a "good", whatever came before: the step decelerates. (The learner gives
+    a "good" on every confirmed step, so this case has its own short path.)"""
+    return np.clip(np.asarray(delta, dtype=float) / decrease, delta_min, delta_max)
+
+
 class AdaptiveValueTracker:
     """One tracked value with its adaptive step; see the module docstring for the rule."""
 

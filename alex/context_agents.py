@@ -2,15 +2,17 @@
 
 The agents of one learner live in an agents x signals array store, so that the decision cycle is a few
 numpy operations rather than a Python loop over agents. :class:`ContextAgent` is the read-only object
-view of one row, built on demand.
+view of one row, built on demand. The rules that move ranges are :mod:`alex.avrt`'s; the store only
+gathers the rows a rule applies to and keeps its comparison rows up to date.
 
 **Presence.** Each cell (agent, signal) is in one of three states, encoded in its bounds:
 
 * *ranged* ``lo <= hi`` finite: the signal must be present and within the range;
 * *unranged* ``lo = hi = -inf``: the signal must be **absent**. A signal absent when the agent was
   created is part of the context it describes: in the arena, "the blue area is not in front of me" is
-  information (NOTES.md, pitfall 2), so an agent is valid only where the set of present signals is the
-  set present at its creation;
+  information, and a learner that let such an agent match whatever the blue area does punished its
+  good agents every time the tutor did something else there; so an agent is valid only where the set
+  of present signals is the set present at its creation;
 * *open* ``lo = -inf, hi = +inf``: a signal that did not exist yet when the agent was created (a new
   sensor). It is accepted present or absent; the first time the agent is judged by the tutor while it
   is present, the agent adds a validity range for it around the current value (paper 3.3.5).
@@ -18,9 +20,18 @@ view of one row, built on demand.
 Absent observations are ``-inf`` in the observation vector, so one comparison of the vector with each
 agent's bounds decides presence and ranges together.
 
-**Fast test.** ``valid`` iff ``lo <= x <= hi`` on every column, that is ``(-x, x) <= (-lo, hi)``: the
-store keeps ``(-lo, hi)`` and ``(-validable_lo, validable_hi)`` side by side in one ``2 S`` wide row per
-agent, so each test is one comparison and one row reduction.
+**Fast tests.** ``valid`` iff ``lo <= x <= hi`` on every column, that is ``(-x, x) <= (-lo, hi)``: the
+store keeps ``(-lo, hi)`` and ``(-validable_lo, validable_hi)`` for every agent, so each test is one
+comparison and one reduction. They are kept *transposed* (a column per agent, :attr:`tests`): the
+reduction over signals is then an element-wise AND of a few long rows, which numpy does many times
+faster than a reduction along each short agent row (at 10,000 agents on 4 signals, 0.06x the time).
+
+**Distances** (for a guess, :mod:`alex.proposal`) are measured to each agent's validity box, per signal
+relative to its domain: ``max(lo - x, x - hi, 0) / scale``, squared and summed over the present
+signals. A fourth block of :attr:`tests` keeps ``(-lo, hi)`` with the cells that have no range set to
+a far finite bound (``FAR``), so that they never count; ``t + |t|`` is exactly ``2 max(t, 0)``, which
+spares numpy's slow ``maximum`` and leaves every comparison between distances exactly as the plain
+formula makes it (:meth:`ContextAgentStore.distances`).
 """
 
 from __future__ import annotations
@@ -32,7 +43,8 @@ from typing import Any
 import numpy as np
 
 from . import avrt
-from .avt import DECREASE, GOOD, GREATER, LOWER, NONE
+from . import confidence as confidence_rule
+from .avt import NONE
 from .validity import ValidityRange
 
 
@@ -64,9 +76,30 @@ class ContextAgent:
 class ContextAgentStore:
     """The arrays of all Context agents of one learner (rows) over all signals seen (columns)."""
 
+    _ROW_ARRAYS = ("lo", "hi", "dlo", "dhi", "last_lo", "last_hi", "confidence", "action", "ids", "selections",
+                   "created_at", "tiebreak", "origin")
+    #: Below this many agents the validable and valid tests run as one comparison (fewer numpy calls);
+    #: above it the valid test only runs on the validable agents (less work).
+    SMALL = 256
+    #: The bound of a cell without a range, for distances: far enough never to count, finite so that
+    #: ``t + |t|`` is never ``inf - inf``. Observations are clipped to ``CLIP`` for distances.
+    FAR = 1e308
+    CLIP = 1e300
+
     def __init__(self, n_signals: int = 0, capacity: int = 16) -> None:
         self.n = 0
         self.s = n_signals
+        #: Agent id -> row.
+        self.row_of: dict[int, int] = {}
+        #: Counts changes of which cells are ranged, unranged or open (creation, destruction, new
+        #: signals, new ranges): what :meth:`eligible` caches on.
+        self.version = 0
+        #: Counts changes of any confidence (and of the agents): what :meth:`guessers` caches on.
+        self.judged = 0
+        self._eligible: dict[bytes, tuple[int, np.ndarray]] = {}
+        self._guessers: dict[tuple[bytes, float], tuple[int, int, np.ndarray]] = {}
+        self._gap = np.empty((0, 0))
+        self._open = (-1, False)
         self._alloc(capacity, n_signals)
 
     def _alloc(self, cap: int, s: int) -> None:
@@ -77,8 +110,10 @@ class ContextAgentStore:
         self.dhi = np.zeros((cap, s))
         self.last_lo = np.full((cap, s), NONE, dtype=np.int8)
         self.last_hi = np.full((cap, s), NONE, dtype=np.int8)
-        self.valid_bounds = np.empty((cap, 2 * s))  # (-lo, hi)
-        self.validable_bounds = np.empty((cap, 2 * s))  # (-(lo - dlo), hi + dhi)
+        #: ``tests[0]``: each agent's ``(-(lo - dlo), hi + dhi)`` (validable), ``tests[1]``: ``(-lo, hi)``
+        #: (valid), ``tests[2]``: ``(-lo, hi)`` with ``FAR`` where there is no range (distances); a column
+        #: per agent.
+        self.tests = np.empty((3, 2 * s, cap))
         self.confidence = np.zeros(cap)
         self.action = np.zeros(cap, dtype=np.intp)
         self.ids = np.zeros(cap, dtype=np.int64)
@@ -87,44 +122,42 @@ class ContextAgentStore:
         self.tiebreak = np.zeros(cap)
         self.origin = np.full((cap, s), -np.inf)
 
-    _ROW_ARRAYS = ("lo", "hi", "dlo", "dhi", "last_lo", "last_hi", "valid_bounds", "validable_bounds",
-                   "confidence", "action", "ids", "selections", "created_at", "tiebreak", "origin")
-
     def _grow(self, cap: int, s: int) -> None:
         old = {k: getattr(self, k) for k in self._ROW_ARRAYS}
-        old_s = self.s
+        old_s, n = self.s, self.n
         self._alloc(cap, s)
-        n = self.n
         for k, a in old.items():
             new = getattr(self, k)
-            if k in ("valid_bounds", "validable_bounds"):
-                continue
             if a.ndim == 2:
                 new[:n, :old_s] = a[:n]
             else:
                 new[:n] = a[:n]
-        # Columns of new signals are open for the agents that existed before them.
-        if s > old_s:
+        if s > old_s:  # columns of new signals are open for the agents that existed before them
             self.lo[:n, old_s:] = -np.inf
             self.hi[:n, old_s:] = np.inf
+            self.version += 1
         self.s = s
-        self.refresh(np.arange(n))
+        self.refresh(slice(0, n))
 
     def add_signals(self, count: int) -> None:
         """Add ``count`` columns; existing agents accept the new signals present or absent (open)."""
         if count:
             self._grow(self.cap, self.s + count)
 
-    def refresh(self, rows: np.ndarray, deltas_only: bool = False) -> None:
-        """Recompute the comparison rows of ``rows`` after their bounds (or only their steps) changed."""
+    def refresh(self, rows: np.ndarray | slice, deltas_only: bool = False) -> None:
+        """Recompute the comparison columns of ``rows`` after their bounds (or only their steps) changed."""
         s = self.s
         lo, hi = self.lo[rows], self.hi[rows]
+        validable, valid, reach = self.tests
         if not deltas_only:
-            self.valid_bounds[rows, :s] = -lo
-            self.valid_bounds[rows, s:] = hi
-        with np.errstate(invalid="ignore"):
-            self.validable_bounds[rows, :s] = -(lo - self.dlo[rows])
-            self.validable_bounds[rows, s:] = hi + self.dhi[rows]
+            valid[:s, rows] = -lo.T
+            valid[s:, rows] = hi.T
+            ranged = np.isfinite(lo)
+            reach[:s, rows] = np.where(ranged, -lo, self.FAR).T
+            reach[s:, rows] = np.where(ranged, hi, self.FAR).T
+        # Steps are finite, so an infinite bound stays infinite: no NaN here.
+        validable[:s, rows] = (self.dlo[rows] - lo).T
+        validable[s:, rows] = (hi + self.dhi[rows]).T
 
     # -- creation and destruction ------------------------------------------------------------------
 
@@ -149,7 +182,10 @@ class ContextAgentStore:
         self.tiebreak[r] = tiebreak
         self.origin[r] = x
         self.n += 1
-        self.refresh(np.array([r]))
+        self.row_of[agent_id] = r
+        self.version += 1
+        self.judged += 1
+        self.refresh(slice(r, r + 1))
         return r
 
     def remove(self, rows: np.ndarray) -> None:
@@ -162,109 +198,150 @@ class ContextAgentStore:
         for k in self._ROW_ARRAYS:
             a = getattr(self, k)
             a[:m] = a[: self.n][keep]
+        self.tests[:, :, :m] = self.tests[:, :, : self.n][:, :, keep]
         self.n = m
+        self.row_of = {int(i): r for r, i in enumerate(self.ids[:m].tolist())}
+        self.version += 1
+        self.judged += 1
 
     # -- the decision cycle ---------------------------------------------------------------------------
 
-    def candidates(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Rows validable for ``y = (-x, x)``, and which of them are valid."""
-        rows = np.flatnonzero((y <= self.validable_bounds[: self.n]).all(axis=1))
+    def candidates(self, y: np.ndarray, validable: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Rows validable for ``y = (-x, x)``, and which of them are valid.
+
+        ``validable`` replaces the store's validable test columns (for a proposal made as a step would
+        make it, see :meth:`validable_with`).
+        """
+        n = self.n
+        yc = y[:, None]
+        if validable is None and n <= self.SMALL:
+            ok = _all(yc <= self.tests[:2, :, :n], axis=1)
+            rows = ok[0].nonzero()[0]
+            return rows, ok[1, rows]
+        bounds = self.tests[0, :, :n] if validable is None else validable
+        rows = _all(yc <= bounds, axis=0).nonzero()[0]
         if rows.size == 0:
             return rows, np.zeros(0, dtype=bool)
-        return rows, (y <= self.valid_bounds[rows]).all(axis=1)
+        return rows, _all(yc <= self.tests[1][:, rows], axis=0)
 
-    def eligible(self, present: np.ndarray) -> np.ndarray:
-        """Rows whose presence pattern matches the present signals (ranges aside)."""
-        n = self.n
-        ok = np.where(present, self.hi[:n] > -np.inf, self.lo[:n] == -np.inf)
-        return np.flatnonzero(ok.all(axis=1))
+    def eligible(self, present: np.ndarray, key: bytes | None = None) -> np.ndarray:
+        """Which rows have the presence pattern of ``present`` (ranges aside); a cached boolean mask.
 
-    def nearest(self, rows: np.ndarray, x: np.ndarray, cols: np.ndarray, scale: np.ndarray) -> np.ndarray:
-        """Squared distance from ``x`` to each agent's validity box, per signal relative to ``scale``.
-
-        Only the present columns ``cols`` count (eligible agents agree on the others).
+        A present signal needs a ranged or open cell, an absent one an unranged or open cell. ``key``:
+        ``present.tobytes()`` if known.
         """
-        xs = x[cols]
-        lo = self.lo[rows][:, cols]
-        hi = self.hi[rows][:, cols]
-        gap = np.maximum(np.maximum(lo - xs, xs - hi), 0.0) / scale[cols]
-        return (gap * gap).sum(axis=1)
+        key = present.tobytes() if key is None else key
+        hit = self._eligible.get(key)
+        if hit is not None and hit[0] == self.version:
+            return hit[1]
+        n = self.n
+        ok = np.where(present, self.hi[:n] > -np.inf, self.lo[:n] == -np.inf).all(axis=1)
+        if len(self._eligible) > 64:
+            self._eligible.clear()
+        self._eligible[key] = (self.version, ok)
+        return ok
 
-    # -- self-adaptation (AVRT) ------------------------------------------------------------------------
+    def guessers(self, present: np.ndarray, trust: float, key: bytes | None = None) -> np.ndarray:
+        """Rows that may guess for a situation with the signals of ``present``: those with its presence
+        pattern, and among them, if there are any, those with a confidence of at least ``trust``.
+        ``key``: ``present.tobytes()`` if known."""
+        key = (present.tobytes() if key is None else key, trust)
+        hit = self._guessers.get(key)
+        if hit is not None and hit[0] == self.version and hit[1] == self.judged:
+            return hit[2]
+        pool = self.eligible(present, key[0])
+        trusted = pool & (self.confidence[: self.n] >= trust)
+        rows = (trusted if trusted.any() else pool).nonzero()[0]
+        if len(self._guessers) > 64:
+            self._guessers.clear()
+        self._guessers[key] = (self.version, self.judged, rows)
+        return rows
+
+    def judge(self, rows: np.ndarray | int, feedback: float, alpha: float) -> None:
+        """Feedback ``F`` to the confidence of ``rows`` (paper 3.3.4, :func:`alex.confidence.update`)."""
+        self.confidence[rows] = confidence_rule.update(self.confidence[rows], feedback, alpha)
+        self.judged += 1
+
+    def distances(self, x: np.ndarray, scale: np.ndarray, cols: np.ndarray | None = None,
+                  rows: np.ndarray | None = None) -> np.ndarray:
+        """Squared distance from ``x`` to each agent's validity box over the present columns ``cols``
+        (``None``: all, in order), each signal's gap relative to ``scale`` (all rows, or those of ``rows``).
+
+        ``x`` holds **zeros** for the absent signals. Only ranged cells count, so between agents with
+        the situation's presence pattern this is the distance over the present signals. The result is
+        four times ``sum(max(lo - x, x - hi, 0)^2 / scale^2)`` over ``cols`` in their order, exactly
+        (``t + |t|`` is ``2 max(t, 0)``, a power of two scales exactly): only comparisons are made with
+        it.
+        """
+        s = self.s
+        y = np.clip(x, -self.CLIP, self.CLIP)
+        y = np.concatenate((-y, y))[:, None]
+        reach = self.tests[2, :, : self.n] if rows is None else self.tests[2][:, rows]
+        if rows is None:
+            if self._gap.shape != reach.shape:
+                self._gap = np.empty_like(reach)  # reused: a fresh large array each time costs page faults
+            w = np.subtract(y, reach, out=self._gap)
+        else:
+            w = np.subtract(y, reach)
+        w += np.abs(w)  # 2 max(lo - x, 0) above, 2 max(x - hi, 0) below: one of the two is zero
+        gap = w[:s] + w[s:]
+        gap /= scale[:, None]
+        gap *= gap
+        if cols is not None:
+            gap = gap[cols]  # the present signals, in the order the plain formula sums them
+        return np.add.reduce(gap, axis=0)
+
+    def validable_with(self, dmin: np.ndarray, dmax: np.ndarray) -> np.ndarray:
+        """The validable test columns as they would be with every ranged step clamped to ``[dmin, dmax]``
+        (what :meth:`clamp_deltas` would make them), without changing anything."""
+        n, s = self.n, self.s
+        lo, hi = self.lo[:n], self.hi[:n]
+        ranged = np.isfinite(lo)
+        out = np.empty((2 * s, n))
+        with np.errstate(invalid="ignore"):
+            dlo = np.where(ranged, np.clip(self.dlo[:n], dmin, dmax), self.dlo[:n])
+            dhi = np.where(ranged, np.clip(self.dhi[:n], dmin, dmax), self.dhi[:n])
+            out[:s] = (dlo - lo).T
+            out[s:] = (hi + dhi).T
+        return out
+
+    # -- self-adaptation (the rules are alex.avrt's) -------------------------------------------------
+
+    def bounds(self, rows: np.ndarray) -> avrt.Bounds:
+        """Copies of the ranges of ``rows``."""
+        return avrt.Bounds(self.lo[rows], self.hi[rows], self.dlo[rows], self.dhi[rows], self.last_lo[rows],
+                           self.last_hi[rows])
+
+    def set_bounds(self, rows: np.ndarray, b: avrt.Bounds, deltas_only: bool = False) -> None:
+        """Write the ranges of ``rows`` back and refresh their comparison rows."""
+        if not deltas_only:
+            self.lo[rows], self.hi[rows] = b.lo, b.hi
+        self.dlo[rows], self.dhi[rows] = b.dlo, b.dhi
+        self.last_lo[rows], self.last_hi[rows] = b.last_lo, b.last_hi
+        self.refresh(rows, deltas_only)
 
     def include(self, r: int, x: np.ndarray, dmin: np.ndarray, dmax: np.ndarray) -> None:
-        """Grow agent ``r`` so that ``x`` is valid: on each signal, the bound ``x`` lies beyond."""
-        lo, hi = self.lo[r], self.hi[r]
-        below = np.flatnonzero(np.isfinite(lo) & (x < lo))
-        above = np.flatnonzero(np.isfinite(hi) & (x > hi))
-        if below.size:
-            b, d, last = avrt.grow(lo[below], self.dlo[r, below], self.last_lo[r, below], x[below], LOWER,
-                                   dmin[below], dmax[below])
-            self.lo[r, below], self.dlo[r, below], self.last_lo[r, below] = b, d, last
-        if above.size:
-            b, d, last = avrt.grow(hi[above], self.dhi[r, above], self.last_hi[r, above], x[above], GREATER,
-                                   dmin[above], dmax[above])
-            self.hi[r, above], self.dhi[r, above], self.last_hi[r, above] = b, d, last
-        self.refresh(np.array([r]))
+        """Grow agent ``r`` so that ``x`` is valid (:func:`alex.avrt.include`)."""
+        rows = np.array([r])
+        self.set_bounds(rows, avrt.include(self.bounds(rows), x, dmin, dmax))
 
     def exclude(self, rows: np.ndarray, x: np.ndarray, dmin: np.ndarray, dmax: np.ndarray) -> np.ndarray:
-        """Make each agent of ``rows`` invalid at ``x`` by cutting **one** bound; return those that cannot.
-
-        The bound cut is the one whose cut loses the smallest fraction of its range (NOTES.md, pitfall 4:
-        shrinking every range of a wrong agent leaves it tiny in signals that do not matter; AMOEBA cuts
-        the one dimension that loses the least volume). A zero-width range loses everything, so it is cut
-        last, and cutting it inverts the range: the agent then destroys itself. An agent with no range
-        at all (created while no signal was present) cannot exclude anything and is returned.
-        """
+        """Make each agent of ``rows`` invalid at ``x`` by cutting one bound (:func:`alex.avrt.exclude`);
+        return the rows that cannot (they have no range at all)."""
         if rows.size == 0 or self.s == 0:
             return rows
-        lo, hi = self.lo[rows], self.hi[rows]
-        ranged = np.isfinite(lo) & np.isfinite(hi)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            width = hi - lo
-            lose_lo = np.where(ranged, np.where(width > 0, (x - lo) / width, 1.0), np.inf)
-            lose_hi = np.where(ranged, np.where(width > 0, (hi - x) / width, 1.0), np.inf)
-        lose = np.concatenate([lose_lo, lose_hi], axis=1)
-        pick = lose.argmin(axis=1)
-        helpless = ~ranged.any(axis=1)
-        s = self.s
-        for r, p in zip(rows[~helpless].tolist(), pick[~helpless].tolist()):
-            c = p % s
-            if p < s:
-                b, d, last = avrt.cut(self.lo[r, c], self.dlo[r, c], self.last_lo[r, c], x[c], LOWER,
-                                      dmin[c], dmax[c])
-                self.lo[r, c], self.dlo[r, c], self.last_lo[r, c] = b, d, last
-            else:
-                b, d, last = avrt.cut(self.hi[r, c], self.dhi[r, c], self.last_hi[r, c], x[c], GREATER,
-                                      dmin[c], dmax[c])
-                self.hi[r, c], self.dhi[r, c], self.last_hi[r, c] = b, d, last
-        self.refresh(rows)
+        b, helpless = avrt.exclude(self.bounds(rows), x, dmin, dmax)
+        self.set_bounds(rows, b)
         return rows[helpless]
 
     def confirm(self, rows: np.ndarray, x: np.ndarray, dmin: np.ndarray, dmax: np.ndarray) -> None:
-        """A "good" to the trackers of the bound nearest ``x``, on each ranged signal of ``rows``.
-
-        ``rows`` are valid at ``x`` (``lo <= x <= hi``), and a "good" always decelerates
-        (:func:`alex.avt.adapt_delta`), so the rule is applied directly: this runs on every confirmed
-        step and is kept to a few array operations.
-        """
-        if rows.size == 0:
-            return
-        lo, hi = self.lo[rows], self.hi[rows]
-        with np.errstate(invalid="ignore"):
-            near_lo = (x - lo) <= (hi - x)  # NaN (False) where the signal is absent
-        ranged = np.isfinite(lo)
-        for on, d_arr, l_arr in ((ranged & near_lo, self.dlo, self.last_lo), (ranged & ~near_lo, self.dhi, self.last_hi)):
-            d = d_arr[rows]
-            d_arr[rows] = np.where(on, np.maximum(d / DECREASE, dmin), d)
-            last = l_arr[rows]
-            last[on] = GOOD
-            l_arr[rows] = last
-        self.refresh(rows, deltas_only=True)
+        """A "good" to the trackers of the bound nearest ``x`` on each ranged signal of ``rows``."""
+        if rows.size:
+            self.set_bounds(rows, avrt.confirm(self.bounds(rows), x, dmin, dmax), deltas_only=True)
 
     def open_to_ranges(self, rows: np.ndarray, x: np.ndarray, half_width: np.ndarray, delta: np.ndarray) -> None:
         """Open cells of ``rows`` whose signal is present in ``x`` get a validity range around it."""
-        if rows.size == 0:
+        if rows.size == 0 or not self.any_open():
             return
         cells = (self.hi[rows] == np.inf) & np.isfinite(x)
         rr, cc = np.nonzero(cells)
@@ -275,7 +352,14 @@ class ContextAgentStore:
         self.hi[rw, cc] = x[cc] + half_width[cc]
         self.dlo[rw, cc] = self.dhi[rw, cc] = delta[cc]
         self.last_lo[rw, cc] = self.last_hi[rw, cc] = NONE
+        self.version += 1
         self.refresh(np.unique(rw))
+
+    def any_open(self) -> bool:
+        """Whether any agent has an open cell (cached until cells change state)."""
+        if self._open[0] != self.version:
+            self._open = (self.version, bool((self.hi[: self.n] == np.inf).any()))
+        return self._open[1]
 
     def clamp_deltas(self, dmin: np.ndarray, dmax: np.ndarray) -> None:
         """Keep every ranged bound's step within ``[dmin, dmax]`` of the domains as they are now.
@@ -290,7 +374,7 @@ class ContextAgentStore:
         ranged = np.isfinite(self.lo[:n])
         for d in (self.dlo, self.dhi):
             d[:n] = np.where(ranged, np.clip(d[:n], dmin, dmax), d[:n])
-        self.refresh(np.arange(n))
+        self.refresh(slice(0, n), deltas_only=True)
 
     def inverted(self, rows: np.ndarray) -> np.ndarray:
         """Which of ``rows`` have a range whose bounds crossed."""
@@ -353,5 +437,9 @@ class ContextAgentStore:
             for name, v in d["origin"].items():
                 store.origin[r, col[name]] = v
         store.n = len(rows)
-        store.refresh(np.arange(store.n))
+        store.row_of = {int(i): r for r, i in enumerate(store.ids[: store.n].tolist())}
+        store.refresh(slice(0, store.n))
         return store
+
+
+_all = np.logical_and.reduce

@@ -2,49 +2,46 @@
 
 One :class:`Alex` controls one effector. Each call to :meth:`Alex.step` is one decision cycle:
 
-1. **Perception.** The observations are checked (nothing is changed if they are bad), new signals get
-   a column, each signal's observed domain widens (:mod:`alex.signals`).
-2. **Proposal.** The Context agents valid for the observations propose their actions; if none is valid,
-   the *validable* ones do (paper 3.3.6). Several proposers are the non-cooperative situation (a): the
-   most confident wins (ties: the agent with the larger seeded tie-break key, drawn at its creation).
+1. **Perception** (:mod:`alex.perception`): the observations are checked (nothing is changed if they are
+   bad) and laid out over the learner's signals; new signals get a column, domains widen.
+2. **Proposal** (:mod:`alex.proposal`): the valid Context agents propose, else the validable ones; with
+   the tutor idle and none of them, the learner guesses (``autonomy``).
 3. **Exploitation** (Algorithm 1, :mod:`alex.exploitation`): the tutor's action if it acts, else the
    proposal; and the feedback good / no good / nothing.
-4. **Self-organisation** (:mod:`alex.cooperation`) when the tutor acts: every valid agent is judged by
-   the tutor's action; the others' cooperative behaviour resolves incompetence.
+4. **Cooperation** (:mod:`alex.cooperation`) when the tutor acts: the agents resolve the
+   non-cooperative situations (contradiction, incompetence) and the mistaken ones destroy themselves.
+
+:meth:`Alex.propose` runs 1 and 2 on the same path without changing anything.
 
 When the tutor is idle and no agent is valid or validable (incompetence without a tutor), ``autonomy``
-decides: ``"nearest"`` (default) lets the agent nearest to the current situation act, a distance taken
-per signal relative to its observed domain; ``"maintain"`` keeps the last action (the paper's Mountain
-Car); ``"ask"`` keeps the last action and sets :attr:`Alex.tutor_needed` so the application can call
-the tutor (the paper's collaborative approach). The nearest agent is the validable concept carried
-one step further; experiments found it necessary on the rover (NOTES.md, "When no agent is valid").
-A guess is not taken from an agent the tutor contradicted more than it confirmed (confidence below its
-start) while another agent can guess: on the rover most of those were born on the human-like tutor's
-slips, and keeping them from guessing raised ALEX's mean ratio to that tutor from 0.88 to 0.93 (seeds
-0-19).
+decides: ``"guess"`` (default) lets the agent nearest to the situation act (:func:`alex.proposal.guess`);
+``"maintain"`` keeps the last action (the paper's Mountain Car); ``"ask"`` keeps the last action and sets
+:attr:`Alex.tutor_needed` so the application can call the tutor (the paper's collaborative approach).
+The guess is the validable concept carried one step further; on the rover a learner that maintained
+its last action instead passed no seed at all.
 
-**Stalls.** A nearest-agent guess that brings the learner back to the situation it was made in, again
-and again (``stall_repeats`` times, default 2; 0 turns it off), sets that agent aside there for a few
-seconds, and the next nearest acts (:mod:`alex.stalls`; NOTES.md, pitfall 6). On rover seeds 0-19 it
-took the autonomous windows below half the tutor's count from 6 in 60 to none (collector tutor, 5
-supervised minutes) and, with the rule above, from 8 to 2 (human-like tutor).
+**Stalls.** A guess that brings the learner back to the situation it was made in, again and again
+(``stall_repeats`` times, default 2; 0 turns it off), sets that agent aside there for a few seconds, and
+the next nearest guesses (:mod:`alex.stalls`). On rover seeds 0-19 it took the autonomous windows below
+half the tutor's count from 6 in 60 to none (collector tutor, 5 supervised minutes) and, with the guess
+rule of :mod:`alex.proposal`, from 8 to 2 (human-like tutor).
 
 Without the tutor nothing is learned by default (``learn_in_autonomy=False``): growing or cutting
-ranges with no one to confirm made the learnt behaviour drift (NOTES.md, pitfall 5). With
-``learn_in_autonomy=True`` the paper's literal rules apply in autonomy too: a selected validable agent
-grows to include the situation, and outvoted valid agents with another action exclude it.
+ranges with no one to confirm made the learnt behaviour drift (rover boxes per window fell from window
+to window down to zero). With ``learn_in_autonomy=True`` the paper's literal rules apply in autonomy
+too (:func:`alex.cooperation.resolve_conflict_alone`).
 
 **Following a trajectory.** When no agent can take in the tutor's action, the agent that acted at the
 previous step grows to include the situation if it has the tutor's action and the same present
-signals (``extend_previous``, :meth:`alex.cooperation.Cooperation._extend_previous`); otherwise a new
-agent is created. Ranges then come from what the tutor distinguishes, not from how fast the
-trajectory moved: on the Mountain Car three agents cut at the velocity's sign changes.
+signals (``extend_previous``, :func:`alex.cooperation.extend_previous`); otherwise a new agent is
+created. Ranges then come from what the tutor distinguishes, not from how fast the trajectory moved:
+on the Mountain Car three agents cut at the velocity's sign changes.
 
 **Widths.** A new agent's ranges have half-width ``initial_width`` (2%) of each signal's observed
 domain; each bound's tracker starts with the step ``delta_init`` (2%) of the domain, clamped to
 ``[delta_min, delta_max]`` (0.1% to 20%) of the domain at each feedback. Small agents are what made
-the rover work and the nearest-agent rule gives them the generalisation that wide agents give a learner
-that only maintains its last action (NOTES.md, pitfall 1 and "Width of a new agent").
+the rover work (half-widths of 2-3% were best there, nothing passed at 10% or more) and the guess gives
+them the generalisation that wide agents give a learner that only maintains its last action.
 
 >>> learner = Alex(seed=0)
 >>> learner.step({"velocity": -0.01}, tutor_action=-1)
@@ -60,56 +57,53 @@ that only maintains its last action (NOTES.md, pitfall 1 and "Width of a new age
 from __future__ import annotations
 
 import copy
-import inspect
-import math
 from collections.abc import Hashable, Mapping, Sequence
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from . import cooperation, proposal, snapshot
 from . import confidence as conf_rule
-from .actions import ActionTable, check_action, make_action_space, space_from_json, space_to_json
-from .context_agents import ContextAgent, ContextAgentStore
-from .cooperation import Cooperation
+from .actions import check_action
+from .context_agents import ContextAgent
+from .cooperation import Changes
+from .decision import Decision
 from .exploitation import exploit
 from .feedback import Feedback
-from .signals import Signals
-from .stalls import StallMemory
+from .parameters import NAMES as PARAMETER_NAMES
+from .parameters import Parameters
+from .perception import Situation
+from .stalls import Seen
+from .state import LearnerState, clamp_due, follow_domains
 
-AUTONOMY_MODES = ("nearest", "maintain", "ask")
-SNAPSHOT_VERSION = 1
-
-
-@dataclass(frozen=True)
-class Decision:
-    """What happened in the last decision cycle, for inspection (ids are Context agent ids)."""
-
-    step: int
-    action: Hashable | None
-    tutor_action: Hashable | None
-    feedback: Feedback
-    #: Where the applied action came from: ``tutor``, ``valid``, ``validable``, ``nearest``,
-    #: ``maintain`` (last action kept) or ``none``.
-    source: str
-    selected: int | None = None
-    valid: tuple[int, ...] = ()
-    validable: tuple[int, ...] = ()
-    created: int | None = None
-    #: The previous step's agent, extended to include the situation instead of creating one.
-    extended: int | None = None
-    destroyed: tuple[int, ...] = field(default_factory=tuple)
-    #: Agents that could not guess in this decision: their guesses near here kept leading back
-    #: (:mod:`alex.stalls`); they still act where valid or validable.
-    set_aside: tuple[int, ...] = ()
+_NO_CHANGES = Changes()
+_NO_IDS = np.zeros(0, dtype=np.int64)
 
 
 class Alex:
     """One ALEX instance controlling one effector (see the module docstring).
 
-    Keyword parameters only; each is stored under its own name and together they are the learner's
-    identity (:meth:`clone` makes a fresh learner with the same ones). ``seed`` makes every choice
-    deterministic.
+    Keyword parameters only; each is shown under its own name (read-only) and together they are the
+    learner's identity (:meth:`clone` makes a fresh learner with the same ones). ``seed`` makes every
+    choice deterministic.
+
+    ========================== ======= ===============================================================
+    parameter                  default meaning
+    ========================== ======= ===============================================================
+    ``alpha``                  0.8     weight of a feedback in the confidence (paper 3.3.4)
+    ``initial_confidence``     0.5     a new agent's confidence
+    ``death_threshold``        0.1     an agent whose confidence falls below it destroys itself
+    ``initial_width``          0.02    half-width of a new agent's ranges, fraction of each domain
+    ``delta_init``             0.02    a new range tracker's step, fraction of the domain
+    ``delta_min``, ``delta_max`` 0.001, 0.2 clamps of every tracker's step, fractions of the domain
+    ``extend_previous``        True    the previous step's agent grows along a demonstrated trajectory
+    ``autonomy``               guess   tutor idle, no agent valid or validable: guess, maintain, ask
+    ``learn_in_autonomy``      False   the paper's growth and exclusion with the tutor idle
+    ``action_tolerance``       0       numeric actions within it are the same action
+    ``stall_repeats``          2       returns after which a guess is set aside there (0: off)
+    ``action_space``           None    allowed actions: a set, or :class:`alex.Interval`
+    ``seed``                   None    makes every choice deterministic
+    ========================== ======= ===============================================================
     """
 
     def __init__(
@@ -123,78 +117,31 @@ class Alex:
         delta_min: float = 0.001,
         delta_max: float = 0.2,
         extend_previous: bool = True,
-        autonomy: str = "nearest",
+        autonomy: str = "guess",
         learn_in_autonomy: bool = False,
         action_tolerance: float = 0.0,
         stall_repeats: int = 2,
         action_space: Any = None,
         seed: int | None = None,
     ) -> None:
-        for name, v, lo, hi in (
-            ("alpha", alpha, 0.0, 1.0),
-            ("initial_confidence", initial_confidence, 0.0, 1.0),
-            ("death_threshold", death_threshold, 0.0, 1.0),
-            ("initial_width", initial_width, 0.0, np.inf),
-            ("delta_init", delta_init, 0.0, np.inf),
-            ("delta_min", delta_min, 0.0, np.inf),
-            ("delta_max", delta_max, 0.0, np.inf),
-            ("action_tolerance", action_tolerance, 0.0, np.inf),
-        ):
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= v <= hi or math.isnan(v):
-                raise ValueError(f"{name} must be a number in [{lo}, {hi}], not {v!r}")
-        if delta_min > delta_max:
-            raise ValueError(f"delta_min {delta_min} must not exceed delta_max {delta_max}")
-        if isinstance(stall_repeats, bool) or not isinstance(stall_repeats, int) or stall_repeats < 0:
-            raise ValueError(f"stall_repeats must be a non-negative int (0: off), not {stall_repeats!r}")
-        if autonomy not in AUTONOMY_MODES:
-            raise ValueError(f"autonomy must be one of {AUTONOMY_MODES}, not {autonomy!r}")
-        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
-            raise ValueError(f"seed must be a non-negative int or None, not {seed!r}")
-        self.alpha = float(alpha)
-        self.initial_confidence = float(initial_confidence)
-        self.death_threshold = float(death_threshold)
-        self.initial_width = float(initial_width)
-        self.delta_init = float(delta_init)
-        self.delta_min = float(delta_min)
-        self.delta_max = float(delta_max)
-        self.extend_previous = bool(extend_previous)
-        self.autonomy = autonomy
-        self.learn_in_autonomy = bool(learn_in_autonomy)
-        self.action_tolerance = float(action_tolerance)
-        self.stall_repeats = stall_repeats
-        self.action_space = make_action_space(action_space)
-        self.seed = seed
-
-        self._rng = np.random.default_rng(seed)
-        self._signals = Signals()
-        self._store = ContextAgentStore()
-        self._actions = ActionTable(self.action_tolerance)
-        self._next_id = 0
-        self._stalls = StallMemory(stall_repeats)
-        #: Decision cycles run so far.
-        self.steps = 0
-        #: The action applied at the last step (``None`` before anything was demonstrated).
-        self.last_action: Hashable | None = None
+        self._params = Parameters(
+            alpha=alpha, initial_confidence=initial_confidence, death_threshold=death_threshold,
+            initial_width=initial_width, delta_init=delta_init, delta_min=delta_min, delta_max=delta_max,
+            extend_previous=extend_previous, autonomy=autonomy, learn_in_autonomy=learn_in_autonomy,
+            action_tolerance=action_tolerance, stall_repeats=stall_repeats, action_space=action_space, seed=seed,
+        )
+        self._state = LearnerState(self._params)
         #: With ``autonomy="ask"``: True when the last step met a situation no agent knows, tutor idle.
         self.tutor_needed = False
-        #: Context agents created and destroyed over the learner's life.
-        self.created_count = 0
-        self.destroyed_count = 0
+        #: The last decision cycle (:class:`alex.decision.Decision`), ``None`` before the first.
         self.last_decision: Decision | None = None
-        self._clamped_scale = np.empty(0)
-        #: Id of the agent whose action was applied at the last step (created, extended or selected).
-        self.previous_id: int | None = None
 
     # -- identity -------------------------------------------------------------------------------------
-
-    _PARAMS = ("alpha", "initial_confidence", "death_threshold", "initial_width", "delta_init", "delta_min",
-               "delta_max", "extend_previous", "autonomy", "learn_in_autonomy", "action_tolerance", "stall_repeats",
-               "action_space", "seed")
 
     @property
     def params(self) -> dict[str, Any]:
         """The constructor arguments (the learner's identity)."""
-        return {k: getattr(self, k) for k in self._PARAMS}
+        return {k: getattr(self._params, k) for k in PARAMETER_NAMES}
 
     def clone(self) -> Alex:
         """A fresh learner with the same parameters and nothing learned."""
@@ -205,111 +152,121 @@ class Alex:
         return copy.deepcopy(self)
 
     def __repr__(self) -> str:
-        changed = {k: v for k, v in self.params.items() if v != _DEFAULTS.get(k)}
-        args = ", ".join(f"{k}={v!r}" for k, v in changed.items())
+        default = Parameters()
+        args = ", ".join(f"{k}={v!r}" for k, v in self.params.items() if v != getattr(default, k))
         return f"Alex({args})"
 
-    # -- public API -----------------------------------------------------------------------------------
+    # -- what it has learned --------------------------------------------------------------------------
 
     @property
     def agents(self) -> Sequence[ContextAgent]:
         """The living Context agents, oldest first."""
-        names, actions = self._signals.names, self._actions.values
-        return tuple(self._store.view(r, names, actions) for r in range(self._store.n))
+        st = self._state
+        names, actions, store = st.signals.names, st.actions.values, st.agents
+        return tuple(store.view(r, names, actions) for r in range(store.n))
 
     @property
     def signals(self) -> tuple[str, ...]:
         """The names of all signals seen so far."""
-        return tuple(self._signals.names)
+        return tuple(self._state.signals.names)
 
     def domain(self, signal: str) -> tuple[float, float]:
         """The observed ``(min, max)`` of a signal (``KeyError`` if never seen)."""
-        return self._signals.domain(signal)
+        return self._state.signals.domain(signal)
+
+    steps = property(lambda self: self._state.steps, doc="Decision cycles run so far.")
+    last_action = property(lambda self: self._state.last_action,
+                           doc="The action applied at the last step (``None`` before anything was demonstrated).")
+    previous_id = property(lambda self: self._state.previous_id,
+                           doc="The agent that acted at the last step if the tutor acted then, else ``None``.")
+    created_count = property(lambda self: self._state.created_count, doc="Agents created over the learner's life.")
+    destroyed_count = property(lambda self: self._state.destroyed_count,
+                               doc="Agents destroyed over the learner's life.")
+
+    # -- the decision cycle ---------------------------------------------------------------------------
 
     def step(self, observations: Mapping[str, float], tutor_action: Hashable | None = None) -> Hashable | None:
         """One decision cycle; returns the action to apply (``None`` only before any demonstration)."""
-        names, values = self._signals.read(observations)
+        st, p = self._state, self._params
+        sit = st.perception.perceive(observations)
         if tutor_action is not None:
-            tutor_action = check_action(tutor_action, self.action_space, self.action_tolerance)
+            tutor_action = check_action(tutor_action, p.action_space, p.action_tolerance)
         # Inputs are valid: from here on the learner changes.
-        sig = self._signals
-        cols = sig.columns(names)
-        if cols is None:
-            self._store.add_signals(len(sig.add(names)))
-            cols = sig.columns(names)
-        if sig.observe(cols, values):
-            self._follow_domains()
-        x = np.full(len(sig), -np.inf)
-        x[cols] = values
-        y = np.concatenate((-x, x))
-        stalls = self._stalls
+        sit, added = st.perception.take_in(sit, observations)
+        if added:
+            st.agents.add_signals(added)
+        if sit.widens:
+            follow_domains(st, p, sit.scale)
+        store, stalls = st.agents, st.stalls
+        now = _seen(st.steps, sit)
         if tutor_action is None:
-            scale = sig.scale()  # only an idle step is watched for stalls
-            aside = stalls.set_aside(self.steps, x, scale)
+            aside = stalls.set_aside(st.steps, now, sit.scale)
         else:
             stalls.clear()
-            aside = np.zeros(0, dtype=np.int64)
-        rows, valid, winner = self._propose_rows(y, cols, values)
-        store = self._store
-        proposal = None if winner < 0 else self._actions.values[store.action[winner]]
-        applied, feedback = exploit(tutor_action, proposal, self._actions.same)
+            aside = []
+        prop = proposal.propose(store, sit)
+        w = prop.winner
+        candidates = (store.ids[prop.rows], prop.valid) if prop.rows.size else (_NO_IDS, prop.valid)
+        selected = int(store.ids[w]) if w >= 0 else None
+        offered = None if w < 0 else st.actions.values[store.action[w]]
+        applied, feedback = exploit(tutor_action, offered, st.actions.same)
         self.tutor_needed = False
-        coop = Cooperation(self, x, rows, valid, winner)
-        acted = -1  # the action index of the agent that acted with the tutor idle
+        changes, source, acted = _NO_CHANGES, "tutor", -1  # acted: the action index of an agent acting alone
         if tutor_action is not None:
-            coop.learn(tutor_action, feedback)
-            source = "tutor"
-        elif winner >= 0:
-            acted = int(store.action[winner])
-            store.selections[winner] += 1
-            source = "valid" if valid.any() else "validable"
-            if self.learn_in_autonomy:
-                coop.adapt_without_tutor()
+            changes = cooperation.learn_from_tutor(st, p, sit, prop, tutor_action, feedback)
+        elif w >= 0:
+            acted = int(store.action[w])
+            store.selections[w] += 1
+            source = prop.source
+            if p.learn_in_autonomy:
+                changes = cooperation.resolve_conflict_alone(st, p, sit, prop)
         else:
-            applied, source, r = self._incompetent(x, cols, aside)
+            r = self._guess(sit, aside)
             if r >= 0:
                 acted = int(store.action[r])
-                coop.selected_id = int(store.ids[r])
+                store.selections[r] += 1
+                applied, source, selected = st.actions.values[acted], "guess", int(store.ids[r])
+            else:
+                if p.autonomy == "ask" and st.last_action is not None:
+                    self.tutor_needed = True
+                applied, source = st.last_action, "maintain" if st.last_action is not None else "none"
         if tutor_action is None:
-            stalls.forget(coop.destroyed_ids)
-            stalls.record(self.steps, x, coop.selected_id, acted, source == "nearest", scale, self._same_index)
-        decision = Decision(
-            step=self.steps, action=applied, tutor_action=tutor_action, feedback=feedback, source=source,
-            selected=coop.selected_id, extended=coop.extended_id,
-            valid=coop.valid_ids, validable=coop.validable_ids, created=coop.created_id,
-            destroyed=coop.destroyed_ids, set_aside=tuple(aside.tolist()),
+            if changes.destroyed:
+                stalls.forget(changes.destroyed)
+            stalls.record(st.steps, now, selected, acted, source == "guess", sit.scale, self._same_index)
+        self.last_decision = Decision(
+            st.steps, applied, tutor_action, feedback, source, selected, created=changes.created,
+            extended=changes.extended, destroyed=changes.destroyed, set_aside=aside, candidates=candidates,
         )
-        self.last_decision = decision
-        # Only a step the tutor showed can be continued by extension (see Cooperation._extend_previous).
-        self.previous_id = coop.acting_id(applied) if tutor_action is not None else None
-        self.last_action = applied
-        self.steps += 1
+        # Only a step the tutor showed can be continued by extension (see cooperation.extend_previous).
+        st.previous_id = self._acting_id(changes, selected, applied) if tutor_action is not None else None
+        st.last_action = applied
+        st.steps += 1
         return applied
 
-    def propose(self, observations: Mapping[str, float], *, fallback: bool = True) -> Hashable | None:
+    def propose(self, observations: Mapping[str, float], *, guess: bool = True) -> Hashable | None:
         """What the Context agents would do now with the tutor idle, or ``None``. Changes nothing.
 
-        ``fallback=False`` leaves out incompetence (the ``autonomy`` choice): only a valid or validable
+        ``guess=False`` leaves out incompetence (the ``autonomy`` choice): only a valid or validable
         agent's action, else ``None`` (what a policy map draws).
         """
-        names, values = self._signals.read(observations)
-        sig = self._signals
-        known = [i for i, n in enumerate(names) if n in sig.column]
-        cols = np.array([sig.column[names[i]] for i in known], dtype=np.intp)
-        vals = values[known]
-        x = np.full(len(sig), -np.inf)
-        x[cols] = vals
-        _, _, winner = self._propose_rows(np.concatenate((-x, x)), cols, vals)
-        if winner < 0 and not fallback:
-            return None
-        if winner < 0:
-            scale = sig.scale()
-            scale[cols] = sig.scale(cols, vals)  # as step() sees it once the values are observed
-            # A signal never seen before makes the situation new to the memory too.
-            new = len(known) < len(names)
-            aside = np.zeros(0, dtype=np.int64) if new else self._stalls.set_aside(self.steps, x, scale)
-            winner = self._fallback_row(x, cols, vals, aside)
-        return self.last_action if winner < 0 else self._actions.values[self._store.action[winner]]
+        st, p = self._state, self._params
+        sit = st.perception.perceive(observations)
+        validable = None
+        if st.agents.n and (sit.new or (sit.widens and clamp_due(st, sit.scale))):
+            # The step would first clamp the trackers' steps to the widened domains (state.follow_domains).
+            validable = st.agents.validable_with(p.delta_min * sit.scale, p.delta_max * sit.scale)
+        prop = proposal.propose(st.agents, sit, validable)
+        r = prop.winner
+        if r < 0:
+            if not guess:
+                return None
+            # A signal never seen before makes the situation new to the stall memory too.
+            aside = [] if sit.new else st.stalls.set_aside(st.steps, _seen(st.steps, sit), sit.scale)
+            r = self._guess(sit, aside)
+            if r < 0:
+                return st.last_action
+        return st.actions.values[st.agents.action[r]]
 
     def learn_one(self, x: Mapping[str, float], y: Hashable | None) -> None:
         """river-style alias: ``step(x, y)`` without a result."""
@@ -321,180 +278,65 @@ class Alex:
 
     # -- internals ------------------------------------------------------------------------------------
 
-    def _propose_rows(self, y: np.ndarray, cols: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
-        """Validable rows, which are valid, and the winning proposer's row (-1 if none)."""
-        rows, valid = self._store.candidates(y)
-        if rows.size == 0:
-            return rows, valid, -1
-        if valid.any():
-            return rows, valid, self.best(rows[valid])
-        return rows, valid, self.closest(rows, y[len(y) // 2:], cols, values)
-
-    def closest(self, rows: np.ndarray, x: np.ndarray, cols: np.ndarray, values: np.ndarray) -> int:
-        """The row of ``rows`` nearest to ``x`` (ties: the most confident), domains as if ``values`` seen.
-
-        Validable agents are only *nearly* valid; the one that needs the smallest extension is the most
-        adequate, so among them nearness ranks before confidence (a far validable agent with a wide
-        margin would otherwise outvote a near one, which on the Mountain Car pushed against the velocity).
-        """
-        if rows.size == 1 or cols.size == 0:
-            return self.best(rows)
-        scale = self._signals.scale()
-        scale[cols] = self._signals.scale(cols, values)
-        d = self._store.nearest(rows, x, cols, scale)
-        return self.best(rows[d == d.min()])
-
-    def best(self, pool: np.ndarray) -> int:
-        """The most confident row of ``pool`` (ties: the larger seeded tie-break key)."""
-        c = self._store.confidence[pool]
-        top = pool[c == c.max()] if pool.size > 1 else pool
-        if top.size > 1:
-            top = top[[int(self._store.tiebreak[top].argmax())]]
-        return int(top[0])
-
-    def _nearest_row(self, x: np.ndarray, cols: np.ndarray, values: np.ndarray, aside: np.ndarray) -> int:
-        """The eligible agent nearest to ``x`` (-1 if no agent has the present signals' pattern)."""
-        rows = self._store.eligible(np.isfinite(x))
-        if aside.size and rows.size:
-            free = rows[~np.isin(self._store.ids[rows], aside)]
-            if free.size == 0:  # every guess here led back: the one set aside longest ago guesses again
-                return int(rows[self._stalls.oldest(self._store.ids[rows])])
-            rows = free
-        # A guess carries an agent beyond where the tutor showed it: not one the tutor contradicted more
-        # than it confirmed, when another can guess (on the rover most such agents were born on the
-        # human-like tutor's slips).
-        trusted = rows[self._store.confidence[rows] >= self.initial_confidence]
-        if trusted.size:
-            rows = trusted
-        if rows.size == 0:
+    def _guess(self, sit: Situation, aside: list[int]) -> int:
+        """The row that acts with the tutor idle and no agent valid or validable (-1: none)."""
+        if self._params.autonomy != "guess":
             return -1
-        return self.closest(rows, x, cols, values)
+        st = self._state
+        return proposal.guess(st.agents, sit, aside, st.stalls, self._params.initial_confidence)
 
-    def _fallback_row(self, x: np.ndarray, cols: np.ndarray, values: np.ndarray, aside: np.ndarray) -> int:
-        """No agent valid or validable, tutor idle: the row that acts under ``autonomy`` (-1: none)."""
-        return self._nearest_row(x, cols, values, aside) if self.autonomy == "nearest" else -1
-
-    def _incompetent(self, x: np.ndarray, cols: np.ndarray, aside: np.ndarray) -> tuple[Hashable | None, str, int]:
-        """Incompetence with the tutor idle: the nearest agent, the last action, or ask the tutor."""
-        r = self._fallback_row(x, cols, x[cols], aside)
-        if r >= 0:
-            self._store.selections[r] += 1
-            return self._actions.values[self._store.action[r]], "nearest", r
-        if self.autonomy == "ask" and self.last_action is not None:
-            self.tutor_needed = True
-        return self.last_action, "maintain" if self.last_action is not None else "none", -1
-
-    #: Relative growth of a domain after which every tracker step is clamped again (see
-    #: :meth:`ContextAgentStore.clamp_deltas`); small enough to follow, large enough to be rare.
-    DOMAIN_GROWTH = 0.05
-
-    def _follow_domains(self) -> None:
-        scale = self._signals.scale()
-        ref = self._clamped_scale
-        if ref.size != scale.size or (scale > ref * (1.0 + self.DOMAIN_GROWTH)).any():
-            self._store.clamp_deltas(self.delta_min * scale, self.delta_max * scale)
-            self._clamped_scale = scale
+    def _acting_id(self, changes: Changes, selected: int | None, applied: Hashable | None) -> int | None:
+        """The agent whose action was applied this step (created, extended or selected), if any."""
+        if changes.created is not None:
+            return changes.created
+        if changes.extended is not None:
+            return changes.extended
+        if selected is None or applied is None:
+            return None
+        st = self._state
+        r = st.agents.row_of.get(selected)
+        if r is None or not st.actions.same(st.actions.values[st.agents.action[r]], applied):
+            return None
+        return selected
 
     def _same_index(self, i: int, j: int) -> bool:
         """Whether two indices of the actions table are the same action (-1: none)."""
         if i < 0 or j < 0:
             return i == j
-        values = self._actions.values
-        return self._actions.same(values[i], values[j])
-
-    def new_id(self) -> int:
-        """A fresh agent id (unique for the learner's life)."""
-        i = self._next_id
-        self._next_id += 1
-        return i
+        values = self._state.actions.values
+        return self._state.actions.same(values[i], values[j])
 
     # -- snapshots ------------------------------------------------------------------------------------
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-serialisable snapshot (when the actions are JSON scalars); see :meth:`from_dict`."""
-        params = self.params
-        params["action_space"] = space_to_json(self.action_space)
-        names = self._signals.names
-        return {
-            "version": SNAPSHOT_VERSION,
-            "params": params,
-            "signals": self._signals.to_dict(),
-            "actions": list(self._actions.values),
-            "agents": [self._store.row_to_dict(r, names) for r in range(self._store.n)],
-            "next_id": self._next_id,
-            "steps": self.steps,
-            "last_action": self.last_action,
-            "created_count": self.created_count,
-            "destroyed_count": self.destroyed_count,
-            "rng": copy.deepcopy(self._rng.bit_generator.state),
-            "clamped_scale": [float(v) if math.isfinite(v) else None for v in self._clamped_scale],
-            "previous_id": self.previous_id,
-            "stalls": self._stalls.to_dict(),
-        }
+        return snapshot.to_dict(self._params, self._state)
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> Alex:
-        """Rebuild a learner from :meth:`to_dict`: it proposes and learns exactly as the original."""
-        try:
-            if d.get("version") != SNAPSHOT_VERSION:
-                raise ValueError(f"unsupported snapshot version {d.get('version')!r}")
-            params = dict(d["params"])
-            params["action_space"] = space_from_json(params["action_space"])
-            learner = cls(**params)
-            learner._signals = Signals.from_dict(d["signals"])
-            for a in d["actions"]:
-                learner._actions.index(a)
-            learner._store = ContextAgentStore.from_rows(d["agents"], learner._signals.names)
-            learner._next_id = int(d["next_id"])
-            learner.steps = int(d["steps"])
-            learner.last_action = d["last_action"]
-            learner.created_count = int(d["created_count"])
-            learner.destroyed_count = int(d["destroyed_count"])
-            learner._rng.bit_generator.state = copy.deepcopy(d["rng"])
-            learner._clamped_scale = np.array([np.nan if v is None else v for v in d["clamped_scale"]], dtype=float)
-            prev = d["previous_id"]
-            learner.previous_id = None if prev is None else int(prev)
-            if "stalls" in d:  # snapshots written before stalls were watched have none
-                learner._stalls = StallMemory.from_dict(d["stalls"], learner.stall_repeats)
-                learner._stalls.check(len(learner._signals.names), learner.steps, learner._next_id,
-                                      len(learner._actions.values))
-            learner._check_snapshot()
-        except (KeyError, TypeError, IndexError, OverflowError, AttributeError) as e:
-            raise ValueError(f"not an ALEX snapshot: {type(e).__name__}: {e}") from None
+        """Rebuild a learner from :meth:`to_dict`: it proposes and learns exactly as the original.
+
+        ``ValueError`` naming what does not fit if ``d`` is not a whole, coherent snapshot.
+        """
+        params, state = snapshot.from_dict(d)
+        learner = cls.__new__(cls)
+        learner._params, learner._state = params, state
+        learner.tutor_needed = False
+        learner.last_decision = None
         return learner
 
-    def _check_snapshot(self) -> None:
-        """Refuse a snapshot whose parts do not fit together (``ValueError`` naming the first misfit)."""
-        store, sig, n = self._store, self._signals, self._store.n
-        if len(sig.low) != len(sig.names) or len(sig.high) != len(sig.names):
-            raise ValueError("signals: low, high and names differ in length")
-        if np.isnan(sig.low).any() or np.isnan(sig.high).any():
-            raise ValueError("signals: a domain bound is not a number")
-        actions = store.action[:n]
-        if n and (actions.min() < 0 or actions.max() >= len(self._actions.values)):
-            raise ValueError("agents: an action index is outside the actions table")
-        ids = store.ids[:n]
-        if n and (ids.min() < 0 or len(np.unique(ids)) != n or ids.max() >= self._next_id):
-            raise ValueError("agents: ids must be distinct, non-negative and below next_id")
-        conf = store.confidence[:n]
-        if not (np.isfinite(conf) & (conf >= 0) & (conf <= 1)).all():
-            raise ValueError("agents: a confidence is outside [0, 1]")
-        lo, hi = store.lo[:n], store.hi[:n]
-        ranged = np.isfinite(lo)
-        if np.isnan(lo).any() or np.isnan(hi).any() or (ranged & ~(np.isfinite(hi) & (lo <= hi))).any():
-            raise ValueError("agents: a validity range is not an ordered pair of numbers")
-        if not (np.isfinite(store.dlo[:n]).all() and np.isfinite(store.dhi[:n]).all()
-                and (store.dlo[:n] >= 0).all() and (store.dhi[:n] >= 0).all()):
-            raise ValueError("agents: a tracker step is not a non-negative number")
-        observed = np.isfinite(sig.low) & np.isfinite(sig.high) & (sig.low <= sig.high)
-        if not observed.all():
-            raise ValueError(f"signals: {sig.names[int(np.flatnonzero(~observed)[0])]!r} has no observed domain")
-        for name, v in (("next_id", self._next_id), ("steps", self.steps), ("created_count", self.created_count),
-                        ("destroyed_count", self.destroyed_count)):
-            if not 0 <= v < 2**62:
-                raise ValueError(f"{name} {v} is out of range")
-        if self.last_action is not None:
-            check_action(self.last_action, self.action_space, self.action_tolerance)
+
+def _seen(step: int, sit: Situation) -> Seen:
+    """The situation as the stall memory keeps it."""
+    return Seen(step, sit.x, key=sit.layout.key, cols=sit.layout.colist, values=sit.values)
 
 
-_DEFAULTS = {k: v.default for k, v in inspect.signature(Alex.__init__).parameters.items() if k != "self"}
+def _parameter(name: str) -> property:
+    return property(lambda self: getattr(self._params, name), doc=f"The ``{name}`` parameter (read-only).")
+
+
+for _name in PARAMETER_NAMES:
+    setattr(Alex, _name, _parameter(_name))
+del _name
+
+__all__ = ["Alex", "Decision", "Feedback"]

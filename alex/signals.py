@@ -1,21 +1,20 @@
-"""Signals: reading an observations dict, and learning each signal's domain online.
+"""Signals: the names seen so far, their columns, and each signal's domain learned online.
 
 ALEX knows nothing of its signals in advance (paper 4: "no semantic on signals"): names are discovered
 as they appear and each signal's *domain* is the interval of values observed so far. The learner keeps
-one column per signal ever seen; an observation vector holds the present values and ``-inf`` for the
-absent ones (observations themselves must be finite, so ``-inf`` is unambiguous and lets a single
-comparison test presence and range together, see :mod:`alex.context_agents`).
+one column per signal ever seen, in the order they first appeared.
 
 Widths that are relative to a domain (a new agent's ranges, the trackers' steps, distances) use
 :meth:`Signals.scale`: the observed width, floored at ``MIN_SCALE`` times the magnitude of the values
 seen, so that a signal seen only once (width 0) still gets a usable, tiny scale.
+
+Reading observations into the vector the agents are tested against is :mod:`alex.perception`.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from numbers import Real
 from typing import Any
 
 import numpy as np
@@ -32,44 +31,15 @@ class Signals:
         self.column: dict[str, int] = {}
         self.low = np.empty(0)
         self.high = np.empty(0)
-        self._cols_cache: dict[tuple[str, ...], np.ndarray] = {}
+        # The domains as Python lists too: a decision checks a handful of values against them, which is
+        # cheaper in Python than in numpy.
+        self._low: list[float] = []
+        self._high: list[float] = []
         self._scale: np.ndarray | None = None
+        self._scale_list: list[float] = []
 
     def __len__(self) -> int:
         return len(self.names)
-
-    def read(self, observations: Mapping[str, Any]) -> tuple[tuple[str, ...], np.ndarray]:
-        """Validate ``observations`` and return its names and values. Changes nothing.
-
-        Raises ``ValueError`` naming the culprit for a non-mapping, a non-string name, or a value that
-        is not a finite real number.
-        """
-        if not isinstance(observations, Mapping):
-            raise ValueError(f"observations must be a mapping of signal name to number, not {type(observations).__name__}")
-        names = tuple(observations)
-        values = observations.values()
-        for name, v in zip(names, values):
-            t = type(name)
-            if t is not str:
-                raise ValueError(f"signal name {name!r} is not a string")
-            t = type(v)
-            if t is not float and t is not int:
-                if not isinstance(v, (Real, np.number)) or isinstance(v, complex):
-                    raise ValueError(f"signal {name!r} has a non-numeric value {v!r}")
-            if not math.isfinite(v):
-                raise ValueError(f"signal {name!r} has a non-finite value {v!r}")
-        return names, np.fromiter(values, dtype=float, count=len(names))
-
-    def columns(self, names: tuple[str, ...]) -> np.ndarray | None:
-        """The columns of ``names``, or ``None`` if one of them is new."""
-        cols = self._cols_cache.get(names)
-        if cols is None:
-            try:
-                cols = np.fromiter((self.column[n] for n in names), dtype=np.intp, count=len(names))
-            except KeyError:
-                return None
-            self._cols_cache[names] = cols
-        return cols
 
     def add(self, names: tuple[str, ...]) -> list[str]:
         """Add the names not seen before; return them in order."""
@@ -80,29 +50,55 @@ class Signals:
         if new:
             self.low = np.concatenate([self.low, np.full(len(new), np.inf)])
             self.high = np.concatenate([self.high, np.full(len(new), -np.inf)])
-            self._scale = None
+            self._low += [math.inf] * len(new)
+            self._high += [-math.inf] * len(new)
+            self._changed()
         return new
 
-    def observe(self, cols: np.ndarray, values: np.ndarray) -> bool:
-        """Widen the observed domains to include ``values``; return whether one of them grew."""
-        lo, hi = self.low[cols], self.high[cols]
-        if (values < lo).any() or (values > hi).any():
-            self.low[cols] = np.minimum(lo, values)
-            self.high[cols] = np.maximum(hi, values)
-            self._scale = None
-            return True
+    def widens(self, cols: list[int], values: list[float]) -> bool:
+        """Whether observing ``values`` in columns ``cols`` would widen a domain."""
+        low, high = self._low, self._high
+        for c, v in zip(cols, values):
+            if v < low[c] or v > high[c]:
+                return True
         return False
 
-    def scale(self, cols: np.ndarray | None = None, values: np.ndarray | None = None) -> np.ndarray:
-        """The width of each domain (of ``cols``, or all), as if ``values`` had been observed too."""
-        if cols is None and values is None:
-            if self._scale is None:
-                self._scale = self._width(self.low, self.high)
-            return self._scale.copy()
-        lo = self.low if cols is None else self.low[cols]
-        hi = self.high if cols is None else self.high[cols]
-        if values is not None:
-            lo, hi = np.minimum(lo, values), np.maximum(hi, values)
+    def observe(self, cols: list[int], values: list[float]) -> bool:
+        """Widen the observed domains to include ``values``; return whether one of them grew."""
+        if not self.widens(cols, values):
+            return False
+        low, high = self._low, self._high
+        for c, v in zip(cols, values):
+            if v < low[c]:
+                low[c] = v
+            if v > high[c]:
+                high[c] = v
+        self.low = np.array(low, dtype=float)
+        self.high = np.array(high, dtype=float)
+        self._changed()
+        return True
+
+    def _changed(self) -> None:
+        self._scale = None
+
+    def scale(self) -> np.ndarray:
+        """The width of each domain (read-only: shared until a domain changes)."""
+        if self._scale is None:
+            self._scale = self._width(self.low, self.high)
+            self._scale.flags.writeable = False
+            self._scale_list = self._scale.tolist()
+        return self._scale
+
+    def scale_list(self) -> list[float]:
+        """:meth:`scale` as a Python list (for work on a few values, cheaper than numpy)."""
+        self.scale()
+        return self._scale_list
+
+    def scale_with(self, cols: np.ndarray, values: np.ndarray) -> np.ndarray:
+        """The width of each domain as if ``values`` had been observed in ``cols`` (a new array)."""
+        lo, hi = self.low.copy(), self.high.copy()
+        lo[cols] = np.minimum(lo[cols], values)
+        hi[cols] = np.maximum(hi[cols], values)
         return self._width(lo, hi)
 
     @staticmethod
@@ -129,7 +125,8 @@ class Signals:
         s.add(tuple(d["names"]))
         s.low = np.array([np.inf if v is None else v for v in d["low"]], dtype=float)
         s.high = np.array([-np.inf if v is None else v for v in d["high"]], dtype=float)
-        s._scale = None
+        s._low, s._high = s.low.tolist(), s.high.tolist()
+        s._changed()
         return s
 
     def domain(self, name: str) -> tuple[float, float]:

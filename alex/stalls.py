@@ -1,7 +1,7 @@
-"""Stalls (NOTES.md, pitfall 6): guesses that bring the learner back to where it guessed, for ever.
+"""Stalls: guesses that bring the learner back to where it guessed, for ever.
 
 When no Context agent is valid or validable and the tutor is idle, the nearest agent acts
-(:mod:`alex.learner`, ``autonomy="nearest"``): a guess in a situation nobody showed. A reactive policy
+(:func:`alex.proposal.guess`, ``autonomy="guess"``): a guess in a situation nobody showed. A reactive policy
 whose guess is wrong where the world does not answer sees the same observations again and guesses the
 same again, or alternates between two guesses that undo each other: the rover spins left, then right,
 then left before a box it does not hold, and would until the batteries die. The tutor would step in;
@@ -13,7 +13,7 @@ in autonomy nobody does. So the learner watches its guesses:
   another action in between: the two undid each other;
 * after ``repeats`` returns of the same agent it is **set aside**: for :attr:`StallMemory.HOLD`
   decisions it takes no part in situations within :attr:`StallMemory.NEAR` of the one it was set aside
-  in, and the others decide as ever (valid, validable, nearest).
+  in, and the others decide as ever (valid, validable, guess).
 
 Only guesses are watched. A valid agent acts as the tutor showed, and observations can stand still for
 good reasons: a box held between the whiskers looks the same while the rover circles in search of the
@@ -35,6 +35,60 @@ import numpy as np
 from .actions import is_number
 
 
+class Seen:
+    """A situation the memory keeps: its step, observation vector (``-inf`` = absent), and the agent that
+    acted there with its action index (``None`` and -1 for none). The vector is kept, not copied.
+
+    ``cols`` and ``values`` (the present columns and their values, as lists) may be given with it: the
+    learner has them, and comparing a handful of values in Python is cheaper than in numpy.
+    """
+
+    __slots__ = ("step", "x", "agent", "action", "_key", "_cols", "_values")
+
+    def __init__(self, step: int, x: np.ndarray, agent: int | None = None, action: int = -1,
+                 key: bytes | None = None, cols: list[int] | None = None, values: list[float] | None = None) -> None:
+        self.step, self.x, self.agent, self.action = step, x, agent, action
+        #: Which signals are present (bytes of the boolean mask), if known.
+        self._key = key
+        self._cols, self._values = cols, values
+
+    @property
+    def key(self) -> bytes:
+        if self._key is None:
+            self._key = np.isfinite(self.x).tobytes()
+        return self._key
+
+    @property
+    def cols(self) -> list[int]:
+        if self._cols is None:
+            self._cols = np.flatnonzero(np.isfinite(self.x)).tolist()
+        return self._cols
+
+    @property
+    def values(self) -> list[float]:
+        if self._values is None:
+            self._values = self.x[self.cols].tolist()
+        return self._values
+
+    def near(self, other: Seen, scale: list[float], tol: float) -> bool:
+        """The same present signals as ``other`` (which may have signals added since), each within
+        ``tol`` of its domain (``scale``: each column's domain width)."""
+        a, b = self, other
+        if a.x.size != b.x.size:
+            if a.x.size > b.x.size:
+                return False
+            # Signals are only ever added, at the end: they were absent when ``a`` was seen.
+            a = Seen(a.step, np.concatenate((a.x, np.full(b.x.size - a.x.size, -np.inf))))
+        if a.key != b.key:
+            return False
+        cols = a.cols
+        theirs = b.values if cols == b.cols else [dict(zip(b.cols, b.values))[c] for c in cols]  # same signals
+        for c, p, q in zip(cols, a.values, theirs):
+            if abs(p - q) > tol * scale[c]:
+                return False
+        return True
+
+
 class StallMemory:
     """The last two tutor-idle decisions and the agents set aside (see the module docstring)."""
 
@@ -50,46 +104,57 @@ class StallMemory:
 
     def __init__(self, repeats: int = 2) -> None:
         self.repeats = repeats
-        #: ``(step, observation vector, acting agent id or None)`` of the last two tutor-idle steps.
-        self.recent: list[tuple[int, np.ndarray, int | None]] = []
-        #: Agent id -> (step it was set aside, the situation then).
-        self.aside: dict[int, tuple[int, np.ndarray]] = {}
+        #: The last two tutor-idle decisions.
+        self.recent: list[Seen] = []
+        #: Agent id -> the situation it was set aside in (and when).
+        self.aside: dict[int, Seen] = {}
         #: Agent id -> its returns in a row (agents that acted in the last two steps).
         self.returns: dict[int, int] = {}
 
-    def set_aside(self, step: int, x: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    def set_aside(self, step: int, x: np.ndarray | Seen, scale: np.ndarray) -> list[int]:
         """Ids of the agents set aside for the situation ``x`` at ``step`` (changes nothing)."""
         if not self.aside:
-            return np.zeros(0, dtype=np.int64)
-        ids = [k for k, (t, x0) in self.aside.items() if step - t <= self.HOLD and self._near(x0, x, scale, self.NEAR)]
-        return np.array(ids, dtype=np.int64)
+            return []
+        now = x if isinstance(x, Seen) else Seen(step, x)
+        sc = scale.tolist()
+        return [k for k, then in self.aside.items() if step - then.step <= self.HOLD and then.near(now, sc, self.NEAR)]
 
     def oldest(self, ids: np.ndarray) -> int:
         """The position in ``ids`` (all set aside) of the agent set aside longest ago."""
-        return int(np.argmin([self.aside[int(k)][0] for k in ids]))
+        return int(np.argmin([self.aside[int(k)].step for k in ids]))
 
-    def record(self, step: int, x: np.ndarray, agent: int | None, action: int, guess: bool,
+    def record(self, step: int, x: np.ndarray | Seen, agent: int | None, action: int, guess: bool,
                scale: np.ndarray, same: Callable[[int, int], bool] = operator.eq) -> bool:
         """Agent ``agent`` (``None``: none) acted at ``step`` in ``x`` with ``action`` (an index of the
         learner's actions, -1 for none), on a ``guess`` or not; True if it is now set aside (from the
-        next decision on). ``same`` tells whether two action indices are the same action."""
+        next decision on). ``same`` tells whether two action indices are the same action. A vector is
+        copied; a :class:`Seen` is kept (and given ``step``, ``agent`` and ``action``)."""
+        if isinstance(x, Seen):
+            now = x
+            now.step, now.agent, now.action = step, agent, action
+        else:
+            now = Seen(step, x.copy(), agent, action)
+        recent = self.recent
+        last = recent[-1] if recent and recent[-1].step == step - 1 else None
         back = False
-        if agent is not None and self.repeats and np.isfinite(x).any():
-            last = self.recent[-1] if self.recent and self.recent[-1][0] == step - 1 else None
-            before = self.recent[-2] if len(self.recent) == 2 and self.recent[-2][0] == step - 2 else None
-            if guess and last is not None and last[2] == agent and self._near(last[1], x, scale, self.STILL):
+        if guess and agent is not None and self.repeats and last is not None and b"\x01" in now.key:
+            before = recent[-2] if len(recent) == 2 and recent[-2].step == step - 2 else None
+            sc = scale.tolist()
+            if last.agent == agent and last.near(now, sc, self.STILL):
                 back = True
-            elif (before is not None and last is not None and guess and before[2] == agent
-                  and last[2] is not None and not same(last[3], action) and self._near(before[1], x, scale, self.BACK)):
+            elif (before is not None and before.agent == agent and last.agent is not None
+                  and not same(last.action, action) and before.near(now, sc, self.BACK)):
                 back = True
-        recent = {e[2] for e in self.recent[-1:]} | {agent}
-        self.returns = {k: n for k, n in self.returns.items() if k in recent}
+        if self.returns:
+            prev = recent[-1].agent if recent else None
+            self.returns = {k: n for k, n in self.returns.items() if k == prev or k == agent}
         if agent is not None:
             self.returns[agent] = self.returns.get(agent, 0) + 1 if back else 0
-        self.recent = [*self.recent[-1:], (step, x.copy(), agent, action)]
-        self.aside = {k: v for k, v in self.aside.items() if step - v[0] < self.HOLD}
+        self.recent = [*recent[-1:], now]
+        if self.aside:
+            self.aside = {k: v for k, v in self.aside.items() if step - v.step < self.HOLD}
         if agent is not None and self.repeats and self.returns[agent] >= self.repeats:
-            self.aside[agent] = (step, x.copy())
+            self.aside[agent] = now
             self.returns[agent] = 0
             return True
         return False
@@ -103,18 +168,6 @@ class StallMemory:
         for k in ids:
             self.aside.pop(k, None)
 
-    @staticmethod
-    def _near(a: np.ndarray, b: np.ndarray, scale: np.ndarray, tol: float) -> bool:
-        """Same present signals, each within ``tol`` of its domain (``a`` may predate new signals)."""
-        if a.size < b.size:  # signals are only ever added, at the end: absent when ``a`` was seen
-            a = np.concatenate((a, np.full(b.size - a.size, -np.inf)))
-        elif a.size > b.size:
-            return False
-        present = np.isfinite(b)
-        if not np.array_equal(np.isfinite(a), present):
-            return False
-        return bool((np.abs(a[present] - b[present]) <= tol * scale[present]).all())
-
     # -- snapshots -----------------------------------------------------------------------------------
 
     @staticmethod
@@ -127,8 +180,8 @@ class StallMemory:
 
     def to_dict(self) -> dict[str, Any]:
         return {
-            "recent": [[t, self._vec(x), k, a] for t, x, k, a in self.recent],
-            "aside": [[k, t, self._vec(x)] for k, (t, x) in self.aside.items()],
+            "recent": [[e.step, self._vec(e.x), e.agent, e.action] for e in self.recent],
+            "aside": [[k, e.step, self._vec(e.x)] for k, e in self.aside.items()],
             "returns": [[k, n] for k, n in self.returns.items()],
         }
 
@@ -137,9 +190,9 @@ class StallMemory:
         """Rebuild from :meth:`to_dict`; ``ValueError`` naming what does not fit (see :meth:`check`)."""
         try:
             m = cls(repeats)
-            m.recent = [(_int(t), cls._parse(x), None if k is None else _int(k), _int(a)) for t, x, k, a in d["recent"]]
+            m.recent = [Seen(_int(t), cls._parse(x), None if k is None else _int(k), _int(a)) for t, x, k, a in d["recent"]]
             aside = [(_int(k), _int(t), cls._parse(x)) for k, t, x in d["aside"]]
-            m.aside = {k: (t, x) for k, t, x in aside}
+            m.aside = {k: Seen(t, x) for k, t, x in aside}
             returns = [(_int(k), _int(n)) for k, n in d["returns"]]
             m.returns = dict(returns)
         except (KeyError, TypeError, ValueError) as e:
@@ -158,15 +211,15 @@ class StallMemory:
         """Refuse a memory that does not fit its learner (``ValueError`` naming the first misfit)."""
         if len(self.recent) > 2:
             raise ValueError("stalls: at most two recent decisions")
-        vectors = [x for _, x, _, _ in self.recent] + [x for _, x in self.aside.values()]
-        if any(x.size > n_signals for x in vectors):
+        seen = [*self.recent, *self.aside.values()]
+        if any(e.x.size > n_signals for e in seen):
             raise ValueError(f"stalls: an observation vector must have at most {n_signals} entries")
-        if any(not 0 <= t < steps for t, _, _, _ in self.recent) or any(not 0 <= t < steps for t, _ in self.aside.values()):
+        if any(not 0 <= e.step < steps for e in seen):
             raise ValueError(f"stalls: a step must be in [0, {steps})")
-        ids = [k for _, _, k, _ in self.recent if k is not None] + list(self.aside) + list(self.returns)
+        ids = [e.agent for e in self.recent if e.agent is not None] + list(self.aside) + list(self.returns)
         if any(not 0 <= k < next_id for k in ids):
             raise ValueError(f"stalls: an agent id must be in [0, {next_id})")
-        if any(not -1 <= a < n_actions for _, _, _, a in self.recent):
+        if any(not -1 <= e.action < n_actions for e in self.recent):
             raise ValueError(f"stalls: an action index must be in [-1, {n_actions})")
         if any(n < 0 for n in self.returns.values()):
             raise ValueError("stalls: a count of returns must not be negative")

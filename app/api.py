@@ -1,4 +1,4 @@
-"""The REST routes and the live WebSocket of ``../shared/CONTRACT.md``.
+"""The REST routes and the live WebSocket (the project's public surface, listed in the README).
 
 Every route goes through the world's owner. Errors: 404 for an unknown world or learner, 422 for input
 that does not fit (the model's constraints, or the world's learners and actions), 409 for a request the
@@ -160,7 +160,7 @@ def policy(world_id: str, name: str, reg: Reg, x: Annotated[str, Query(min_lengt
         xs = np.linspace(*learner.domain(x), nx).tolist()
         ys = np.linspace(*learner.domain(y), ny).tolist()
         learner = learner.clone_state()  # the grid is computed on a copy, without holding up the world
-    grid = [[learner.propose({x: a, y: b}, fallback=False) for a in xs] for b in ys]
+    grid = [[learner.propose({x: a, y: b}, guess=False) for a in xs] for b in ys]
     return {"x": xs, "y": ys, "actions": grid}
 
 

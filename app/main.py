@@ -84,7 +84,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     app = FastAPI(title="ALEX teaching server", version="0.1",
                   description="Worlds taught by demonstration: REST for scripted tutors, a WebSocket for live "
-                              "state and input. See CONTRACT.md.", lifespan=lifespan)
+                              "state and input. The routes are the README's *The server*.", lifespan=lifespan)
     app.state.settings = settings
     app.add_middleware(FiniteJSON)
     app.add_middleware(BodyLimit, limit=settings.max_body)  # added after FiniteJSON: outside it, bounds what it reads

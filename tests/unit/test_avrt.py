@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from alex import AdaptiveValueRangeTracker, ValidityRange
+from alex.context_agents import ContextAgentStore
 
 
 def make(lo=0.0, hi=1.0, delta=0.2):
@@ -69,3 +73,30 @@ def test_confirm_slows_the_nearest_bound():
 def test_ordered_bounds_required():
     with pytest.raises(ValueError):
         AdaptiveValueRangeTracker(1.0, 0.0, 0.1, 0.01, 1.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from(["include", "exclude", "confirm"]), st.floats(-3, 4)), max_size=25))
+def test_the_learners_agents_move_their_ranges_as_the_tracker_does(ops):
+    """One rule: a one-signal agent of the learner's store and the readable tracker agree step by step."""
+    tracker = make(0.0, 1.0, delta=0.2)
+    store = ContextAgentStore(1)
+    store.create(np.array([0.5]), np.array([0.5]), np.array([0.2]), 0, 0, 0, 0.0, 0.5)
+    dmin, dmax = np.array([0.01]), np.array([1.0])
+    rows = np.array([0])
+    for op, o in ops:
+        if tracker.inverted:
+            break
+        x = np.array([o])
+        if op == "include":
+            tracker.include(o)
+            store.include(0, x, dmin, dmax)
+        elif op == "exclude" and tracker.is_valid(o):  # the learner only excludes where an agent is valid
+            tracker.exclude(o)
+            store.exclude(rows, x, dmin, dmax)
+        elif op == "confirm" and tracker.is_valid(o):
+            tracker.confirm(o)
+            store.confirm(rows, x, dmin, dmax)
+        assert (store.lo[0, 0], store.hi[0, 0]) == (tracker.lo, tracker.hi)
+        assert (store.dlo[0, 0], store.dhi[0, 0]) == (tracker.delta_lo, tracker.delta_hi)
+        assert (store.last_lo[0, 0], store.last_hi[0, 0]) == (tracker.last_lo, tracker.last_hi)

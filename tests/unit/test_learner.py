@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -109,33 +110,45 @@ def test_exclusion_cuts_one_signal_only():
 # -- non-cooperative situation (a): several proposers -------------------------------------------------
 
 
-def test_the_most_confident_of_several_valid_agents_wins():
+def overlapping():
+    """Two agents valid at 5: "left" (shown 4 times at 5, then contradicted once at 5.5) and "right"."""
     a = Alex(seed=0, initial_width=0.3)
     a.step({"x": 0.0}, "low")
-    a.step({"x": 10.0}, "high")
-    a.step({"x": 5.0}, "left")  # agent L around 5
-    for _ in range(3):
-        a.step({"x": 5.0}, "left")  # L confirmed: confidence up
-    a.step({"x": 5.5}, "right")  # L valid at 5.5? then it is cut; a new agent R is created
-    valid_at_5 = [ag for ag in a.agents if ag.is_valid({"x": 5.0})]
-    best = max(valid_at_5, key=lambda ag: ag.confidence)
-    assert a.propose({"x": 5.0}) == best.action
+    a.step({"x": 10.0}, "high")  # the domain is [0, 10]: new ranges are +-3 wide
+    for _ in range(4):
+        a.step({"x": 5.0}, "left")  # created, then confirmed 3 times: 0.5, 0.9, 0.98, 0.996
+    a.step({"x": 5.5}, "right")  # "left" is valid there: contradicted (0.1992), cut below 5.5; "right" born
+    agents = {g.action: g for g in a.agents}
+    assert agents["left"].is_valid({"x": 5.0}) and agents["right"].is_valid({"x": 5.0})
+    return a
+
+
+def test_the_most_confident_of_several_valid_agents_wins():
+    """NCS (a): confidence decides, not how often the tutor showed an action there. With alpha 0.8 the
+    last feedback weighs most: one contradiction takes "left" from 0.996 to 0.1992, below the newborn
+    "right" (0.5), so "right" wins at 5 although the tutor showed "left" there four times."""
+    a = overlapping()
+    agents = {g.action: g for g in a.agents}
+    assert agents["left"].confidence == pytest.approx(0.1992)
+    assert agents["right"].confidence == 0.5
+    assert a.propose({"x": 5.0}) == "right"
+    a.step({"x": 2.2}, "left")  # only "left" is valid at 2.2: confirmed, 0.1992 -> 0.83984
+    assert {g.action: g for g in a.agents}["left"].confidence == pytest.approx(0.83984)
+    assert a.propose({"x": 5.0}) == "left"
 
 
 def test_with_the_tutor_every_valid_agent_is_judged():
-    a = Alex(seed=0, initial_width=0.5)
-    a.step({"x": 0.0}, 1)
-    a.step({"x": 1.0}, 2)
-    a.step({"x": 0.5}, 3)  # overlaps
-    valid = [ag for ag in a.agents if ag.is_valid({"x": 0.52})]
-    assert len(valid) >= 2
-    a.step({"x": 0.52}, 3)
-    now = {ag.id: ag for ag in a.agents}
-    for ag in valid:
-        if ag.action == 3:
-            assert now[ag.id].confidence > ag.confidence
-        elif ag.id in now:
-            assert now[ag.id].confidence < ag.confidence and not now[ag.id].is_valid({"x": 0.52})
+    """NCS (a) with the tutor: every valid agent is judged by the tutor's action, not only the winner."""
+    a = overlapping()
+    a.step({"x": 2.2}, "left")  # "left" 0.83984, "right" 0.5: both valid at 5, "left" proposes
+    before = {g.action: g for g in a.agents}
+    a.step({"x": 5.0}, "left")
+    after = {g.action: g for g in a.agents}
+    assert set(a.last_decision.valid) == {before["left"].id, before["right"].id}
+    assert after["left"].confidence == pytest.approx(0.83984 * 0.2 + 0.8)
+    # The outvoted agent was judged too: it lost confidence (0.5 -> 0.1, alive) and excluded 5.
+    assert after["right"].id == before["right"].id and after["right"].confidence == pytest.approx(0.1)
+    assert not after["right"].is_valid({"x": 5.0}) and after["right"].is_valid({"x": 6.0})
 
 
 # -- non-cooperative situation (c): incompetence --------------------------------------------------------
@@ -208,9 +221,9 @@ def test_the_acting_agent_is_remembered_in_snapshots():
     assert a.to_dict() == b.to_dict() and len(b.agents) == 1
 
 
-def test_incompetence_without_tutor_nearest():
-    a = grown(autonomy="nearest")
-    assert a.step({"x": -3.0}) == "a" and a.last_decision.source == "nearest"
+def test_incompetence_without_tutor_guess():
+    a = grown(autonomy="guess")
+    assert a.step({"x": -3.0}) == "a" and a.last_decision.source == "guess"
     assert a.step({"x": 4.0}) == "b"
 
 
@@ -225,7 +238,7 @@ def test_an_agent_the_tutor_contradicted_does_not_guess_while_another_can():
     wrong = next(g for g in a.agents if g.action == "a")
     assert wrong.confidence < 0.5 and wrong.ranges["s"].lo > 2.85
     # "a" is the nearest agent to 4.5, the new "b" the next: the contradicted one does not guess.
-    assert a.step({"s": 4.5}) == "b" and a.last_decision.source == "nearest"
+    assert a.step({"s": 4.5}) == "b" and a.last_decision.source == "guess"
 
 
 def test_incompetence_without_tutor_maintain():
@@ -370,10 +383,22 @@ def test_bad_input_raises_naming_the_culprit_and_changes_nothing(obs, action, cu
 
 
 def test_bad_parameters():
-    for kw in ({"alpha": 2.0}, {"autonomy": "guess"}, {"delta_min": 0.5, "delta_max": 0.1}, {"seed": -1},
-               {"initial_width": float("nan")}, {"action_space": 5}):
-        with pytest.raises(ValueError):
+    for kw, what in (({"alpha": 2.0}, "alpha"), ({"autonomy": "wander"}, "autonomy"),
+                     ({"delta_min": 0.5, "delta_max": 0.1}, "delta_min"), ({"seed": -1}, "seed"),
+                     ({"initial_width": float("nan")}, "initial_width"), ({"action_space": 5}, "action_space"),
+                     ({"autonomy": "nearest"}, "now called 'guess'")):
+        with pytest.raises(ValueError, match=what):
             Alex(**kw)
+
+
+def test_parameters_are_read_only_and_old_snapshots_keep_loading():
+    a = grown(seed=1)
+    with pytest.raises(AttributeError):
+        a.alpha = 0.5
+    old = a.to_dict()
+    old["params"]["autonomy"] = "nearest"  # what snapshots written before the rename say
+    b = Alex.from_dict(old)
+    assert b.autonomy == "guess" and b.to_dict() == a.to_dict()
 
 
 # -- identity, aliases, snapshots ------------------------------------------------------------------------
@@ -444,3 +469,30 @@ def test_clone_state_is_an_independent_copy_with_what_was_learned():
     assert b.to_dict() == a.to_dict()
     b.step({"x": 0.25}, "b")
     assert b.to_dict() != a.to_dict() and a.propose({"x": 0.25}) == "a"
+
+
+def test_the_decision_names_the_agents_as_they_were_before_the_step_destroyed_some():
+    a = Alex(seed=0)
+    a.step({"x": 0.0, "y": 0.0}, 1)
+    a.step({"x": 10.0, "y": 10.0}, 1)
+    a.step({"x": 5.0, "y": 5.0}, 1)
+    target = next(g for g in a.agents if g.is_valid({"x": 5.0, "y": 5.0}))
+    a.step({"x": 4.95, "y": 4.95}, 2)  # contradicted once: alive at 0.1
+    again = {g.id: g for g in a.agents}[target.id]
+    p = {"x": again.ranges["x"].lo + 0.001, "y": again.ranges["y"].lo + 0.001}
+    a.step(p, 2)  # contradicted again: destroyed in this very step
+    d = a.last_decision
+    assert target.id in d.destroyed and target.id in d.valid and d.selected == target.id
+    assert target.id not in {g.id for g in a.agents}
+    assert d == a.last_decision and "destroyed=" in repr(d)
+
+
+def test_a_pickled_learner_goes_on_exactly_as_the_original():
+    a = grown(seed=4)
+    for v in (-1.0, 2.0, 0.3):  # guesses and stalls leave state in the memory too
+        a.step({"x": v})
+    b = pickle.loads(pickle.dumps(a))
+    for v in np.linspace(-1.0, 2.0, 20):
+        assert b.step({"x": float(v)}) == a.step({"x": float(v)})
+        assert b.last_decision == a.last_decision
+    assert b.to_dict() == a.to_dict()

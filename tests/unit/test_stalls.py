@@ -1,4 +1,4 @@
-"""Stalls: a guess that keeps bringing the learner back is set aside (alex.stalls, NOTES.md pitfall 6)."""
+"""Stalls: a guess that keeps bringing the learner back is set aside (alex.stalls)."""
 
 from __future__ import annotations
 
@@ -30,11 +30,11 @@ def test_a_guess_that_changes_nothing_is_set_aside_after_three_returns() -> None
     m = StallMemory(repeats=3)
     x = vec(4.0, 2.0)
     assert feed(m, [(x, 7)] * 4) == [False, False, False, True]
-    assert m.set_aside(4, x, SCALE).tolist() == [7]
+    assert m.set_aside(4, x, SCALE) == [7]
     # Only near where it was set aside, and only for HOLD decisions.
-    assert m.set_aside(4, vec(4.0 + 0.2 * 10, 2.0), SCALE).tolist() == []
-    assert m.set_aside(3 + StallMemory.HOLD, x, SCALE).tolist() == [7]  # HOLD decisions after step 3
-    assert m.set_aside(4 + StallMemory.HOLD, x, SCALE).tolist() == []
+    assert m.set_aside(4, vec(4.0 + 0.2 * 10, 2.0), SCALE) == []
+    assert m.set_aside(3 + StallMemory.HOLD, x, SCALE) == [7]  # HOLD decisions after step 3
+    assert m.set_aside(4 + StallMemory.HOLD, x, SCALE) == []
 
 
 def test_two_guesses_that_undo_each_other_are_both_set_aside() -> None:
@@ -43,8 +43,8 @@ def test_two_guesses_that_undo_each_other_are_both_set_aside() -> None:
     out = feed(m, [(a, 1), (b, 2)] * 4)
     assert out.index(True) == 6  # agent 1's third return
     assert out[7]  # and agent 2's
-    assert m.set_aside(8, a + 0.1, SCALE).tolist() == [1]
-    assert m.set_aside(8, b, SCALE).tolist() == [2]
+    assert m.set_aside(8, a + 0.1, SCALE) == [1]
+    assert m.set_aside(8, b, SCALE) == [2]
 
 
 def test_a_cycle_that_drifts_slowly_is_still_a_cycle() -> None:
@@ -96,10 +96,10 @@ def test_off_clear_and_forget() -> None:
     m = StallMemory(repeats=3)
     feed(m, [(vec(4.0, 2.0), 7)] * 4)
     m.forget((7,))
-    assert m.set_aside(4, vec(4.0, 2.0), SCALE).size == 0
+    assert m.set_aside(4, vec(4.0, 2.0), SCALE) == []
     feed(m, [(vec(4.0, 2.0), 8)] * 4, start=10)
     m.clear()
-    assert m.set_aside(14, vec(4.0, 2.0), SCALE).size == 0 and m.recent == []
+    assert m.set_aside(14, vec(4.0, 2.0), SCALE) == [] and m.recent == []
 
 
 def test_snapshot_round_trip() -> None:
@@ -107,7 +107,7 @@ def test_snapshot_round_trip() -> None:
     feed(m, [(vec(4.0, ABSENT), 1), (vec(6.0, ABSENT), 2)] * 4)
     copy = StallMemory.from_dict(json.loads(json.dumps(m.to_dict())), 3)
     assert copy.to_dict() == m.to_dict()
-    assert copy.set_aside(8, vec(4.0, ABSENT), SCALE).tolist() == m.set_aside(8, vec(4.0, ABSENT), SCALE).tolist()
+    assert copy.set_aside(8, vec(4.0, ABSENT), SCALE) == m.set_aside(8, vec(4.0, ABSENT), SCALE)
     with pytest.raises(ValueError, match="stalls: a count"):
         StallMemory.from_dict({**m.to_dict(), "returns": [[1, -1]]}, 3).check(2, 10, 3, 3)
 
@@ -160,7 +160,7 @@ def test_the_learner_leaves_a_two_cycle_and_reports_what_it_set_aside(shifted) -
     t = run(learner)
     assert t is not None and t < 12
     d = learner.last_decision
-    assert d is not None and d.source == "nearest" and d.set_aside
+    assert d is not None and d.source == "guess" and d.set_aside
 
 
 def primed(**params) -> Alex:
@@ -171,7 +171,7 @@ def primed(**params) -> Alex:
         s = trap(s, learner.step({"s": s}))
     assert s == 4.0
     p = next(a.id for a in learner.agents if a.action == "p")
-    assert p in learner._stalls.set_aside(learner.steps, np.array([4.0]), np.array([10.0]))
+    assert p in learner._state.stalls.set_aside(learner.steps, np.array([4.0]), np.array([10.0]))
     return learner
 
 
@@ -236,7 +236,7 @@ def test_valid_agents_are_trusted_even_when_they_undo_each_other() -> None:
     for _ in range(60):
         s = trap(s, learner.step({"s": s}))
         seen.add(learner.last_decision.source)
-        assert not learner.last_decision.set_aside and not learner._stalls.aside
+        assert not learner.last_decision.set_aside and not learner._state.stalls.aside
     assert s in (4.0, 6.0) and seen == {"valid"}
 
 
@@ -265,7 +265,7 @@ def test_when_every_guess_here_was_set_aside_the_oldest_guesses_again() -> None:
     for _ in range(12):  # s=1.5 never moves: both guesses are set aside in turn
         learner.step({"s": 1.5})
         sources.append(learner.last_decision.source)
-    assert set(sources) == {"nearest"}
+    assert set(sources) == {"guess"}
 
 
 def test_propose_judges_nearness_with_the_domains_step_will_see() -> None:

@@ -1,0 +1,130 @@
+"""Proposal: which Context agent proposes its action for a situation (paper 3.3.1, 3.3.4, 3.3.6).
+
+In order:
+
+1. **valid** agents (every signal of the situation within their ranges, and the same signals present as
+   at their creation, see :mod:`alex.context_agents`) propose; several are the non-cooperative situation
+   (a) and the most *confident* wins (ties: the larger seeded tie-break key, drawn at creation);
+2. else the **validable** ones (within their ranges widened by each bound's tracker step) propose, the
+   nearest winning: they are only nearly valid, and the one that needs the smallest extension is the
+   most adequate (a far validable agent with a wide margin would otherwise outvote a near one, which on
+   the Mountain Car pushed against the velocity);
+3. else, with the tutor idle, the learner may **guess** (:func:`guess`): the agent nearest to the
+   situation acts, among those with the situation's presence pattern. A guess carries an agent beyond
+   where the tutor showed it, so not one the tutor contradicted more than it confirmed (confidence below
+   its start) while another can guess; on the rover most of those were born on the human-like tutor's
+   slips, and leaving them out raised ALEX's mean ratio to that tutor from 0.88 to 0.93 (seeds 0-19).
+   Nor one whose guesses here kept leading back (:mod:`alex.stalls`).
+
+Distances are taken per signal relative to its observed domain, between the situation and each agent's
+validity box (zero inside it).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from .context_agents import ContextAgentStore
+from .perception import Situation
+from .stalls import StallMemory
+
+_NO_ROWS = np.zeros(0, dtype=np.intp)
+_NO_MASK = np.zeros(0, dtype=bool)
+
+
+class Proposal(NamedTuple):
+    """The agents valid or validable for a situation, and the one that proposes."""
+
+    #: Rows of the validable agents (the valid ones included).
+    rows: np.ndarray
+    #: Which of ``rows`` are valid.
+    valid: np.ndarray
+    #: The proposing agent's row, -1 if none.
+    winner: int
+    #: ``"valid"``, ``"validable"`` or ``""`` (none).
+    source: str
+
+
+NOBODY = Proposal(_NO_ROWS, _NO_MASK, -1, "")
+
+
+def propose(store: ContextAgentStore, situation: Situation, validable: np.ndarray | None = None) -> Proposal:
+    """The valid agents' proposal, else the validable agents'. ``validable`` replaces the store's
+    validable comparison rows (see :meth:`ContextAgentStore.candidates`)."""
+    if store.n == 0:
+        return NOBODY
+    rows, valid = store.candidates(situation.y, validable)
+    if rows.size == 0:
+        return Proposal(rows, valid, -1, "")
+    if rows.size == 1:
+        return Proposal(rows, valid, int(rows[0]), "valid" if valid[0] else "validable")
+    if valid.any():
+        return Proposal(rows, valid, best(store, rows[valid]), "valid")
+    return Proposal(rows, valid, closest(store, rows, situation), "validable")
+
+
+def best(store: ContextAgentStore, pool: np.ndarray) -> int:
+    """The most confident row of ``pool`` (ties: the larger seeded tie-break key): NCS (a) resolved."""
+    if pool.size == 1:
+        return int(pool[0])
+    c = store.confidence[pool]
+    top = pool[c == c.max()]
+    if top.size > 1:
+        top = top[[int(store.tiebreak[top].argmax())]]
+    return int(top[0])
+
+
+def closest(store: ContextAgentStore, pool: np.ndarray, situation: Situation) -> int:
+    """The row of ``pool`` nearest to the situation (ties: the most confident)."""
+    if pool.size == 1 or not situation.values:
+        return best(store, pool)
+    d = store.distances(situation.x0, situation.scale, situation.layout.summed, pool)
+    top = d == d.min()
+    return best(store, pool[top] if top.any() else pool)
+
+
+def guess(store: ContextAgentStore, situation: Situation, aside: list[int], stalls: StallMemory,
+          trust: float) -> int:
+    """The row of the agent that acts on a guess (-1: none has the situation's presence pattern).
+
+    ``aside``: ids set aside here (:meth:`StallMemory.set_aside`); ``trust``: the least confidence of an
+    agent that guesses while another can (the agents' start value).
+    """
+    if store.n == 0:
+        return -1
+    if aside:
+        rows = _guessers_but(store, situation, aside, stalls, trust)
+        if isinstance(rows, int):
+            return rows
+    else:
+        rows = store.guessers(situation.present, trust, situation.layout.key)
+    if rows.size <= 1 or not situation.values:
+        return best(store, rows) if rows.size else -1
+    d = store.distances(situation.x0, situation.scale, situation.layout.summed)
+    if rows.size != d.size:
+        d = d[rows]
+    top = (d == d.min()).nonzero()[0]
+    if top.size == 1:
+        return int(rows[top[0]])
+    return best(store, rows[top] if top.size else rows)  # no minimum: distances beyond floats, a tie
+
+
+def _guessers_but(store: ContextAgentStore, situation: Situation, aside: list[int], stalls: StallMemory,
+                  trust: float) -> np.ndarray | int:
+    """:meth:`ContextAgentStore.guessers` without the agents set aside; if they were all set aside, the
+    row of the one set aside longest ago (it guesses again)."""
+    pool = store.eligible(situation.present)
+    row_of = store.row_of
+    rows = [row_of[k] for k in aside if k in row_of]
+    if rows:
+        free = pool.copy()
+        free[rows] = False
+        if not free.any():
+            held = pool.nonzero()[0]
+            if held.size:  # every guess here led back: the one set aside longest ago guesses again
+                return int(held[stalls.oldest(store.ids[held])])
+        pool = free
+    trusted = pool & (store.confidence[: store.n] >= trust)
+    return (trusted if trusted.any() else pool).nonzero()[0]

@@ -1,0 +1,119 @@
+"""Snapshots: a learner's parameters and state as JSON-ready data, and back, checked.
+
+A restored learner proposes exactly what the original proposes and goes on learning the same way
+(the random generator's state is kept too). A snapshot is outside data (the server takes them over
+HTTP and keeps them in its database), so reading one checks that its parts fit together and refuses
+with a ``ValueError`` naming the first misfit, before anything is used.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Mapping
+from dataclasses import asdict
+from typing import Any
+
+import numpy as np
+
+from .actions import check_action, space_from_json, space_to_json
+from .context_agents import ContextAgentStore
+from .parameters import Parameters
+from .signals import Signals
+from .stalls import StallMemory
+from .state import LearnerState
+
+VERSION = 1
+#: Parameter values renamed since snapshots were first written.
+_RENAMED = {("autonomy", "nearest"): "guess"}
+
+
+def to_dict(params: Parameters, state: LearnerState) -> dict[str, Any]:
+    """The snapshot of a learner (JSON-serialisable when its actions are JSON scalars)."""
+    p = asdict(params)
+    p["action_space"] = space_to_json(params.action_space)
+    names, store = state.signals.names, state.agents
+    return {
+        "version": VERSION,
+        "params": p,
+        "signals": state.signals.to_dict(),
+        "actions": list(state.actions.values),
+        "agents": [store.row_to_dict(r, names) for r in range(store.n)],
+        "next_id": state.next_id,
+        "steps": state.steps,
+        "last_action": state.last_action,
+        "created_count": state.created_count,
+        "destroyed_count": state.destroyed_count,
+        "rng": copy.deepcopy(state.rng.bit_generator.state),
+        "clamped_scale": [float(v) if math.isfinite(v) else None for v in state.clamped_scale],
+        "previous_id": state.previous_id,
+        "stalls": state.stalls.to_dict(),
+    }
+
+
+def from_dict(d: Mapping[str, Any]) -> tuple[Parameters, LearnerState]:
+    """The parameters and state of :func:`to_dict`; ``ValueError`` if ``d`` is not a whole snapshot."""
+    try:
+        if d.get("version") != VERSION:
+            raise ValueError(f"unsupported snapshot version {d.get('version')!r}")
+        raw = dict(d["params"])
+        for (name, old), new in _RENAMED.items():
+            if raw.get(name) == old:
+                raw[name] = new
+        raw["action_space"] = space_from_json(raw["action_space"])
+        params = Parameters(**raw)
+        state = LearnerState(params)
+        state.set_signals(Signals.from_dict(d["signals"]))
+        for a in d["actions"]:
+            state.actions.index(a)
+        state.agents = ContextAgentStore.from_rows(d["agents"], state.signals.names)
+        state.next_id = int(d["next_id"])
+        state.steps = int(d["steps"])
+        state.last_action = d["last_action"]
+        state.created_count = int(d["created_count"])
+        state.destroyed_count = int(d["destroyed_count"])
+        state.rng.bit_generator.state = copy.deepcopy(d["rng"])
+        state.clamped_scale = np.array([np.nan if v is None else v for v in d["clamped_scale"]], dtype=float)
+        prev = d["previous_id"]
+        state.previous_id = None if prev is None else int(prev)
+        if "stalls" in d:  # snapshots written before stalls were watched have none
+            state.stalls = StallMemory.from_dict(d["stalls"], params.stall_repeats)
+            state.stalls.check(len(state.signals.names), state.steps, state.next_id, len(state.actions.values))
+        check(params, state)
+    except (KeyError, TypeError, IndexError, OverflowError, AttributeError) as e:
+        raise ValueError(f"not an ALEX snapshot: {type(e).__name__}: {e}") from None
+    return params, state
+
+
+def check(params: Parameters, state: LearnerState) -> None:
+    """Refuse a state whose parts do not fit together (``ValueError`` naming the first misfit)."""
+    store, sig, n = state.agents, state.signals, state.agents.n
+    if len(sig.low) != len(sig.names) or len(sig.high) != len(sig.names):
+        raise ValueError("signals: low, high and names differ in length")
+    if np.isnan(sig.low).any() or np.isnan(sig.high).any():
+        raise ValueError("signals: a domain bound is not a number")
+    actions = store.action[:n]
+    if n and (actions.min() < 0 or actions.max() >= len(state.actions.values)):
+        raise ValueError("agents: an action index is outside the actions table")
+    ids = store.ids[:n]
+    if n and (ids.min() < 0 or len(np.unique(ids)) != n or ids.max() >= state.next_id):
+        raise ValueError("agents: ids must be distinct, non-negative and below next_id")
+    conf = store.confidence[:n]
+    if not (np.isfinite(conf) & (conf >= 0) & (conf <= 1)).all():
+        raise ValueError("agents: a confidence is outside [0, 1]")
+    lo, hi = store.lo[:n], store.hi[:n]
+    ranged = np.isfinite(lo)
+    if np.isnan(lo).any() or np.isnan(hi).any() or (ranged & ~(np.isfinite(hi) & (lo <= hi))).any():
+        raise ValueError("agents: a validity range is not an ordered pair of numbers")
+    if not (np.isfinite(store.dlo[:n]).all() and np.isfinite(store.dhi[:n]).all()
+            and (store.dlo[:n] >= 0).all() and (store.dhi[:n] >= 0).all()):
+        raise ValueError("agents: a tracker step is not a non-negative number")
+    observed = np.isfinite(sig.low) & np.isfinite(sig.high) & (sig.low <= sig.high)
+    if not observed.all():
+        raise ValueError(f"signals: {sig.names[int(np.flatnonzero(~observed)[0])]!r} has no observed domain")
+    for name, v in (("next_id", state.next_id), ("steps", state.steps), ("created_count", state.created_count),
+                    ("destroyed_count", state.destroyed_count)):
+        if not 0 <= v < 2**62:
+            raise ValueError(f"{name} {v} is out of range")
+    if state.last_action is not None:
+        check_action(state.last_action, params.action_space, params.action_tolerance)
