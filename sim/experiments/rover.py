@@ -91,11 +91,16 @@ def agree(proposal: list[float | None], command: tuple[float, float]) -> bool:
 class Session:
     """An arena, its two learners and a tutor, stepped through the phases of the experiment."""
 
-    def __init__(self, seed: int = 0, tutor: str = "collector") -> None:
+    def __init__(self, seed: int = 0, tutor: str = "collector", learners: Mapping[str, Any] | None = None) -> None:
+        """``learners`` (default: :func:`make_learners`, two ALEX) maps each wheel to a learner with
+        :class:`alex.Alex`'s ``step(observations, tutor_action)`` and ``propose(observations)``, so that
+        other imitators can go through exactly the same phases (``bench/imitation.py``)."""
+        if learners is not None and set(learners) != set(WHEELS):
+            raise ValueError(f"learners must map exactly the wheels {WHEELS}, not {sorted(learners)}")
         self.seed = seed
         self.arena = Arena()
         self.obs, _ = self.arena.reset(seed=seed)
-        self.learners = make_learners(seed)
+        self.learners = make_learners(seed) if learners is None else dict(learners)
         self.tutor_kind = tutor
         self.tutor = make_tutor(tutor, seed)
         self.shown: set[tuple[float, float]] = set()
@@ -145,7 +150,8 @@ class Session:
             learner = self.learners[w]
             a = learner.step(self.obs, None if command is None else command[i])
             applied.append(0.0 if a is None else float(a))
-            created = learner.last_decision.created if learner.last_decision else None
+            decision = getattr(learner, "last_decision", None)  # only ALEX tells where its action came from
+            created = decision.created if decision else None
             if created is not None:
                 if mistaken:
                     self.mistake_born[w].add(created)

@@ -1,0 +1,815 @@
+"""How well ALEX imitates a tutor beside standard learners given the same demonstrations and corrections.
+
+Four imitators see exactly the same tutor episodes and the same correction rule, on test starts none
+of them was shown:
+
+- **ALEX**: ``Alex(seed=..., action_space=...)`` with the library's defaults (for the rover exactly
+  :func:`sim.experiments.rover.make_learners`), called ``step(x, tutor)`` on labelled steps and
+  ``step(x)`` on every step it acts itself, as it is used;
+- **tree**: scikit-learn's ``DecisionTreeClassifier`` / ``DecisionTreeRegressor`` (defaults), refit on all
+  labels so far before the next prediction after new ones; an absent signal is NaN (native support);
+- **1-NN**: a ``Pipeline`` of ``StandardScaler`` and ``KNeighborsClassifier(1)`` / ``KNeighborsRegressor(1)``,
+  with ``SimpleImputer(add_indicator=True)`` first where a signal can be absent (the classifier with
+  ``weights="distance"``: the same predictions with one neighbour, at half the cost of a call);
+- **hoeffding**: river's ``HoeffdingTreeClassifier`` / ``HoeffdingTreeRegressor`` (defaults), learning
+  online with ``learn_one``; like ALEX it takes dicts where an absent signal is a missing key.
+
+Tasks: Gymnasium's ``MountainCar-v0`` (the tutor pushes in the direction of the velocity; figure: steps
+to the goal and goals reached; also with two pure-noise signals, and with the velocity absent on 20% of
+steps), ``CartPole-v1`` (a linear state-feedback tutor; figure: episode length), ``Pendulum-v1``
+(energy-shaping swing-up and PD at the top, continuous torque; figure: return), and the rover of
+``sim/`` with its two scripted tutors (figure: boxes per 5-minute autonomous window, beside the tutor's
+own windows from :func:`sim.experiments.rover.tutor_reference`).
+
+Protocols: **demonstrations** (1, 3 and 10 tutor episodes; for the rover the 5-minute demonstration)
+and **supervised** correction (DAgger-style, interactive: after one demonstration the learner acts and
+the tutor gives its action only on the steps where it disagrees, which is then applied and learnt; a
+torque disagrees when more than 10% of its range away; evaluated after 1 and 3 such episodes; for the
+rover the 5 supervised minutes of ``sim/experiments/rover.py`` with ``rover.agree``). Labels are the
+demonstration steps plus the corrections. Test starts are Gymnasium seeds 10,000 on, never used for
+training; every figure is averaged over the test starts and over ``--repeats`` training draws (each
+draw: other demonstration and correction episodes, other learner seeds). A test episode starts from a
+copy of the trained learner, so no test teaches the next one. The rover is the paper's continuous
+session: one draw per seed (by default seeds 0-2, one 5-minute window each), its autonomous windows
+follow the training in the same world; ALEX's boxes there are those of ``python -m sim rover``.
+
+Printed: one table of the figures (the tutor's own on the same test starts in the last column), one of
+the microseconds per decision of each learner (its ``step`` calls in the test episodes of this run) and
+its size (ALEX: Context agents; tree: nodes; 1-NN: stored samples; hoeffding: nodes; the rover: both
+wheels), with where ALEX's test decisions came from (valid, validable or guess agents). One PNG per task
+in ``--out``: the figure against the demonstrations and against the labels used, one line per learner,
+the tutor as a horizontal line.
+
+Why: ALEX's claim is learning from few demonstrations, on the spot, with signals that come and go; the
+standard answers to the same problem, given the same data, say what that is worth.
+
+Run: ``make bench`` or ``python bench/imitation.py [--tasks cartpole rover] [--tests 20] [--repeats 2]
+[--rover-seeds 3] [--windows 1] [--json FILE] [--out DIR]``; ``--quick`` is a smoke run (about 2 minutes). The default
+run takes about 20 minutes on two slow 2 GHz cores (one is used), most of it in scikit-learn's per-call
+overhead: a single-sample ``predict`` costs about 0.5 ms for a tree there and 2-6 ms for the 1-NN
+pipeline (its ``SimpleImputer`` retries ``import pandas`` at every call where pandas is not installed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import math
+import sys
+import time
+from collections import Counter
+from collections.abc import Callable, Hashable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+from river import tree as river_tree
+from sklearn.impute import SimpleImputer
+from sklearn.neighbors import KNeighborsClassifier, KNeighborsRegressor
+from sklearn.pipeline import Pipeline
+from sklearn.preprocessing import StandardScaler
+from sklearn.tree import DecisionTreeClassifier, DecisionTreeRegressor
+
+from alex import Alex, Interval
+from sim.arena import OBSERVATIONS, WHEELS
+from sim.experiments import rover
+
+LEARNERS = ("ALEX", "tree", "1-NN", "hoeffding")
+TUTOR = "tutor"
+#: Where ALEX's action came from when it acted; the guess (no agent valid or validable) is being renamed
+#: from ``nearest`` to ``guess``; keeping the last action (``maintain``, ``none``) counts as a guess too.
+SOURCES = {"valid": "valid", "validable": "validable", "nearest": "guess", "guess": "guess", "maintain": "guess",
+           "none": "guess"}
+#: Test starts are Gymnasium seeds from here; training episodes of draw ``r`` use seeds ``100 r + j``.
+TEST_SEED0 = 10_000
+DEMOS = (1, 3, 10)
+CORRECTION_EPISODES = (1, 3)
+#: The continuous tutor disagrees when the learner's action is this share of the action range away.
+CONTINUOUS_TOLERANCE = 0.1
+
+
+# -- the imitators ---------------------------------------------------------------------------------------
+
+class Imitator:
+    """The one interface every task drives, mirroring :meth:`alex.Alex.step`.
+
+    ``step(x, a)`` with a tutor action learns it and returns it; ``step(x)`` returns the learner's own
+    action; ``propose(x)`` is what ``step(x)`` would return and changes nothing. ``x`` maps signal names
+    to numbers; an absent signal is a missing key. Calls are timed into ``seconds`` / ``calls`` and, for
+    ALEX, the source of each own action counted into ``sources`` (``reset_meter`` starts afresh).
+    """
+
+    name: ClassVar[str] = ""
+
+    def __init__(self) -> None:
+        self.reset_meter()
+
+    def reset_meter(self) -> None:
+        self.seconds, self.calls, self.sources = 0.0, 0, Counter()
+
+    def step(self, x: Mapping[str, float], tutor_action: Hashable | None = None) -> Hashable | None:
+        start = time.perf_counter()
+        applied = self._step(x, tutor_action)
+        self.seconds += time.perf_counter() - start
+        self.calls += 1
+        if tutor_action is None and self.source is not None:
+            self.sources[self.source] += 1
+        return applied
+
+    def propose(self, x: Mapping[str, float]) -> Hashable | None:
+        start = time.perf_counter()
+        proposal = self._propose(x)
+        self.seconds += time.perf_counter() - start
+        self.calls += 1
+        return proposal
+
+    @property
+    def source(self) -> str | None:
+        """Where the last own action came from (only ALEX knows)."""
+        return None
+
+    def settle(self) -> None:
+        """Do pending work now (a lazy refit), so that it is not timed as a test decision."""
+
+    def size(self) -> int:
+        raise NotImplementedError
+
+    def _step(self, x: Mapping[str, float], tutor_action: Hashable | None) -> Hashable | None:
+        raise NotImplementedError
+
+    def _propose(self, x: Mapping[str, float]) -> Hashable | None:
+        raise NotImplementedError
+
+
+class AlexImitator(Imitator):
+    """ALEX as it is used: every step goes through :meth:`alex.Alex.step`, idle ones too."""
+
+    name = "ALEX"
+
+    def __init__(self, alex: Alex) -> None:
+        super().__init__()
+        self.alex = alex
+
+    def _step(self, x, tutor_action):
+        return self.alex.step(x, tutor_action)
+
+    def _propose(self, x):
+        return self.alex.propose(x)
+
+    @property
+    def last_decision(self):
+        """The learner's last :class:`alex.Decision` (the rover's session reads where agents are born)."""
+        return self.alex.last_decision
+
+    @property
+    def agents(self):
+        return self.alex.agents
+
+    @property
+    def source(self) -> str | None:
+        d = self.alex.last_decision
+        return None if d is None else d.source
+
+    def size(self) -> int:
+        return len(self.alex.agents)
+
+
+class SklearnImitator(Imitator):
+    """A scikit-learn estimator refit from scratch on all labels so far, lazily: before the next
+    prediction after new labels (a batch learner has no other way to take a correction in).
+
+    Features in the fixed order ``features``; an absent signal is NaN. A ``step(x)`` right after
+    ``propose(x)`` on the same observation, with no label in between, reuses that prediction.
+    """
+
+    def __init__(self, model: Any, features: Sequence[str]) -> None:
+        super().__init__()
+        self.model, self.features = model, tuple(features)
+        self._rows: list[list[float]] = []
+        self._labels: list[Hashable] = []
+        self._fitted = 0
+        self._last: tuple[bytes, Hashable] | None = None
+
+    def row(self, x: Mapping[str, float]) -> np.ndarray:
+        return np.array([[x.get(f, np.nan) for f in self.features]], dtype=float)
+
+    def _step(self, x, tutor_action):
+        if tutor_action is None:
+            return self._propose(x)
+        self._rows.append(self.row(x)[0].tolist())
+        self._labels.append(tutor_action)
+        return tutor_action
+
+    def _propose(self, x):
+        r = self.row(x)
+        key = r.tobytes()
+        if self._last is not None and self._last[0] == key and self._fitted == len(self._labels):
+            return self._last[1]
+        self.settle()
+        if not self._labels:
+            return None
+        out = self.model.predict(r)[0].item()
+        self._last = (key, out)
+        return out
+
+    def settle(self) -> None:
+        if self._fitted != len(self._labels):
+            self.model.fit(np.array(self._rows), np.array(self._labels))
+            self._fitted = len(self._labels)
+
+    @property
+    def labels(self) -> int:
+        return len(self._labels)
+
+
+class TreeImitator(SklearnImitator):
+    name = "tree"
+
+    def size(self) -> int:
+        self.settle()
+        return int(self.model.tree_.node_count) if self._labels else 0
+
+
+class NearestImitator(SklearnImitator):
+    name = "1-NN"
+
+    def size(self) -> int:
+        self.settle()
+        return int(self.model[-1].n_samples_fit_) if self._labels else 0
+
+
+class RiverImitator(Imitator):
+    """A river model learning each label at once with ``learn_one``; it takes the dicts as they come."""
+
+    name = "hoeffding"
+
+    def __init__(self, model: Any) -> None:
+        super().__init__()
+        self.model = model
+
+    def _step(self, x, tutor_action):
+        if tutor_action is None:
+            return self._propose(x)
+        self.model.learn_one(x, tutor_action)
+        return tutor_action
+
+    def _propose(self, x):
+        return self.model.predict_one(x)
+
+    def size(self) -> int:
+        return int(self.model.n_nodes)
+
+
+def make_tree(continuous: bool, features: Sequence[str], seed: int) -> TreeImitator:
+    model = DecisionTreeRegressor(random_state=seed) if continuous else DecisionTreeClassifier(random_state=seed)
+    return TreeImitator(model, features)
+
+
+def make_nearest(continuous: bool, features: Sequence[str], absent: bool) -> NearestImitator:
+    """Standardised 1-NN; with signals that can be absent, imputed with an indicator of absence first."""
+    steps: list[tuple[str, Any]] = [("impute", SimpleImputer(add_indicator=True))] if absent else []
+    # With one neighbour, distance weights give exactly the default's predictions; they skip scipy's mode,
+    # which made a classifier's single-sample predict twice as slow.
+    knn = KNeighborsRegressor(1) if continuous else KNeighborsClassifier(1, weights="distance")
+    steps += [("scale", StandardScaler()), ("knn", knn)]
+    return NearestImitator(Pipeline(steps), features)
+
+
+def make_hoeffding(continuous: bool) -> RiverImitator:
+    return RiverImitator(river_tree.HoeffdingTreeRegressor() if continuous else river_tree.HoeffdingTreeClassifier())
+
+
+# -- the Gymnasium tasks ---------------------------------------------------------------------------------
+
+def mountain_car_tutor(state: np.ndarray) -> int:
+    """Push in the direction of the velocity (gym actions: 0 left, 2 right)."""
+    return 2 if state[1] >= 0 else 0
+
+
+#: The direction of the LQR gain of the cart-pole linearised upright (Q = I, R = 1, Gymnasium's masses
+#: and lengths), rounded: for a bang-bang push only the direction matters. Reaches 500 on every test seed.
+CARTPOLE_GAINS = np.array([1.0, 2.3, 31.9, 8.2])
+
+
+def cartpole_tutor(state: np.ndarray) -> int:
+    """Linear state feedback: push right (1) when ``k @ s > 0``."""
+    return 1 if float(CARTPOLE_GAINS @ state) > 0 else 0
+
+
+#: Pendulum-v1's dynamics: angular acceleration ``G * sin(theta) + 3 * torque`` (g = 10, m = l = 1).
+PENDULUM_G = 15.0
+PENDULUM_KP, PENDULUM_KD, PENDULUM_KE = 12.0, 3.0, 2.0
+#: PD near the top: within acos(0.9) = 26 degrees (the 2 N m motor holds the pendulum against gravity
+#: only within asin(3 * 2 / 15) = 24 degrees; the swing-up brings it there nearly at rest).
+PENDULUM_TOP = 0.9
+
+
+def pendulum_tutor(state: np.ndarray) -> float:
+    """Energy-shaping swing-up (torque along the velocity while the energy is short of the upright's),
+    a PD controller near the top; torque clipped to [-2, 2]."""
+    cos, sin, omega = (float(v) for v in state)
+    if cos > PENDULUM_TOP:
+        u = -(PENDULUM_KP * math.atan2(sin, cos) + PENDULUM_KD * omega)
+    else:
+        energy = 0.5 * omega * omega + PENDULUM_G * (cos - 1.0)  # 0 upright at rest
+        u = -PENDULUM_KE * energy * (omega if omega != 0.0 else 1.0)
+    return float(min(2.0, max(-2.0, u)))
+
+
+@dataclass(frozen=True)
+class GymTask:
+    """A Gymnasium environment, its tutor (which sees the true state) and how learners observe it."""
+
+    name: str
+    env_id: str
+    signals: tuple[str, ...]  # names of the observation vector's entries
+    tutor: Callable[[np.ndarray], Hashable]
+    actions: Any  # ALEX's action_space
+    figure: str  # "steps" (to the goal), "length" or "return"
+    continuous: bool = False
+    noise: tuple[str, ...] = ()  # pure-noise signals, uniform in [-1, 1] at each step
+    absent: Mapping[str, float] = field(default_factory=dict)  # signal -> probability it is missing at a step
+
+    @property
+    def features(self) -> tuple[str, ...]:
+        return self.signals + self.noise
+
+    def observe(self, state: np.ndarray, rng: np.random.Generator) -> dict[str, float]:
+        x = {s: float(v) for s, v in zip(self.signals, state)}
+        for n in self.noise:
+            x[n] = float(rng.uniform(-1.0, 1.0))
+        for s, p in self.absent.items():
+            if rng.random() < p:
+                del x[s]
+        return x
+
+    def to_env(self, action: Hashable | None) -> Any:
+        if action is None:
+            raise ValueError(f"{self.name}: a learner gave no action after its demonstration")
+        if self.continuous:
+            return np.array([min(2.0, max(-2.0, float(action)))], dtype=np.float32)  # type: ignore[arg-type]
+        return int(action)  # type: ignore[call-overload]
+
+    def disagree(self, proposal: Hashable | None, action: Hashable) -> bool:
+        """Whether the tutor corrects: another action; continuous, more than 10% of the range apart."""
+        if proposal is None:
+            return True
+        if self.continuous:
+            span = self.actions.high - self.actions.low
+            return abs(float(proposal) - float(action)) > CONTINUOUS_TOLERANCE * span  # type: ignore[arg-type]
+        return proposal != action
+
+
+MC_SIGNALS = ("position", "velocity")
+GYM_TASKS = {
+    t.name: t
+    for t in (
+        GymTask("mountaincar", "MountainCar-v0", MC_SIGNALS, mountain_car_tutor, {0, 1, 2}, "steps"),
+        GymTask("mountaincar-noise", "MountainCar-v0", MC_SIGNALS, mountain_car_tutor, {0, 1, 2}, "steps",
+                noise=("noise_a", "noise_b")),
+        GymTask("mountaincar-absent", "MountainCar-v0", MC_SIGNALS, mountain_car_tutor, {0, 1, 2}, "steps",
+                absent={"velocity": 0.2}),
+        GymTask("cartpole", "CartPole-v1", ("cart_position", "cart_velocity", "pole_angle", "pole_angular_velocity"),
+                cartpole_tutor, {0, 1}, "length"),
+        GymTask("pendulum", "Pendulum-v1", ("cos_theta", "sin_theta", "angular_velocity"), pendulum_tutor,
+                Interval(-2.0, 2.0), "return", continuous=True),
+    )
+}
+ROVER_TASKS = {f"rover-{kind}": kind for kind in rover.TUTORS}
+TASKS = tuple(GYM_TASKS) + tuple(ROVER_TASKS)
+
+
+def gym_learners(task: GymTask, seed: int) -> dict[str, Imitator]:
+    """Fresh imitators for ``task``, seeded by the training draw."""
+    continuous, features = task.continuous, task.features
+    imitators = (AlexImitator(Alex(seed=seed, action_space=task.actions)), make_tree(continuous, features, seed),
+                 make_nearest(continuous, features, absent=bool(task.absent)), make_hoeffding(continuous))
+    return {i.name: i for i in imitators}
+
+
+# -- episodes ---------------------------------------------------------------------------------------------
+
+@dataclass
+class Episode:
+    total: float  # the return
+    steps: int
+    terminated: bool  # MountainCar: the goal reached
+
+
+Policy = Callable[[np.ndarray, dict[str, float]], Hashable | None]
+
+
+def run_episode(env: gym.Env, task: GymTask, seed: int, policy: Policy) -> Episode:
+    """One episode from ``env.reset(seed=seed)``; ``policy(state, observations)`` gives the action.
+
+    The noise and the absences are drawn from a generator seeded by ``seed`` too, so that every learner
+    sees the same observations wherever it goes the same way.
+    """
+    state, _ = env.reset(seed=seed)
+    rng = np.random.default_rng([seed, 1])
+    total, steps = 0.0, 0
+    while True:
+        action = policy(state, task.observe(state, rng))
+        state, reward, terminated, truncated, _ = env.step(task.to_env(action))
+        total, steps = total + float(reward), steps + 1
+        if terminated or truncated:
+            return Episode(total, steps, bool(terminated))
+
+
+def demonstration(env: gym.Env, task: GymTask, seed: int) -> list[tuple[dict[str, float], Hashable]]:
+    """The tutor's episode from ``seed``, as the labelled observations every learner is then taught."""
+    shown: list[tuple[dict[str, float], Hashable]] = []
+
+    def tutor(state: np.ndarray, x: dict[str, float]) -> Hashable:
+        action = task.tutor(state)
+        shown.append((x, action))
+        return action
+
+    run_episode(env, task, seed, tutor)
+    return shown
+
+
+def teach(learner: Imitator, shown: Iterable[tuple[dict[str, float], Hashable]]) -> int:
+    """Every step of a demonstration as a labelled step; returns the labels given."""
+    n = 0
+    for x, action in shown:
+        learner.step(x, action)
+        n += 1
+    return n
+
+
+def corrected_episode(env: gym.Env, task: GymTask, seed: int, learner: Imitator) -> tuple[int, int]:
+    """The learner acts; the tutor gives its action only where the learner's proposal disagrees, and that
+    action is applied and learnt. Returns ``(corrections, steps)``."""
+    corrections = 0
+
+    def act(state: np.ndarray, x: dict[str, float]) -> Hashable | None:
+        nonlocal corrections
+        action = task.tutor(state)
+        if task.disagree(learner.propose(x), action):
+            corrections += 1
+            return learner.step(x, action)
+        return learner.step(x)
+
+    episode = run_episode(env, task, seed, act)
+    return corrections, episode.steps
+
+
+# -- results ------------------------------------------------------------------------------------------------
+
+@dataclass
+class Cell:
+    """One learner (or the tutor) at one budget, over the test starts and the training draws."""
+
+    scores: list[float] = field(default_factory=list)  # per test episode (rover: per window): the figure
+    reached: list[bool] = field(default_factory=list)
+    labels: list[int] = field(default_factory=list)  # per draw: demonstration steps + corrections
+    corrections: list[int] = field(default_factory=list)  # per draw
+    sizes: list[int] = field(default_factory=list)  # per draw
+    seconds: float = 0.0
+    calls: int = 0
+    sources: Counter = field(default_factory=Counter)
+
+    def metered(self, learner: Imitator) -> None:
+        self.seconds += learner.seconds
+        self.calls += learner.calls
+        for s, n in learner.sources.items():
+            self.sources[SOURCES.get(s, s)] += n
+
+    @property
+    def mean(self) -> float:
+        return float(np.mean(self.scores)) if self.scores else math.nan
+
+    @property
+    def us(self) -> float:
+        return 1e6 * self.seconds / self.calls if self.calls else math.nan
+
+    def shares(self) -> dict[str, float]:
+        n = sum(self.sources.values())
+        return {s: self.sources[s] / n for s in ("valid", "validable", "guess")} if n else {}
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"mean": _finite(self.mean), "scores": self.scores, "reached": sum(self.reached),
+                "episodes": len(self.scores), "labels": _mean(self.labels), "corrections": _mean(self.corrections),
+                "size": _mean(self.sizes), "us_per_decision": _finite(self.us), "decisions": self.calls,
+                "sources": self.shares() or None}
+
+
+def _mean(values: Sequence[float]) -> float | None:
+    return float(np.mean(values)) if len(values) else None
+
+
+def _finite(v: float) -> float | None:
+    """JSON has no NaN: a figure that was not measured is null."""
+    return v if math.isfinite(v) else None
+
+
+@dataclass
+class Row:
+    protocol: str  # "demonstrations" or "supervised"
+    budget: str  # demonstrations; "1+k": one demonstration and k correction episodes; rover: minutes
+    demos: int  # demonstrations used (1 for the supervised protocol)
+    cells: dict[str, Cell]
+    tutor: Cell
+
+    def demo_labels(self) -> float:
+        """The demonstration's labels (the same for every learner)."""
+        cell = next(iter(self.cells.values()))
+        return float(np.mean(np.subtract(cell.labels, cell.corrections)))
+
+
+@dataclass
+class TaskResult:
+    name: str
+    figure: str  # "steps", "length", "return" or "boxes"
+    rows: list[Row]
+    seconds: float = 0.0
+
+    def value(self, cell: Cell) -> float:
+        """The plotted figure: MountainCar's mean return is minus its mean steps."""
+        return -cell.mean if self.figure == "steps" else cell.mean
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"figure": self.figure, "seconds": self.seconds, "rows": [
+            {"protocol": r.protocol, "budget": r.budget, "demonstrations": r.demos, "demo_labels": r.demo_labels(),
+             "tutor": r.tutor.to_dict(), "learners": {n: c.to_dict() for n, c in r.cells.items()}} for r in self.rows]}
+
+
+# -- the protocols --------------------------------------------------------------------------------------------
+
+def evaluate(env: gym.Env, task: GymTask, learner: Imitator, seeds: Iterable[int], cell: Cell) -> None:
+    """The learner alone from each test start, each from a copy of it as trained."""
+    learner.settle()
+    cell.sizes.append(learner.size())
+    for seed in seeds:
+        alone = copy.deepcopy(learner)
+        alone.reset_meter()
+        ep = run_episode(env, task, seed, lambda _s, x: alone.step(x))
+        cell.scores.append(float(ep.steps if task.figure in ("steps", "length") else ep.total))
+        cell.reached.append(ep.terminated)
+        cell.metered(alone)
+
+
+def run_gym(task: GymTask, tests: int, repeats: int, demos: Sequence[int] = DEMOS,
+            corrections: Sequence[int] = CORRECTION_EPISODES, learners: Callable[[GymTask, int], dict[str, Imitator]]
+            = gym_learners, log: Callable[[str], None] = lambda _m: None) -> TaskResult:
+    """Both protocols on ``tests`` test starts, for ``repeats`` training draws."""
+    start = time.perf_counter()
+    env = gym.make(task.env_id)
+    test_seeds = range(TEST_SEED0, TEST_SEED0 + tests)
+    tutor = Cell()
+    for seed in test_seeds:
+        ep = run_episode(env, task, seed, lambda s, _x: task.tutor(s))
+        tutor.scores.append(float(ep.steps if task.figure in ("steps", "length") else ep.total))
+        tutor.reached.append(ep.terminated)
+    names = tuple(learners(task, 0))
+    rows = [Row("demonstrations", str(n), n, {k: Cell() for k in names}, tutor) for n in demos]
+    rows += [Row("supervised", f"1+{k}", 1, {k: Cell() for k in names}, tutor) for k in corrections]
+    for r in range(repeats):
+        assert max(demos) <= 50 and max(corrections, default=0) <= 50 and r < TEST_SEED0 // 100
+        shown = [demonstration(env, task, 100 * r + j) for j in range(max(demos))]
+        for name in names:
+            learner = learners(task, r)[name]
+            labels = 0
+            for j, episode in enumerate(shown, 1):
+                labels += teach(learner, episode)
+                if j in demos:
+                    cell = rows[demos.index(j)].cells[name]
+                    cell.labels.append(labels)
+                    cell.corrections.append(0)
+                    evaluate(env, task, learner, test_seeds, cell)
+            learner = learners(task, r)[name]
+            labels, fixed = teach(learner, shown[0]), 0
+            for k in range(1, max(corrections, default=0) + 1):
+                fixed += corrected_episode(env, task, 100 * r + 50 + k, learner)[0]
+                if k in corrections:
+                    cell = rows[len(demos) + corrections.index(k)].cells[name]
+                    cell.labels.append(labels + fixed)
+                    cell.corrections.append(fixed)
+                    evaluate(env, task, learner, test_seeds, cell)
+        log(f"{task.name}: draw {r + 1}/{repeats} done at {time.perf_counter() - start:.0f} s")
+    return TaskResult(task.name, task.figure, rows, time.perf_counter() - start)
+
+
+def rover_learners(seed: int) -> dict[str, dict[str, Imitator]]:
+    """Per learner kind, one imitator per wheel on the camera observations (ALEX: ``make_learners``)."""
+    alex = rover.make_learners(seed)
+    return {
+        "ALEX": {w: AlexImitator(alex[w]) for w in WHEELS},
+        "tree": {w: make_tree(True, OBSERVATIONS, seed * 2 + i) for i, w in enumerate(WHEELS)},
+        "1-NN": {w: make_nearest(True, OBSERVATIONS, absent=True) for w in WHEELS},
+        "hoeffding": {w: make_hoeffding(True) for w in WHEELS},
+    }
+
+
+def _windows(session: rover.Session, windows: int, cell: Cell) -> None:
+    """``windows`` 5-minute windows of complete autonomy; boxes, decisions and sizes into ``cell``."""
+    for learner in session.learners.values():
+        learner.reset_meter()
+    for _ in range(windows):
+        boxes, _ = session.autonomy(rover.WINDOW_MINUTES * rover.STEPS_PER_MINUTE)
+        cell.scores.append(float(boxes))
+    cell.sizes.append(sum(learner.size() for learner in session.learners.values()))
+    for learner in session.learners.values():
+        cell.metered(learner)
+
+
+def run_rover(tutor: str, seeds: Sequence[int], windows: int = 3, supervise: float = 5.0,
+              learners: Callable[[int], dict[str, dict[str, Imitator]]] = rover_learners,
+              log: Callable[[str], None] = lambda _m: None) -> TaskResult:
+    """The session of ``sim/experiments/rover.py`` for each learner kind: the 5-minute demonstration,
+    then either the windows at once or ``supervise`` minutes of correction (``rover.agree``) first."""
+    start = time.perf_counter()
+    minute = rover.STEPS_PER_MINUTE
+    demo_steps, sup_steps = rover.WINDOW_MINUTES * minute, round(supervise * minute)
+    names = tuple(learners(0))
+    plain_tutor, sup_tutor = Cell(), Cell()
+    rows = [Row("demonstrations", f"{rover.WINDOW_MINUTES} min", 1, {k: Cell() for k in names}, plain_tutor),
+            Row("supervised", f"{rover.WINDOW_MINUTES}+{supervise:g} min", 1, {k: Cell() for k in names}, sup_tutor)]
+    for seed in seeds:
+        if supervise == rover.WINDOW_MINUTES:  # one drive gives both: windows from minute 5, and from minute 10
+            own = rover.tutor_reference(seed, tutor, 0, windows + 1)
+            plain_tutor.scores += own[:windows]
+            sup_tutor.scores += own[1:]
+        else:
+            plain_tutor.scores += rover.tutor_reference(seed, tutor, 0, windows)
+            sup_tutor.scores += rover.tutor_reference(seed, tutor, supervise, windows)
+        for row, supervised in zip(rows, (0, sup_steps)):
+            for name, wheels in learners(seed).items():  # a fresh session each time: pymunk's copies drift
+                session = rover.Session(seed, tutor, learners=wheels)
+                session.demonstrate(demo_steps)
+                fixed = session.supervise(supervised) if supervised else 0
+                cell = row.cells[name]
+                cell.labels.append(demo_steps + fixed)
+                cell.corrections.append(fixed)
+                _windows(session, windows, cell)
+        log(f"rover-{tutor}: seed {seed} done at {time.perf_counter() - start:.0f} s")
+    return TaskResult(f"rover-{tutor}", "boxes", rows, time.perf_counter() - start)
+
+
+# -- the report --------------------------------------------------------------------------------------------------
+
+def _figure(result: TaskResult, cell: Cell, corrections: bool = False) -> str:
+    if not cell.scores:
+        return "-"
+    if result.figure == "steps":
+        text = f"{cell.mean:.1f} {sum(cell.reached)}/{len(cell.reached)}"
+    elif result.figure == "return":
+        text = f"{cell.mean:.0f}"
+    else:
+        text = f"{cell.mean:.1f}"
+    if corrections and cell.corrections:
+        text += f" +{np.mean(cell.corrections):.0f}"
+    return text
+
+
+def _table(header: Sequence[str], lines: Sequence[Sequence[str]]) -> str:
+    widths = [max(len(str(r[i])) for r in [header, *lines]) for i in range(len(header))]
+    fmt = lambda r: "  ".join(str(v).ljust(w) if i < 3 else str(v).rjust(w)  # noqa: E731
+                              for i, (v, w) in enumerate(zip(r, widths)))
+    return "\n".join([fmt(header), "  ".join("-" * w for w in widths), *map(fmt, lines)])
+
+
+def report(results: Sequence[TaskResult]) -> str:
+    """The two tables: figures (supervised rows: ``+corrections`` beside each learner's figure), then
+    microseconds per decision / model size and ALEX's sources."""
+    names = list(results[0].rows[0].cells) if results else []
+    figures, costs = [], []
+    for result in results:
+        for row in result.rows:
+            sup = row.protocol == "supervised"
+            figures.append([result.name, row.protocol, row.budget, f"{row.demo_labels():.0f}",
+                            *(_figure(result, row.cells[n], sup) for n in names), _figure(result, row.tutor)])
+            shares = row.cells["ALEX"].shares() if "ALEX" in row.cells else {}
+            costs.append([result.name, row.protocol, row.budget,
+                          *(f"{row.cells[n].us:.0f} / {_mean(row.cells[n].sizes) or 0:.0f}" for n in names),
+                          " / ".join(f"{100 * shares[s]:.0f}" for s in ("valid", "validable", "guess")) if shares
+                          else "-"])
+    units = ("figures: MountainCar steps to the goal and goals reached (out of test starts x draws; the tutor, "
+             "deterministic, out of test starts); CartPole episode length; Pendulum return; rover boxes per 5-minute "
+             "window (the tutor: its own windows).\nsupervised rows: +corrections beside each learner's figure "
+             "(labels = the demonstration's + corrections).")
+    return "\n".join([
+        _table(["task", "protocol", "budget", "labels", *names, TUTOR], figures), units, "",
+        _table(["task", "protocol", "budget", *(f"{n} us/size" for n in names), "ALEX valid/validable/guess %"], costs),
+        "us: microseconds per test decision; size: ALEX agents, tree nodes, 1-NN samples, hoeffding nodes "
+        "(rover: both wheels).",
+        "wall time: " + ", ".join(f"{r.name} {r.seconds:.0f} s" for r in results),
+    ])
+
+
+def plot(result: TaskResult, out: Path) -> Path:
+    """The figure against the demonstrations (left; not for the rover) and against the labels used (right:
+    solid, demonstrations only; dashed, one demonstration and then corrections)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
+    from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
+
+    ylabel = {"steps": "mean return (= -steps to the goal)", "length": "mean episode length",
+              "return": "mean return", "boxes": "boxes per 5-minute window"}[result.figure]
+    gym_task = result.figure != "boxes"
+    fig, axes = plt.subplots(1, 2 if gym_task else 1, figsize=(11 if gym_task else 6.5, 4.2), squeeze=False)
+    plain = [r for r in result.rows if r.protocol == "demonstrations"]
+    sup = [r for r in result.rows if r.protocol == "supervised"]
+    palette = ("#2ca02c", "#1f77b4", "#ff7f0e", "#9467bd", "#8c564b")
+    colours = {name: palette[i % len(palette)] for i, name in enumerate(plain[0].cells)}
+    tutor = float(np.mean([result.value(r.tutor) for r in result.rows]))
+    by_labels = axes[0, -1]
+    for name, colour in colours.items():
+        if gym_task:
+            axes[0, 0].plot([r.demos for r in plain], [result.value(r.cells[name]) for r in plain], "o-", color=colour)
+        line = ([plain[0]] if gym_task else plain) + sup
+        by_labels.plot([_mean(r.cells[name].labels) for r in line], [result.value(r.cells[name]) for r in line],
+                       "s--", color=colour)
+        by_labels.plot([_mean(r.cells[name].labels) for r in plain], [result.value(r.cells[name]) for r in plain],
+                       "o-", color=colour)
+    for ax in axes[0]:
+        ax.axhline(tutor, color="black", linestyle=":")
+        if gym_task:  # from one demonstration to ten, and labels from ~100 to ~5,000
+            ax.set_xscale("log")
+            ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+            ax.xaxis.set_major_formatter(ScalarFormatter())
+            ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+    handles = [Line2D([], [], color=c, marker="o", label=n) for n, c in colours.items()]
+    handles.append(Line2D([], [], color="black", linestyle=":", label="tutor" + ("" if gym_task else
+                                                                                 " (its own windows)")))
+    styles = [Line2D([], [], color="grey", marker="o", label="demonstrations only"),
+              Line2D([], [], color="grey", marker="s", linestyle="--",
+                     label="1 demonstration + corrections" if gym_task else "then 5 supervised minutes")]
+    if gym_task:
+        axes[0, 0].set_xticks([r.demos for r in plain])
+        axes[0, 0].set_xlabel("tutor demonstrations (episodes)")
+        axes[0, 0].set_title(f"{result.name}: demonstrations")
+        axes[0, 0].legend(handles=handles, fontsize=8)
+        by_labels.legend(handles=styles, fontsize=8)
+    else:
+        by_labels.legend(handles=handles + styles, fontsize=8)
+    by_labels.set_xlabel("labels used (demonstration steps + corrections)")
+    by_labels.set_title(f"{result.name}: labels")
+    fig.tight_layout()
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / f"{result.name}.png"
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def select(tokens: Sequence[str]) -> list[str]:
+    """Task names: each token is a task's name, or a prefix naming a group (``rover``: both tutors)."""
+    chosen: list[str] = []
+    for token in tokens:
+        hit = [token] if token in TASKS else [t for t in TASKS if t.startswith(token + "-")]
+        if not hit:
+            raise SystemExit(f"unknown task {token!r}; tasks: {', '.join(TASKS)} (or the group 'rover')")
+        chosen += [t for t in hit if t not in chosen]
+    return chosen
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--tasks", nargs="*", help=f"a subset of {', '.join(TASKS)}, or 'rover' (default: all)")
+    parser.add_argument("--tests", "--seeds", type=int, default=20, dest="tests", help="test starts per task")
+    parser.add_argument("--repeats", type=int, default=2, help="independent training draws (Gymnasium tasks)")
+    parser.add_argument("--rover-seeds", type=int, default=3, help="rover sessions (seeds 0..N-1), each its own draw")
+    parser.add_argument("--windows", type=int, default=1, help="rover: 5-minute autonomous windows per session")
+    parser.add_argument("--quick", action="store_true",
+                        help="a smoke run: 3 starts, one draw, small budgets, one rover session (collector unless asked)")
+    parser.add_argument("--json", metavar="FILE", help="write every figure to FILE")
+    parser.add_argument("--out", default="bench-results", help="folder for the PNGs")
+    args = parser.parse_args(argv)
+    demos, corrections = DEMOS, CORRECTION_EPISODES
+    if args.quick:
+        args.tests, args.repeats, args.rover_seeds, args.windows = min(args.tests, 3), 1, 1, 1
+        demos, corrections = (1, 3), (1,)
+    tasks = select(args.tasks) if args.tasks else [t for t in TASKS if not args.quick or t != "rover-human"]
+    log = lambda m: print(m, file=sys.stderr, flush=True)  # noqa: E731
+    start = time.perf_counter()
+    results = []
+    for name in tasks:
+        if name in GYM_TASKS:
+            results.append(run_gym(GYM_TASKS[name], args.tests, args.repeats, demos, corrections, log=log))
+        else:
+            results.append(run_rover(ROVER_TASKS[name], range(args.rover_seeds), args.windows, log=log))
+    wall = time.perf_counter() - start
+    print(report(results))
+    plots = [str(plot(r, Path(args.out))) for r in results]
+    print(f"plots: {', '.join(plots)}")
+    print(f"{wall:.0f} s wall; test starts {args.tests} x {args.repeats} draws; rover seeds 0-{args.rover_seeds - 1}, "
+          f"{args.windows} windows each")
+    if args.json:
+        settings = {"tests": args.tests, "repeats": args.repeats, "rover_seeds": args.rover_seeds,
+                    "windows": args.windows, "demonstrations": list(demos), "correction_episodes": list(corrections)}
+        Path(args.json).write_text(json.dumps({"settings": settings, "seconds": wall, "plots": plots,
+                                               "tasks": {r.name: r.to_dict() for r in results}}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
