@@ -26,16 +26,14 @@ comparison and one reduction. They are kept *transposed* (a column per agent, :a
 reduction over signals is then an element-wise AND of a few long rows, which numpy does many times
 faster than a reduction along each short agent row (at 10,000 agents on 4 signals, 0.06x the time).
 
-**Distances** (for a guess, :mod:`alex.proposal`) are measured to each agent's validity box, per signal
-relative to its domain: ``max(lo - x, x - hi, 0) / scale``, squared and summed over the present
-signals. A fourth block of :attr:`tests` keeps ``(-lo, hi)`` with the cells that have no range set to
-a far finite bound (``FAR``), so that they never count; ``t + |t|`` is exactly ``2 max(t, 0)``, which
-spares numpy's slow ``maximum`` and leaves every comparison between distances exactly as the plain
-formula makes it (:meth:`ContextAgentStore.distances`).
+**Distances** (for a guess, :mod:`alex.nearness`) start from each box's centre and half-width divided
+by the domains' widths, kept transposed too and rebuilt only when a domain or a box changes
+(:meth:`ContextAgentStore.scaled_boxes`).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Hashable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -81,10 +79,11 @@ class ContextAgentStore:
     #: Below this many agents the validable and valid tests run as one comparison (fewer numpy calls);
     #: above it the valid test only runs on the validable agents (less work).
     SMALL = 256
-    #: The bound of a cell without a range, for distances: far enough never to count, finite so that
-    #: ``t + |t|`` is never ``inf - inf``. Observations are clipped to ``CLIP`` for distances.
-    FAR = 1e308
-    CLIP = 1e300
+    #: With more than twice this many signals, the validable test first looks at this many.
+    FIRST = 4
+    #: The scaled half-width of a cell without a range: it never counts in a distance, and finite, so
+    #: that ``t + |t|`` is never ``inf - inf`` (:mod:`alex.nearness`).
+    FAR = 1e300
 
     def __init__(self, n_signals: int = 0, capacity: int = 16) -> None:
         self.n = 0
@@ -98,7 +97,10 @@ class ContextAgentStore:
         self.judged = 0
         self._eligible: dict[bytes, tuple[int, np.ndarray]] = {}
         self._guessers: dict[tuple[bytes, float], tuple[int, int, np.ndarray]] = {}
-        self._gap = np.empty((0, 0))
+        #: Counts changes of any bound: what :meth:`scaled_boxes` caches on.
+        self.moved = 0
+        self._boxes: tuple[int, np.ndarray, tuple[np.ndarray, np.ndarray, float]] | None = None
+        self._work: tuple[np.ndarray, np.ndarray] = (np.empty(0), np.empty(0))
         self._open = (-1, False)
         self._alloc(capacity, n_signals)
 
@@ -111,9 +113,8 @@ class ContextAgentStore:
         self.last_lo = np.full((cap, s), NONE, dtype=np.int8)
         self.last_hi = np.full((cap, s), NONE, dtype=np.int8)
         #: ``tests[0]``: each agent's ``(-(lo - dlo), hi + dhi)`` (validable), ``tests[1]``: ``(-lo, hi)``
-        #: (valid), ``tests[2]``: ``(-lo, hi)`` with ``FAR`` where there is no range (distances); a column
-        #: per agent.
-        self.tests = np.empty((3, 2 * s, cap))
+        #: (valid); a column per agent.
+        self.tests = np.empty((2, 2 * s, cap))
         self.confidence = np.zeros(cap)
         self.action = np.zeros(cap, dtype=np.intp)
         self.ids = np.zeros(cap, dtype=np.int64)
@@ -138,6 +139,7 @@ class ContextAgentStore:
             self.version += 1
         self.s = s
         self.refresh(slice(0, n))
+        self._boxes = None
 
     def add_signals(self, count: int) -> None:
         """Add ``count`` columns; existing agents accept the new signals present or absent (open)."""
@@ -148,13 +150,11 @@ class ContextAgentStore:
         """Recompute the comparison columns of ``rows`` after their bounds (or only their steps) changed."""
         s = self.s
         lo, hi = self.lo[rows], self.hi[rows]
-        validable, valid, reach = self.tests
+        validable, valid = self.tests
         if not deltas_only:
             valid[:s, rows] = -lo.T
             valid[s:, rows] = hi.T
-            ranged = np.isfinite(lo)
-            reach[:s, rows] = np.where(ranged, -lo, self.FAR).T
-            reach[s:, rows] = np.where(ranged, hi, self.FAR).T
+            self.moved += 1
         # Steps are finite, so an infinite bound stays infinite: no NaN here.
         validable[:s, rows] = (self.dlo[rows] - lo).T
         validable[s:, rows] = (hi + self.dhi[rows]).T
@@ -200,6 +200,7 @@ class ContextAgentStore:
             a[:m] = a[: self.n][keep]
         self.tests[:, :, :m] = self.tests[:, :, : self.n][:, :, keep]
         self.n = m
+        self.moved += 1
         self.row_of = {int(i): r for r, i in enumerate(self.ids[:m].tolist())}
         self.version += 1
         self.judged += 1
@@ -215,11 +216,19 @@ class ContextAgentStore:
         n = self.n
         yc = y[:, None]
         if validable is None and n <= self.SMALL:
-            ok = _all(yc <= self.tests[:2, :, :n], axis=1)
+            ok = _all(yc <= self.tests[:, :, :n], axis=1)
             rows = ok[0].nonzero()[0]
             return rows, ok[1, rows]
         bounds = self.tests[0, :, :n] if validable is None else validable
-        rows = _all(yc <= bounds, axis=0).nonzero()[0]
+        s, k = self.s, self.FIRST
+        if s > 2 * k:  # many signals: the first few rule most agents out, the rest are tested on the others
+            ok = _all(yc[:k] <= bounds[:k], axis=0)
+            ok &= _all(yc[s:s + k] <= bounds[s:s + k], axis=0)
+            rows = ok.nonzero()[0]
+            if rows.size:
+                rows = rows[_all(yc <= bounds[:, rows], axis=0)]
+        else:
+            rows = _all(yc <= bounds, axis=0).nonzero()[0]
         if rows.size == 0:
             return rows, np.zeros(0, dtype=bool)
         return rows, _all(yc <= self.tests[1][:, rows], axis=0)
@@ -262,34 +271,32 @@ class ContextAgentStore:
         self.confidence[rows] = confidence_rule.update(self.confidence[rows], feedback, alpha)
         self.judged += 1
 
-    def distances(self, x: np.ndarray, scale: np.ndarray, cols: np.ndarray | None = None,
-                  rows: np.ndarray | None = None) -> np.ndarray:
-        """Squared distance from ``x`` to each agent's validity box over the present columns ``cols``
-        (``None``: all, in order), each signal's gap relative to ``scale`` (all rows, or those of ``rows``).
+    def scaled_boxes(self, scale: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        """Each agent's box divided by the domains' widths ``scale``: centres and half-widths (a column
+        per agent; cells without a range: centre 0, half-width ``FAR``), and the largest ``|centre| +
+        |half-width|`` over ranged cells. Kept until a box or ``scale`` (the array itself) changes."""
+        cached = self._boxes
+        if cached is not None and cached[0] == self.moved and cached[1] is scale:
+            return cached[2]
+        n = self.n
+        lo, hi = self.lo[:n].T, self.hi[:n].T
+        ranged = np.isfinite(lo)
+        sc = scale[:, None]
+        with np.errstate(invalid="ignore", over="ignore"):
+            centre = np.where(ranged, (lo + hi) * 0.5 / sc, 0.0)
+            half = np.where(ranged, (hi - lo) * 0.5 / sc, self.FAR)
+            spread = np.abs(centre) + np.where(ranged, half, 0.0)
+        magnitude = float(spread.max(initial=0.0))
+        boxes = (np.ascontiguousarray(centre), np.ascontiguousarray(half),
+                 magnitude if math.isfinite(magnitude) else math.inf)
+        self._boxes = (self.moved, scale, boxes)
+        return boxes
 
-        ``x`` holds **zeros** for the absent signals. Only ranged cells count, so between agents with
-        the situation's presence pattern this is the distance over the present signals. The result is
-        four times ``sum(max(lo - x, x - hi, 0)^2 / scale^2)`` over ``cols`` in their order, exactly
-        (``t + |t|`` is ``2 max(t, 0)``, a power of two scales exactly): only comparisons are made with
-        it.
-        """
-        s = self.s
-        y = np.clip(x, -self.CLIP, self.CLIP)
-        y = np.concatenate((-y, y))[:, None]
-        reach = self.tests[2, :, : self.n] if rows is None else self.tests[2][:, rows]
-        if rows is None:
-            if self._gap.shape != reach.shape:
-                self._gap = np.empty_like(reach)  # reused: a fresh large array each time costs page faults
-            w = np.subtract(y, reach, out=self._gap)
-        else:
-            w = np.subtract(y, reach)
-        w += np.abs(w)  # 2 max(lo - x, 0) above, 2 max(x - hi, 0) below: one of the two is zero
-        gap = w[:s] + w[s:]
-        gap /= scale[:, None]
-        gap *= gap
-        if cols is not None:
-            gap = gap[cols]  # the present signals, in the order the plain formula sums them
-        return np.add.reduce(gap, axis=0)
+    def work(self, shape: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """Two scratch arrays of ``shape``, kept: fresh large arrays at every decision cost page faults."""
+        if self._work[0].shape != shape:
+            self._work = (np.empty(shape), np.empty(shape))
+        return self._work
 
     def validable_with(self, dmin: np.ndarray, dmax: np.ndarray) -> np.ndarray:
         """The validable test columns as they would be with every ranged step clamped to ``[dmin, dmax]``

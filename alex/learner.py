@@ -198,8 +198,8 @@ class Alex:
         if sit.widens:
             follow_domains(st, p, sit.scale)
         store, stalls = st.agents, st.stalls
-        now = _seen(st.steps, sit)
         if tutor_action is None:
+            now = _seen(st.steps, sit)
             aside = stalls.set_aside(st.steps, now, sit.scale)
         else:
             stalls.clear()

@@ -1,8 +1,9 @@
 """Perception: from an observations mapping to the situation the Context agents are tested against.
 
-One path serves both :meth:`alex.Alex.step` and :meth:`alex.Alex.propose`: :func:`perceive` checks the
-observations and lays them out over the learner's signals without changing anything; a step then
-:func:`take_in` the situation (new signals get a column, domains widen), a proposal does not. Whatever
+One path serves both :meth:`alex.Alex.step` and :meth:`alex.Alex.propose`: :meth:`Perception.perceive`
+checks the observations and lays them out over the learner's signals without changing anything; a step
+then takes the situation in (:meth:`Perception.take_in`: new signals get a column, domains widen), a
+proposal does not. Whatever
 a proposal computes it computes on the situation a step would see (the same vector, the same
 domains), so the two cannot drift apart.
 
@@ -42,7 +43,10 @@ def read(observations: Any) -> tuple[tuple[str, ...], list[float]]:
             if type(v) is not int:
                 if not isinstance(v, (Real, np.number)) or isinstance(v, complex):
                     raise ValueError(f"signal {names[i]!r} has a non-numeric value {v!r}")
-            v = values[i] = float(v)
+            try:
+                v = values[i] = float(v)
+            except OverflowError:  # an integer beyond floats
+                raise ValueError(f"signal {names[i]!r} has a non-finite value {v!r}") from None
         if not isfinite(v):
             raise ValueError(f"signal {names[i]!r} has a non-finite value {v!r}")
     return names, values
@@ -51,7 +55,7 @@ def read(observations: Any) -> tuple[tuple[str, ...], list[float]]:
 class Layout:
     """Where a set of present signal names sits among the learner's columns (cached per name tuple)."""
 
-    __slots__ = ("cols", "colist", "cols2", "present", "key", "s", "summed")
+    __slots__ = ("cols", "colist", "cols2", "present", "key", "s", "whole")
 
     def __init__(self, colist: list[int], s: int) -> None:
         self.colist = colist
@@ -61,15 +65,14 @@ class Layout:
         self.present[self.cols] = True
         self.key = self.present.tobytes()
         self.s = s
-        #: The present columns in the order a sum over them goes, ``None`` if that is all of them in
-        #: order (see :meth:`alex.context_agents.ContextAgentStore.distances`).
-        self.summed = None if colist == list(range(s)) else self.cols
+        #: Every signal present, listed in the order of the columns.
+        self.whole = colist == list(range(s))
 
 
 class Situation:
     """The observations of one decision cycle over the learner's columns (see the module docstring)."""
 
-    __slots__ = ("names", "values", "layout", "y", "new", "widens", "scale", "_x0")
+    __slots__ = ("names", "values", "layout", "y", "new", "widens", "scale", "_xs")
 
     def __init__(self, names: tuple[str, ...], values: list[float], layout: Layout, template: np.ndarray,
                  new: tuple[str, ...], widens: bool, scale: np.ndarray) -> None:
@@ -85,7 +88,7 @@ class Situation:
         self.widens = widens
         #: Each column's domain width as it is once the situation is taken in.
         self.scale = scale
-        self._x0: np.ndarray | None = None
+        self._xs: np.ndarray | None = None
 
     @property
     def x(self) -> np.ndarray:
@@ -107,12 +110,13 @@ class Situation:
         return bool(self.values)
 
     @property
-    def x0(self) -> np.ndarray:
-        """The observation vector with zeros for the absent signals (what distances are measured from)."""
-        if self._x0 is None:
-            self._x0 = np.zeros(self.layout.s)
-            self._x0[self.layout.cols] = self.values
-        return self._x0
+    def xs(self) -> np.ndarray:
+        """The observation vector divided by :attr:`scale`, zeros for the absent signals."""
+        if self._xs is None:
+            sc = self.scale.tolist()
+            self._xs = np.zeros(self.layout.s)
+            self._xs[self.layout.cols] = [v / sc[c] for c, v in zip(self.layout.colist, self.values)]
+        return self._xs
 
 
 class Perception:

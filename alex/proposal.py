@@ -17,7 +17,7 @@ In order:
    Nor one whose guesses here kept leading back (:mod:`alex.stalls`).
 
 Distances are taken per signal relative to its observed domain, between the situation and each agent's
-validity box (zero inside it).
+validity box (zero inside it): :mod:`alex.nearness`.
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import nearness
 from .context_agents import ContextAgentStore
 from .perception import Situation
 from .stalls import StallMemory
@@ -80,9 +81,7 @@ def closest(store: ContextAgentStore, pool: np.ndarray, situation: Situation) ->
     """The row of ``pool`` nearest to the situation (ties: the most confident)."""
     if pool.size == 1 or not situation.values:
         return best(store, pool)
-    d = store.distances(situation.x0, situation.scale, situation.layout.summed, pool)
-    top = d == d.min()
-    return best(store, pool[top] if top.any() else pool)
+    return best(store, nearness.nearest(store, pool, situation))
 
 
 def guess(store: ContextAgentStore, situation: Situation, aside: list[int], stalls: StallMemory,
@@ -102,13 +101,7 @@ def guess(store: ContextAgentStore, situation: Situation, aside: list[int], stal
         rows = store.guessers(situation.present, trust, situation.layout.key)
     if rows.size <= 1 or not situation.values:
         return best(store, rows) if rows.size else -1
-    d = store.distances(situation.x0, situation.scale, situation.layout.summed)
-    if rows.size != d.size:
-        d = d[rows]
-    top = (d == d.min()).nonzero()[0]
-    if top.size == 1:
-        return int(rows[top[0]])
-    return best(store, rows[top] if top.size else rows)  # no minimum: distances beyond floats, a tie
+    return best(store, nearness.nearest(store, rows, situation))
 
 
 def _guessers_but(store: ContextAgentStore, situation: Situation, aside: list[int], stalls: StallMemory,

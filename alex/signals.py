@@ -103,7 +103,7 @@ class Signals:
 
     @staticmethod
     def _width(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-        with np.errstate(invalid="ignore"):
+        with np.errstate(invalid="ignore", over="ignore"):  # a width beyond floats is floored below
             width = hi - lo
             magnitude = np.maximum(np.maximum(np.abs(lo), np.abs(hi)), 1.0)
         width = np.where(np.isfinite(width), width, 0.0)

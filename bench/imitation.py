@@ -79,10 +79,10 @@ from sim.experiments import rover
 
 LEARNERS = ("ALEX", "tree", "1-NN", "hoeffding")
 TUTOR = "tutor"
-#: Where ALEX's action came from when it acted; the guess (no agent valid or validable) is being renamed
-#: from ``nearest`` to ``guess``; keeping the last action (``maintain``, ``none``) counts as a guess too.
-SOURCES = {"valid": "valid", "validable": "validable", "nearest": "guess", "guess": "guess", "maintain": "guess",
-           "none": "guess"}
+#: Where ALEX's action came from when it acted (:attr:`alex.Decision.source`): a valid agent, a validable
+#: one, a guess (none of them: the nearest agent), or the last action kept (no agent with the signals present).
+SOURCES = {"valid": "valid", "validable": "validable", "guess": "guess", "maintain": "kept", "none": "kept"}
+SHARES = ("valid", "validable", "guess", "kept")
 #: Test starts are Gymnasium seeds from here; training episodes of draw ``r`` use seeds ``100 r + j``.
 TEST_SEED0 = 10_000
 DEMOS = (1, 3, 10)
@@ -104,8 +104,16 @@ class Imitator:
 
     name: ClassVar[str] = ""
 
-    def __init__(self) -> None:
+    def __init__(self, bounds: tuple[float, float] | None = None) -> None:
+        #: A continuous action space: a regressor's output (a mean of labels, say 100.00000000000007) is
+        #: clipped into it, as a user driving an effector would.
+        self.bounds = bounds
         self.reset_meter()
+
+    def _clip(self, action: Hashable | None) -> Hashable | None:
+        if self.bounds is None or action is None:
+            return action
+        return min(max(float(action), self.bounds[0]), self.bounds[1])  # type: ignore[arg-type]
 
     def reset_meter(self) -> None:
         self.seconds, self.calls, self.sources = 0.0, 0, Counter()
@@ -113,6 +121,8 @@ class Imitator:
     def step(self, x: Mapping[str, float], tutor_action: Hashable | None = None) -> Hashable | None:
         start = time.perf_counter()
         applied = self._step(x, tutor_action)
+        if tutor_action is None:
+            applied = self._clip(applied)
         self.seconds += time.perf_counter() - start
         self.calls += 1
         if tutor_action is None and self.source is not None:
@@ -121,7 +131,7 @@ class Imitator:
 
     def propose(self, x: Mapping[str, float]) -> Hashable | None:
         start = time.perf_counter()
-        proposal = self._propose(x)
+        proposal = self._clip(self._propose(x))
         self.seconds += time.perf_counter() - start
         self.calls += 1
         return proposal
@@ -185,8 +195,8 @@ class SklearnImitator(Imitator):
     ``propose(x)`` on the same observation, with no label in between, reuses that prediction.
     """
 
-    def __init__(self, model: Any, features: Sequence[str]) -> None:
-        super().__init__()
+    def __init__(self, model: Any, features: Sequence[str], bounds: tuple[float, float] | None = None) -> None:
+        super().__init__(bounds)
         self.model, self.features = model, tuple(features)
         self._rows: list[list[float]] = []
         self._labels: list[Hashable] = []
@@ -246,8 +256,8 @@ class RiverImitator(Imitator):
 
     name = "hoeffding"
 
-    def __init__(self, model: Any) -> None:
-        super().__init__()
+    def __init__(self, model: Any, bounds: tuple[float, float] | None = None) -> None:
+        super().__init__(bounds)
         self.model = model
 
     def _step(self, x, tutor_action):
@@ -263,23 +273,27 @@ class RiverImitator(Imitator):
         return int(self.model.n_nodes)
 
 
-def make_tree(continuous: bool, features: Sequence[str], seed: int) -> TreeImitator:
+Bounds = tuple[float, float] | None
+
+
+def make_tree(continuous: bool, features: Sequence[str], seed: int, bounds: Bounds = None) -> TreeImitator:
     model = DecisionTreeRegressor(random_state=seed) if continuous else DecisionTreeClassifier(random_state=seed)
-    return TreeImitator(model, features)
+    return TreeImitator(model, features, bounds)
 
 
-def make_nearest(continuous: bool, features: Sequence[str], absent: bool) -> NearestImitator:
+def make_nearest(continuous: bool, features: Sequence[str], absent: bool, bounds: Bounds = None) -> NearestImitator:
     """Standardised 1-NN; with signals that can be absent, imputed with an indicator of absence first."""
     steps: list[tuple[str, Any]] = [("impute", SimpleImputer(add_indicator=True))] if absent else []
     # With one neighbour, distance weights give exactly the default's predictions; they skip scipy's mode,
     # which made a classifier's single-sample predict twice as slow.
     knn = KNeighborsRegressor(1) if continuous else KNeighborsClassifier(1, weights="distance")
     steps += [("scale", StandardScaler()), ("knn", knn)]
-    return NearestImitator(Pipeline(steps), features)
+    return NearestImitator(Pipeline(steps), features, bounds)
 
 
-def make_hoeffding(continuous: bool) -> RiverImitator:
-    return RiverImitator(river_tree.HoeffdingTreeRegressor() if continuous else river_tree.HoeffdingTreeClassifier())
+def make_hoeffding(continuous: bool, bounds: Bounds = None) -> RiverImitator:
+    model = river_tree.HoeffdingTreeRegressor() if continuous else river_tree.HoeffdingTreeClassifier()
+    return RiverImitator(model, bounds)
 
 
 # -- the Gymnasium tasks ---------------------------------------------------------------------------------
@@ -385,8 +399,9 @@ TASKS = tuple(GYM_TASKS) + tuple(ROVER_TASKS)
 def gym_learners(task: GymTask, seed: int) -> dict[str, Imitator]:
     """Fresh imitators for ``task``, seeded by the training draw."""
     continuous, features = task.continuous, task.features
-    imitators = (AlexImitator(Alex(seed=seed, action_space=task.actions)), make_tree(continuous, features, seed),
-                 make_nearest(continuous, features, absent=bool(task.absent)), make_hoeffding(continuous))
+    bounds = (task.actions.low, task.actions.high) if continuous else None
+    imitators = (AlexImitator(Alex(seed=seed, action_space=task.actions)), make_tree(continuous, features, seed, bounds),
+                 make_nearest(continuous, features, bool(task.absent), bounds), make_hoeffding(continuous, bounds))
     return {i.name: i for i in imitators}
 
 
@@ -489,7 +504,7 @@ class Cell:
 
     def shares(self) -> dict[str, float]:
         n = sum(self.sources.values())
-        return {s: self.sources[s] / n for s in ("valid", "validable", "guess")} if n else {}
+        return {s: self.sources[s] / n for s in SHARES} if n else {}
 
     def to_dict(self) -> dict[str, Any]:
         return {"mean": _finite(self.mean), "scores": self.scores, "reached": sum(self.reached),
@@ -594,14 +609,18 @@ def run_gym(task: GymTask, tests: int, repeats: int, demos: Sequence[int] = DEMO
     return TaskResult(task.name, task.figure, rows, time.perf_counter() - start)
 
 
+#: The wheel commands' range (rover.LEARNER_PARAMS's action space).
+WHEEL_RANGE = (rover.LEARNER_PARAMS["action_space"].low, rover.LEARNER_PARAMS["action_space"].high)
+
+
 def rover_learners(seed: int) -> dict[str, dict[str, Imitator]]:
     """Per learner kind, one imitator per wheel on the camera observations (ALEX: ``make_learners``)."""
     alex = rover.make_learners(seed)
     return {
         "ALEX": {w: AlexImitator(alex[w]) for w in WHEELS},
-        "tree": {w: make_tree(True, OBSERVATIONS, seed * 2 + i) for i, w in enumerate(WHEELS)},
-        "1-NN": {w: make_nearest(True, OBSERVATIONS, absent=True) for w in WHEELS},
-        "hoeffding": {w: make_hoeffding(True) for w in WHEELS},
+        "tree": {w: make_tree(True, OBSERVATIONS, seed * 2 + i, WHEEL_RANGE) for i, w in enumerate(WHEELS)},
+        "1-NN": {w: make_nearest(True, OBSERVATIONS, True, WHEEL_RANGE) for w in WHEELS},
+        "hoeffding": {w: make_hoeffding(True, WHEEL_RANGE) for w in WHEELS},
     }
 
 
@@ -686,7 +705,7 @@ def report(results: Sequence[TaskResult]) -> str:
             shares = row.cells["ALEX"].shares() if "ALEX" in row.cells else {}
             costs.append([result.name, row.protocol, row.budget,
                           *(f"{row.cells[n].us:.0f} / {_mean(row.cells[n].sizes) or 0:.0f}" for n in names),
-                          " / ".join(f"{100 * shares[s]:.0f}" for s in ("valid", "validable", "guess")) if shares
+                          " / ".join(f"{100 * shares[s]:.0f}" for s in SHARES) if shares
                           else "-"])
     units = ("figures: MountainCar steps to the goal and goals reached (out of test starts x draws; the tutor, "
              "deterministic, out of test starts); CartPole episode length; Pendulum return; rover boxes per 5-minute "
@@ -694,7 +713,7 @@ def report(results: Sequence[TaskResult]) -> str:
              "(labels = the demonstration's + corrections).")
     return "\n".join([
         _table(["task", "protocol", "budget", "labels", *names, TUTOR], figures), units, "",
-        _table(["task", "protocol", "budget", *(f"{n} us/size" for n in names), "ALEX valid/validable/guess %"], costs),
+        _table(["task", "protocol", "budget", *(f"{n} us/size" for n in names), "ALEX valid/validable/guess/kept %"], costs),
         "us: microseconds per test decision; size: ALEX agents, tree nodes, 1-NN samples, hoeffding nodes "
         "(rover: both wheels).",
         "wall time: " + ", ".join(f"{r.name} {r.seconds:.0f} s" for r in results),

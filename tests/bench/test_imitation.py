@@ -125,7 +125,7 @@ def test_the_protocols_count_labels_as_given():
         assert len(cell.scores) == TESTS and cell.sizes[0] > 0
     assert sup.cells["1-NN"].sizes == [shown[0] + sup.cells["1-NN"].corrections[0]]  # it stores every label
     assert demo1.tutor.reached == [True] * TESTS
-    assert set(demo1.cells["ALEX"].shares()) == {"valid", "validable", "guess"}
+    assert set(demo1.cells["ALEX"].shares()) == {"valid", "validable", "guess", "kept"}
     text = im.report([result])
     assert "mountaincar" in text and "supervised" in text
 
@@ -160,3 +160,11 @@ def test_tasks_are_selected_by_name_or_group():
     assert im.select(["mountaincar", "cartpole"]) == ["mountaincar", "cartpole"]
     with pytest.raises(SystemExit):
         im.select(["chess"])
+
+
+def test_a_regressors_output_is_clipped_into_the_action_range():
+    """A tree's leaf is a mean of labels: 100.00000000000007 is no wheel command; the effector gets 100."""
+    tree = im.make_tree(True, ["a"], 0, (-100.0, 100.0))
+    tree.step({"a": 1.0}, 150.0)  # a label beyond the range, so that the mean is too
+    assert tree.propose({"a": 1.0}) == 100.0 and tree.step({"a": 1.0}) == 100.0
+    assert im.make_tree(True, ["a"], 0).step({"a": 1.0}, 150.0) == 150.0  # a tutor's label is applied as given

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from alex import Alex
+from alex import Alex, nearness
 from alex.context_agents import ContextAgentStore
 from alex.perception import Perception
 from alex.signals import Signals
@@ -52,33 +53,46 @@ def test_only_agents_with_the_present_signals_guess():
     assert a.step({"g": 9.0, "b": 0.2}) == "both"
 
 
-@settings(max_examples=60, deadline=None)
-@given(st.lists(st.tuples(st.floats(-50, 50), st.floats(-50, 50), st.booleans()), min_size=1, max_size=12),
-       st.tuples(st.floats(-80, 80), st.floats(-80, 80)))
-def test_store_distances_are_the_distances_to_the_boxes(boxes, probe):
-    """The store's distance (transposed, without numpy's maximum) is exactly four times the plain
-    per-signal gap to each box relative to each domain, squared and summed: it ranks agents as that
-    does, near-ties included."""
-    sig = Signals()
-    sig.add(("x", "y"))
-    sig.observe([0, 1], [-100.0, -10.0])
-    sig.observe([0, 1], [100.0, 10.0])
-    store = ContextAgentStore(2)
-    for i, (cx, cy, wide) in enumerate(boxes):
-        half = np.array([8.0, 2.0]) if wide else np.array([1.0, 0.5])
-        store.create(np.array([cx, cy / 5]), half, np.array([0.1, 0.1]), 0, i, 0, 0.0, 0.5)
-    sit = Perception(sig).perceive({"x": probe[0], "y": probe[1]})
-    got = store.distances(sit.x0, sit.scale)
-    scale = sit.scale  # the domains once the probe is taken in
-
-    def plain(r):  # the gap to the box, per signal relative to its domain, squared and summed in order
+def plain_nearest(store, situation):
+    """The agents at the least distance, by a plain loop over agents and signals."""
+    def distance(r):
         total = 0.0
-        for c, v in enumerate(probe):
-            g = max(store.lo[r, c] - v, v - store.hi[r, c], 0.0) / scale[c]
+        for c in situation.cols.tolist():
+            v = situation.x[c]
+            g = max(store.lo[r, c] - v, v - store.hi[r, c], 0.0) / situation.scale[c]
             total += g * g
         return total
 
-    assert got.tolist() == [4 * plain(r) for r in range(store.n)]  # exactly: the same comparisons
+    d = [distance(r) for r in range(store.n)]
+    return {r for r in range(store.n) if d[r] == min(d)}
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**31), st.integers(1, 5), st.integers(10, 200), st.booleans())
+def test_the_nearest_agents_are_exactly_those_a_plain_loop_finds(seed, s, n, touching):
+    """Near-ties included: an agent cut just past a value and one grown to it sit one float apart."""
+    rng = np.random.default_rng(seed)
+    sig = Signals()
+    names = tuple(f"s{i}" for i in range(s))
+    sig.add(names)
+    sig.observe(list(range(s)), [-100.0] * s)
+    sig.observe(list(range(s)), [100.0] * s)
+    store = ContextAgentStore(s)
+    for i in range(n):
+        store.create(rng.uniform(-80, 80, s), rng.uniform(0.1, 10, s), np.full(s, 0.1), 0, i, 0, 0.0, 0.5)
+    probe = rng.uniform(-120, 120, s)
+    if touching:  # the nearest boxes' bounds one float apart, and one box at exactly the same distance
+        r = int(rng.integers(n))
+        c = int(rng.integers(s))
+        store.lo[r] = np.minimum(store.lo[r], probe - 1.0)
+        store.hi[r] = np.maximum(store.hi[r], probe - 1.0)
+        store.hi[r, c] = probe[c] - 1.0
+        store.lo[(r + 1) % n], store.hi[(r + 1) % n] = store.lo[r], store.hi[r]
+        store.hi[(r + 1) % n, c] = np.nextafter(probe[c] - 1.0, -np.inf)
+        store.refresh(np.arange(n))
+    sit = Perception(sig).perceive(dict(zip(names, probe.tolist())))
+    got = nearness.nearest(store, np.arange(n), sit)
+    assert set(got.tolist()) == plain_nearest(store, sit)
 
 
 @settings(max_examples=80, deadline=None)
@@ -106,3 +120,36 @@ def test_the_store_tests_agree_with_the_agents_views(steps, probe):
         return all(g.ranges[s].is_validable(probe[s]) for s in g.ranges)
 
     assert {int(r) for r in rows} == {r for r, g in enumerate(agents) if validable(g)}
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")  # gaps beyond floats are infinite
+def test_observations_near_the_limits_of_floats_still_guess():
+    a = Alex(seed=0)
+    for obs, act in (({"x": 1e305, "y": -1e306}, "a"), ({"x": -1e307, "y": 1e307}, "b"), ({"x": 0.0, "y": 0.0}, "c")):
+        a.step(obs, act)
+    for probe in ({"x": 1.7e308, "y": -1.7e308}, {"x": 5e306, "y": 0.0}):
+        assert a.step(probe) in {"a", "b", "c"} and a.last_decision.source == "guess"
+        assert a.propose(probe) in {"a", "b", "c"}
+
+
+@pytest.mark.parametrize(("n", "s"), [(300, 4), (300, 12), (40, 12)])
+def test_the_validable_and_valid_agents_of_a_large_store_are_those_a_plain_loop_finds(n, s):
+    """Many agents on many signals: the test runs in stages (the first signals, then the others)."""
+    rng = np.random.default_rng(n + s)
+    store = ContextAgentStore(s)
+    for i in range(n):
+        store.create(rng.uniform(-1, 1, s), rng.uniform(0.2, 0.9, s), rng.uniform(0.0, 0.3, s), 0, i, 0, 0.0, 0.5)
+    sig = Signals()
+    names = tuple(f"s{i}" for i in range(s))
+    sig.add(names)
+    found = 0
+    for k in range(40):  # half the probes near an agent, where some are validable or valid
+        probe = rng.uniform(-1.5, 1.5, s) if k % 2 else store.origin[k % n] + rng.normal(0, 0.15, s)
+        sit = Perception(sig).perceive(dict(zip(names, probe.tolist())))
+        rows, valid = store.candidates(sit.y)
+        lo, hi, dlo, dhi = store.lo[:n], store.hi[:n], store.dlo[:n], store.dhi[:n]
+        validable = {r for r in range(n) if all(lo[r, c] - dlo[r, c] <= probe[c] <= hi[r, c] + dhi[r, c] for c in range(s))}
+        inside = {r for r in range(n) if all(lo[r, c] <= probe[c] <= hi[r, c] for c in range(s))}
+        assert set(rows.tolist()) == validable and {int(r) for r, v in zip(rows, valid) if v} == inside
+        found += len(validable) + len(inside)
+    assert found > 20

@@ -1,0 +1,82 @@
+"""Nearness: which Context agents are nearest to a situation, for a guess and among validable agents.
+
+The distance from a situation to an agent is measured to its validity box over the present signals,
+each signal's gap relative to its observed domain: ``sqrt(sum((max(lo - x, x - hi, 0) / scale)^2))``
+(:func:`plain`). The agents nearest are those at the minimal distance; ties go to confidence
+(:func:`alex.proposal.best`).
+
+With many agents the search runs in two passes, so that it costs about one pass over the agents'
+bounds and still finds exactly the agents :func:`plain` finds (near-ties included: an agent cut just
+past a value and one grown to it sit one float apart, and which of them acts must not depend on
+rounding):
+
+1. an **estimate** over every agent, from each box's centre and half-width divided by the domains'
+   widths (kept transposed by the store, :meth:`alex.context_agents.ContextAgentStore.scaled_boxes`):
+   ``max(|x / scale - c| - h, 0)``, in a handful of numpy operations on ``signals x agents`` arrays;
+2. :func:`plain` on the few agents whose estimate is within the estimate's rounding error of the
+   smallest. That error is bounded by a few units of the last place of the largest scaled magnitude
+   involved; the margin taken is a hundred times the bound.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .context_agents import ContextAgentStore
+from .perception import Situation
+
+#: Below this many agents the plain formula runs on all of them at once.
+FEW = 64
+#: Relative rounding error allowed for in the estimate (a hundred times what double precision makes).
+ROUNDING = 1e-14
+
+
+def plain(store: ContextAgentStore, rows: np.ndarray, situation: Situation) -> np.ndarray:
+    """Squared distances from the situation to the boxes of ``rows`` (ascending) over its present
+    signals, summed in the order the situation lists them."""
+    n = store.n
+    lo, hi = (store.lo[:n], store.hi[:n]) if rows.size == n else (store.lo[rows], store.hi[rows])
+    xs, scale = situation.x, situation.scale
+    if not situation.layout.whole:
+        cols = situation.cols
+        lo, hi, xs, scale = lo[:, cols], hi[:, cols], xs[cols], scale[cols]
+    gap = np.maximum(np.maximum(lo - xs, xs - hi), 0.0) / scale
+    return (gap * gap).sum(axis=1)
+
+
+def nearest(store: ContextAgentStore, rows: np.ndarray, situation: Situation) -> np.ndarray:
+    """The rows of ``rows`` at the smallest distance from the situation (ties: all of them)."""
+    if rows.size <= FEW:
+        d = plain(store, rows, situation)
+        top = d == d.min()
+        return rows[top] if top.any() else rows  # no minimum (distances beyond floats): all tie
+    centre, half, magnitude = store.scaled_boxes(situation.scale)
+    gap, other = store.work(centre.shape)
+    xs = situation.xs
+    np.subtract(xs[:, None], centre, out=gap)  # every agent: cheaper than gathering the columns of ``rows``
+    np.abs(gap, out=gap)
+    gap -= half
+    np.abs(gap, out=other)
+    gap += other  # t + |t| = 2 max(t, 0), and cheaper than numpy's maximum
+    gap *= gap
+    estimate = np.add.reduce(gap, axis=0)  # four times the squared distance
+    if rows.size != estimate.size:
+        estimate = estimate[rows]
+    least = float(estimate.min())
+    if not math.isfinite(least):
+        return nearest_plain(store, rows, situation)
+    k = situation.cols.size
+    margin = 4.0 * math.sqrt(k) * ROUNDING * (1.0 + magnitude + float(np.abs(xs).max(initial=0.0)))
+    near = rows[estimate <= (math.sqrt(least) + margin) ** 2]
+    if near.size == 1:
+        return near
+    return nearest_plain(store, near if near.size else rows, situation)
+
+
+def nearest_plain(store: ContextAgentStore, rows: np.ndarray, situation: Situation) -> np.ndarray:
+    """:func:`nearest` by :func:`plain` alone."""
+    d = plain(store, rows, situation)
+    top = d == d.min()
+    return rows[top] if top.any() else rows
