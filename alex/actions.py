@@ -72,7 +72,11 @@ def _check_hashable(a: Any, what: str) -> None:
         hash(a)
     except TypeError:
         raise ValueError(f"{what} {a!r} is not hashable") from None
-    if is_number(a) and not math.isfinite(a):
+    try:
+        finite = not is_number(a) or math.isfinite(a)
+    except OverflowError:  # an integer beyond floats
+        finite = False
+    if not finite:
         raise ValueError(f"{what} {a!r} is not a finite number")
 
 

@@ -58,13 +58,19 @@ class Bounds(NamedTuple):
 # -- one bound --------------------------------------------------------------------------------------------
 
 
+#: The widest a bound goes: a bound stays a finite number (an infinite one means "no range", see
+#: :mod:`alex.context_agents`), however far it grows.
+FAR_BOUND = float(np.finfo(float).max)
+
+
 def grow(bound, delta, last, x, side, delta_min, delta_max):
     """Move bounds outward to include ``x``; ``side`` is ``LOWER`` for lower bounds, ``GREATER`` for upper.
 
     Returns ``(bound, delta, last)``. Element-wise over arrays.
     """
     delta = adapt_delta(delta, last, side, delta_min, delta_max)
-    moved = bound + side * delta
+    with np.errstate(over="ignore"):
+        moved = np.clip(bound + side * delta, -FAR_BOUND, FAR_BOUND)
     bound = np.where(side == LOWER, np.minimum(moved, x), np.maximum(moved, x))
     return bound, delta, np.broadcast_to(side, np.shape(bound)).astype(np.int8)
 

@@ -168,8 +168,9 @@ class ContextAgentStore:
             self._grow(2 * self.cap, self.s)
         r = self.n
         present = np.isfinite(x)
-        self.lo[r] = np.where(present, x - half_width, -np.inf)
-        self.hi[r] = np.where(present, x + half_width, -np.inf)
+        lo, hi = _around(x, half_width)
+        self.lo[r] = np.where(present, lo, -np.inf)
+        self.hi[r] = np.where(present, hi, -np.inf)
         self.dlo[r] = np.where(present, delta, 0.0)
         self.dhi[r] = self.dlo[r]
         self.last_lo[r] = NONE
@@ -355,8 +356,7 @@ class ContextAgentStore:
         if rr.size == 0:
             return
         rw = rows[rr]
-        self.lo[rw, cc] = x[cc] - half_width[cc]
-        self.hi[rw, cc] = x[cc] + half_width[cc]
+        self.lo[rw, cc], self.hi[rw, cc] = _around(x[cc], half_width[cc])
         self.dlo[rw, cc] = self.dhi[rw, cc] = delta[cc]
         self.last_lo[rw, cc] = self.last_hi[rw, cc] = NONE
         self.version += 1
@@ -450,3 +450,9 @@ class ContextAgentStore:
 
 
 _all = np.logical_and.reduce
+
+
+def _around(x: np.ndarray, half_width: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``x -+ half_width``, finite (an infinite bound means "no range")."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        return (np.maximum(x - half_width, -avrt.FAR_BOUND), np.minimum(x + half_width, avrt.FAR_BOUND))

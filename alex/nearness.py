@@ -34,15 +34,18 @@ ROUNDING = 1e-14
 
 
 def plain(store: ContextAgentStore, rows: np.ndarray, situation: Situation) -> np.ndarray:
-    """Squared distances from the situation to the boxes of ``rows`` (ascending) over its present
-    signals, summed in the order the situation lists them."""
-    n = store.n
-    lo, hi = (store.lo[:n], store.hi[:n]) if rows.size == n else (store.lo[rows], store.hi[rows])
-    xs, scale = situation.x, situation.scale
-    if not situation.layout.whole:
-        cols = situation.cols
-        lo, hi, xs, scale = lo[:, cols], hi[:, cols], xs[cols], scale[cols]
-    gap = np.maximum(np.maximum(lo - xs, xs - hi), 0.0) / scale
+    """Squared distances from the situation to the boxes of ``rows`` over its present signals.
+
+    Always summed in the order of the columns, one term after the other (gathering the columns gives
+    numpy's sum that layout; a contiguous row of 8 or more would be summed pairwise): so a near-tie
+    never depends on the order in which the observations list their signals, nor on whether a signal
+    never seen yet (and accepted by every agent: a zero term) is counted.
+    """
+    cols = situation.layout.columns
+    xs = situation.x[cols]
+    lo = store.lo[rows][:, cols]
+    hi = store.hi[rows][:, cols]
+    gap = np.maximum(np.maximum(lo - xs, xs - hi), 0.0) / situation.scale[cols]
     return (gap * gap).sum(axis=1)
 
 
@@ -67,7 +70,7 @@ def nearest(store: ContextAgentStore, rows: np.ndarray, situation: Situation) ->
     least = float(estimate.min())
     if not math.isfinite(least):
         return nearest_plain(store, rows, situation)
-    k = situation.cols.size
+    k = situation.layout.columns.size
     margin = 4.0 * math.sqrt(k) * ROUNDING * (1.0 + magnitude + float(np.abs(xs).max(initial=0.0)))
     near = rows[estimate <= (math.sqrt(least) + margin) ** 2]
     if near.size == 1:

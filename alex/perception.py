@@ -5,7 +5,8 @@ checks the observations and lays them out over the learner's signals without cha
 then takes the situation in (:meth:`Perception.take_in`: new signals get a column, domains widen), a
 proposal does not. Whatever
 a proposal computes it computes on the situation a step would see (the same vector, the same
-domains), so the two cannot drift apart.
+domains); a signal never seen yet, which a step adds and every agent accepts, changes nothing a
+proposal depends on.
 
 The vector is ``y = (-x, x)`` over the learner's columns, ``x`` holding each present value and
 ``-inf`` for an absent signal (observations must be finite, so ``-inf`` is unambiguous): one comparison
@@ -41,7 +42,7 @@ def read(observations: Any) -> tuple[tuple[str, ...], list[float]]:
     for i, v in enumerate(values):
         if type(v) is not float:
             if type(v) is not int:
-                if not isinstance(v, (Real, np.number)) or isinstance(v, complex):
+                if not isinstance(v, (Real, np.number)) or isinstance(v, (complex, np.complexfloating)):
                     raise ValueError(f"signal {names[i]!r} has a non-numeric value {v!r}")
             try:
                 v = values[i] = float(v)
@@ -55,7 +56,7 @@ def read(observations: Any) -> tuple[tuple[str, ...], list[float]]:
 class Layout:
     """Where a set of present signal names sits among the learner's columns (cached per name tuple)."""
 
-    __slots__ = ("cols", "colist", "cols2", "present", "key", "s", "whole")
+    __slots__ = ("cols", "colist", "cols2", "present", "key", "s", "columns")
 
     def __init__(self, colist: list[int], s: int) -> None:
         self.colist = colist
@@ -65,8 +66,8 @@ class Layout:
         self.present[self.cols] = True
         self.key = self.present.tobytes()
         self.s = s
-        #: Every signal present, listed in the order of the columns.
-        self.whole = colist == list(range(s))
+        #: The present columns in ascending order (what sums over signals go through).
+        self.columns = np.flatnonzero(self.present)
 
 
 class Situation:

@@ -1,84 +1,179 @@
-"""How far the decision cycle is from the cost of one bare numpy pass over the agents' bounds.
+"""What one decision costs, beside what a user would use instead and beside the bare numpy floor.
 
-For learners of 10, 100, 1,000 and 10,000 Context agents on 8 signals, prints microseconds per
-``step`` without a tutor action (a decision) and with one (a decision with learning) beside the cost of
-one bare numpy pass ``((lo <= x) & (x <= hi)).all(axis=1)`` over the same agents x signals bounds,
-measured in the same run, and their ratios. Targets: within 3x for a decision and 5x for a decision with
-learning, at 1,000 agents and above.
+Two tables, each measured in one run, every contender timed in interleaved rounds on the same inputs
+(the best round's mean counts: this machine is shared and noisy, and the best round is the one least
+disturbed):
 
-The observations are drawn around the agents' own creation points, so a step meets the usual case of a
-few valid agents; a second column gives the cost when nothing is valid (the nearest-agent fallback).
+1. **Mountain Car sizes.** ALEX taught by the paper's virtual tutor on the Mountain Car (also with the
+   velocity absent on 20% of the steps, and with two noise signals), beside river's
+   ``KNNClassifier(n_neighbors=1)`` (and river's Hoeffding tree) given the same demonstrated samples.
+   The observations timed are those of the learner's own autonomous runs from unseen starts, so the
+   usual mix of valid, validable and guessed decisions is met; the shares are printed. ``step`` is a
+   decision with the tutor idle, ``propose`` what a policy map or a supervisor asks. Target: ALEX's
+   ``step`` no slower than the KNN's ``predict_one``.
+2. **Large learners.** Learners of 10 to 10,000 Context agents on 4, 8 and 32 signals, taught on random
+   situations by a fixed linear tutor; microseconds per ``step`` without a tutor action near the agents
+   (``decide``: a few valid), with one (``learn``), and far from every agent (``guess``: no agent valid
+   or validable, the nearest acts), beside one bare numpy pass ``((lo <= x) & (x <= hi)).all(axis=1)``
+   over the same agents x signals bounds, and the ratios. Target: a guess within 3x of the pass at
+   1,000 and 10,000 agents.
 
-Run: ``make bench`` or ``python bench/decision_cycle.py``.
+Run: ``make bench`` or ``python bench/decision_cycle.py`` (about 10 minutes; ``--quick``: a minute).
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from collections import Counter
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
 from alex import Alex
+from sim.mountain_car import MountainCar
+from sim.tutors import mountain_car_tutor
 
-SIGNALS = [f"s{i}" for i in range(8)]
+
+def interleaved(contenders: dict[str, Callable[[Any], Any]], items: Sequence[Any], rounds: int) -> dict[str, float]:
+    """Microseconds per call of each contender: the best of ``rounds`` rounds' means, the contenders
+    taking turns within each round (in alternating order), so that the same disturbances meet all."""
+    best = {k: np.inf for k in contenders}
+    order = list(contenders.items())
+    for r in range(rounds):
+        for name, fn in order if r % 2 else order[::-1]:
+            t = time.perf_counter()
+            for it in items:
+                fn(it)
+            best[name] = min(best[name], (time.perf_counter() - t) / len(items) * 1e6)
+    return best
+
+
+# -- 1. Mountain Car sizes ----------------------------------------------------------------------------------
+
+
+def mountain_car_learners(variant: str, demonstrations: int, seed: int = 0) -> tuple[Alex, Any, Any, list[dict], int]:
+    """ALEX, river's 1-NN and Hoeffding tree taught the same ``demonstrations`` episodes; the
+    observations of ALEX's own autonomous runs from three unseen starts (the decisions timed); and
+    how many samples were demonstrated."""
+    from river import neighbors, tree
+
+    env = MountainCar(max_steps=400)
+    rng = np.random.default_rng(seed)
+
+    def sense(obs: dict[str, float]) -> dict[str, float]:
+        o = dict(obs)
+        if variant == "absent" and rng.random() < 0.2:
+            del o["velocity"]
+        elif variant == "noise":
+            o["noise_a"], o["noise_b"] = (float(v) for v in rng.uniform(-1, 1, 2))
+        return o
+
+    learner = Alex(seed=seed, action_space={-1, 0, 1})
+    knn, hoeffding = neighbors.KNNClassifier(n_neighbors=1), tree.HoeffdingTreeClassifier()
+    samples = 0
+    for k in range(demonstrations):
+        obs, _ = env.reset(seed=1000 + k, options={"random": k > 0})
+        while not env.done and env.steps < env.max_steps:
+            o, action = sense(obs), mountain_car_tutor(obs)
+            learner.step(o, action)
+            knn.learn_one(o, action)
+            hoeffding.learn_one(o, action)
+            samples += 1
+            obs, *_ = env.step(action)
+    observations = []
+    for k in range(3):
+        driver = learner.clone_state()
+        obs, _ = env.reset(seed=2000 + k, options={"random": True})
+        while not env.done and env.steps < env.max_steps:
+            o = sense(obs)
+            observations.append(o)
+            obs, *_ = env.step(driver.step(o) or 0)
+    return learner, knn, hoeffding, observations, samples
+
+
+def mountain_car_table(rounds: int) -> None:
+    print("Mountain Car sizes: microseconds per decision, same demonstrated samples (river KNN window 1000)")
+    print(f"{'task':<28} {'agents':>6} {'samples':>7} {'ALEX step':>9} {'propose':>8} {'KNN':>7} {'step/KNN':>8} "
+          f"{'Hoeffding':>9}  ALEX decided from")
+    for variant, demos in (("plain", 1), ("plain", 10), ("absent", 1), ("absent", 3), ("absent", 10), ("noise", 10)):
+        learner, knn, hoeffding, observations, samples = mountain_car_learners(variant, demos)
+        driver = learner.clone_state()  # decides along the runs, as in autonomy
+        sources: Counter[str] = Counter()
+        for o in observations:
+            driver.step(o)
+            sources[driver.last_decision.source] += 1
+        driver = learner.clone_state()
+        us = interleaved({"step": driver.step, "propose": learner.propose, "knn": knn.predict_one,
+                          "hoeffding": hoeffding.predict_one}, observations, rounds)
+        share = ", ".join(f"{k} {v / len(observations):.0%}" for k, v in sources.most_common())
+        print(f"{variant + f', {demos} demonstration' + ('s' if demos > 1 else ''):<28} {len(learner.agents):>6} "
+              f"{samples:>7} {us['step']:>9.1f} {us['propose']:>8.1f} {us['knn']:>7.1f} {us['step'] / us['knn']:>8.2f} "
+              f"{us['hoeffding']:>9.1f}  {share}")
+
+
+# -- 2. Large learners ----------------------------------------------------------------------------------------
 
 
 def tutor(x: np.ndarray) -> int:
     return int(np.sign(x[0] + x[1] - x[2]))
 
 
-def grow(n_agents: int, seed: int = 0) -> Alex:
+def grow(n_agents: int, n_signals: int, seed: int = 0) -> Alex:
     """A learner taught by a fixed tutor on random situations until it has ``n_agents`` agents."""
     rng = np.random.default_rng(seed)
+    names = [f"s{i}" for i in range(n_signals)]
     learner = Alex(seed=seed)
-    while len(learner._store.ids[: learner._store.n]) < n_agents:
-        x = rng.uniform(-1, 1, len(SIGNALS))
-        learner.step(dict(zip(SIGNALS, x.tolist())), tutor(x))
+    while learner.created_count - learner.destroyed_count < n_agents:  # the living agents, counted cheaply
+        for _ in range(max(1, (n_agents - learner.created_count + learner.destroyed_count) // 2)):
+            x = rng.uniform(-1, 1, n_signals)
+            learner.step(dict(zip(names, x.tolist())), tutor(x))
     return learner
 
 
-def per_call(fn, items, repeats: int = 5) -> float:
-    """Best of ``repeats`` mean times per call, in microseconds."""
-    best = np.inf
-    for _ in range(repeats):
-        t = time.perf_counter()
-        for it in items:
-            fn(it)
-        best = min(best, (time.perf_counter() - t) / len(items))
-    return best * 1e6
+def large_table(sizes: Sequence[tuple[int, int]], calls: int, rounds: int) -> None:
+    print()
+    print("Large learners: microseconds per step, beside one bare numpy pass over the same bounds")
+    print(f"{'agents':>7} {'signals':>7} {'floor':>8} {'decide':>8} {'ratio':>6} {'learn':>8} {'ratio':>6} "
+          f"{'guess':>8} {'ratio':>6}")
+    for n, s in sizes:
+        learner = grow(n, s)
+        names = learner.signals
+        rng = np.random.default_rng(1)
+        agents = learner.agents
+        origins = np.array([[a.origin.get(k, 0.0) for k in names] for a in agents])
+        picks = origins[rng.integers(0, len(agents), calls)]
+        near = [dict(zip(names, row.tolist())) for row in picks + rng.normal(0, 0.002, picks.shape)]
+        far = [dict(zip(names, rng.uniform(-3, 3, s).tolist())) for _ in range(calls)]
+        lo = np.array([[a.ranges[k].lo for k in names] for a in agents])
+        hi = np.array([[a.ranges[k].hi for k in names] for a in agents])
+        xs = [np.array(list(o.values())) for o in near]
+        deciding, guessing = learner.clone_state(), learner.clone_state()
+        for o in far:  # the far situations widen the domains once, before they are timed
+            guessing.step(o)
+        teach = [(o, tutor(np.array(list(o.values())))) for o in near]
+        teacher = learner.clone_state()
+        timed = interleaved({"floor": lambda i: ((lo <= xs[i]) & (xs[i] <= hi)).all(axis=1),
+                             "decide": lambda i: deciding.step(near[i]),
+                             "guess": lambda i: guessing.step(far[i])}, range(calls), rounds)
+        learn_us = interleaved({"learn": lambda i: teacher.step(*teach[i])}, range(calls), 1)["learn"]
+        f = timed["floor"]
+        print(f"{n:>7} {s:>7} {f:>8.1f} {timed['decide']:>8.1f} {timed['decide'] / f:>6.2f} {learn_us:>8.1f} "
+              f"{learn_us / f:>6.2f} {timed['guess']:>8.1f} {timed['guess'] / f:>6.2f}")
+        assert guessing.last_decision is not None and guessing.last_decision.source == "guess"
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sizes", type=int, nargs="*", default=[10, 100, 1000, 10000])
-    parser.add_argument("--calls", type=int, default=400)
+    parser.add_argument("--quick", action="store_true", help="fewer sizes and rounds (a smoke run)")
+    parser.add_argument("--rounds", type=int, default=9)
     args = parser.parse_args()
-    print(f"{'agents':>7} {'floor us':>9} {'decide us':>10} {'ratio':>6} {'learn us':>9} {'ratio':>6} {'fallback us':>12}")
-    for n in args.sizes:
-        learner = grow(n)
-        store = learner._store
-        rng = np.random.default_rng(1)
-        origins = store.origin[: store.n]
-        picks = origins[rng.integers(0, store.n, args.calls)]
-        near = picks + rng.normal(0, 0.002, picks.shape)
-        obs = [dict(zip(SIGNALS, row.tolist())) for row in near]
-        far = [dict(zip(SIGNALS, rng.uniform(-3, 3, len(SIGNALS)).tolist())) for _ in range(args.calls)]
-        lo = np.ascontiguousarray(store.lo[: store.n])
-        hi = np.ascontiguousarray(store.hi[: store.n])
-        xs = [np.array(list(o.values())) for o in obs]
-        floor = per_call(lambda x: ((lo <= x) & (x <= hi)).all(axis=1), xs)
-        decide = per_call(learner.step, obs)
-        fallback = per_call(learner.step, far)
-        snapshot = learner.to_dict()
-        teach = [(o, tutor(np.array(list(o.values())))) for o in obs]
-
-        def learn(item, lr=[Alex.from_dict(snapshot)]):  # noqa: B006 - one learner per size
-            lr[0].step(item[0], item[1])
-
-        learn_us = per_call(learn, teach, repeats=1)
-        print(f"{n:>7} {floor:>9.1f} {decide:>10.1f} {decide / floor:>6.2f} {learn_us:>9.1f} {learn_us / floor:>6.2f}"
-              f" {fallback:>12.1f}")
+    rounds = 3 if args.quick else args.rounds
+    mountain_car_table(rounds)
+    sizes = [(100, 8), (1000, 4)] if args.quick else [(10, 8), (100, 8), (1000, 8), (10000, 8), (1000, 4),
+                                                       (10000, 4), (1000, 32), (10000, 32)]
+    large_table(sizes, calls=100 if args.quick else 400, rounds=rounds)
 
 
 if __name__ == "__main__":

@@ -355,6 +355,20 @@ def test_bad_action_values():
         a.step({"x": 0.0}, [1])
     with pytest.raises(ValueError, match="finite"):
         a.step({"x": 0.0}, float("nan"))
+    with pytest.raises(ValueError, match="finite"):
+        a.step({"x": 0.0}, 10**400)  # an integer beyond floats
+    assert a.agents == ()
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")  # validable margins beyond floats
+def test_ranges_stay_finite_near_the_largest_floats():
+    """An infinite bound means "no range": a range growing past the largest float keeps a finite bound."""
+    a = Alex(seed=0)
+    for v in (0.5e308, 1.5e308, 1.5e308, 1.7e308, 1.79e308, 1.795e308, 1.6e308):
+        a.step({"x": v}, "b" if v > 1e308 else "a")
+    for g in a.agents:
+        assert math.isfinite(g.ranges["x"].lo) and math.isfinite(g.ranges["x"].hi) and not g.open_signals
+    assert a.propose({"x": 1.795e308}) == "b"
 
 
 # -- bad input changes nothing -----------------------------------------------------------------------------
@@ -484,7 +498,7 @@ def test_the_decision_names_the_agents_as_they_were_before_the_step_destroyed_so
     d = a.last_decision
     assert target.id in d.destroyed and target.id in d.valid and d.selected == target.id
     assert target.id not in {g.id for g in a.agents}
-    assert d == a.last_decision and "destroyed=" in repr(d)
+    assert f"destroyed=({target.id},)" in repr(d)
 
 
 def test_a_pickled_learner_goes_on_exactly_as_the_original():

@@ -36,7 +36,7 @@ def test_perceiving_changes_nothing_and_taking_in_learns_signals_and_domains():
 
 @pytest.mark.parametrize(("obs", "culprit"), [
     ({"x": float("nan")}, "'x'"), ({"x": 1.0, 3: 1.0}, "3"), ({"x": "1"}, "'x'"), ({"x": 1j}, "'x'"),
-    ([("x", 1.0)], "mapping"), ({"x": 1e400}, "'x'"), ({"x": 10**400}, "'x'"),
+    ([("x", 1.0)], "mapping"), ({"x": 1e400}, "'x'"), ({"x": 10**400}, "'x'"), ({"x": np.complex64(1 + 2j)}, "'x'"),
 ])
 def test_bad_observations_are_named(obs, culprit):
     with pytest.raises(ValueError, match=culprit):

@@ -123,13 +123,16 @@ def test_the_store_tests_agree_with_the_agents_views(steps, probe):
 
 
 @pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")  # gaps beyond floats are infinite
-def test_observations_near_the_limits_of_floats_still_guess():
+def test_observations_near_the_limits_of_floats_still_guess_the_nearest():
     a = Alex(seed=0)
     for obs, act in (({"x": 1e305, "y": -1e306}, "a"), ({"x": -1e307, "y": 1e307}, "b"), ({"x": 0.0, "y": 0.0}, "c")):
         a.step(obs, act)
-    for probe in ({"x": 1.7e308, "y": -1.7e308}, {"x": 5e306, "y": 0.0}):
-        assert a.step(probe) in {"a", "b", "c"} and a.last_decision.source == "guess"
-        assert a.propose(probe) in {"a", "b", "c"}
+    for probe in ({"x": 1.7e308, "y": -1.7e308}, {"x": 5e306, "y": 0.0}, {"x": -2e307, "y": 9e306}):
+        st_ = a._state
+        sit = st_.perception.perceive(probe)  # its scale: the domains as step will see them
+        nearest = {g.action for r, g in enumerate(a.agents) if r in plain_nearest(st_.agents, sit)}
+        assert a.propose(probe) in nearest
+        assert a.step(probe) in nearest and a.last_decision.source == "guess"
 
 
 @pytest.mark.parametrize(("n", "s"), [(300, 4), (300, 12), (40, 12)])
@@ -153,3 +156,42 @@ def test_the_validable_and_valid_agents_of_a_large_store_are_those_a_plain_loop_
         assert set(rows.tolist()) == validable and {int(r) for r, v in zip(rows, valid) if v} == inside
         found += len(validable) + len(inside)
     assert found > 20
+
+
+def far_agents(names, gaps_a, gaps_b, x=0.5):
+    """A learner (every domain [0, 1]) with two agents neither valid nor validable at ``x`` on every
+    signal: A is ``gaps_a`` short of it on each signal and more confident, B ``gaps_b`` short."""
+    base = Alex(seed=0)
+    base.step({n: 0.0 for n in names}, "A")
+    base.step({n: 1.0 for n in names}, "B")
+    snap = base.to_dict()
+
+    def agent(i, conf, gaps):
+        return {"id": i, "action": i, "confidence": conf, "open": [], "selections": 0, "created_at": 0,
+                "tiebreak": 0.5, "origin": {}, "ranges": {n: [-2.0, x - g, 0.001, 0.001, 2, 2] for n, g in zip(names, gaps)}}
+
+    snap["agents"] = [agent(0, 0.9, gaps_a), agent(1, 0.8, gaps_b)]
+    snap["next_id"], snap["previous_id"] = 2, None
+    return Alex.from_dict(snap)
+
+
+#: ``G * G`` is below half an ulp of 1, two of them above: ``1 + G*G + G*G`` is 1 or not by the order.
+G = float(np.sqrt(0.75 * 2.0**-53))
+
+
+def test_a_near_tie_does_not_depend_on_the_order_the_observations_list_their_signals():
+    names = ("a", "b", "c")
+    a = far_agents(names, [G, G, 1.0], [0.0, 0.0, 1.0])  # summed a, b, c: a tie at 1.0; c, b, a: A is farther
+    x = {"a": 0.5, "b": 0.5, "c": 0.5}
+    listed = [a.clone_state().step(dict(order)) for order in (x.items(), reversed(x.items()))]
+    assert listed[0] == listed[1]
+
+
+def test_propose_is_what_step_does_when_a_new_signal_comes_with_many():
+    """Seven signals and a new one: step counts the new signal (every agent accepts it: a zero gap),
+    propose does not; the near-tie between A and B must come out the same."""
+    names = tuple(f"s{i}" for i in range(7))
+    a = far_agents(names, [1.0] + [G] * 6, [1.0] + [0.0] * 6)
+    probe = {**{n: 0.5 for n in names}, "new": 0.3}
+    before = a.to_dict()
+    assert a.propose(probe) == a.clone_state().step(probe) and a.to_dict() == before
