@@ -84,6 +84,8 @@ class ContextAgentStore:
     #: The scaled half-width of a cell without a range: it never counts in a distance, and finite, so
     #: that ``t + |t|`` is never ``inf - inf`` (:mod:`alex.nearness`).
     FAR = 1e300
+    #: Up to this many agent-signal cells :meth:`boxes_over` keeps every agent's boxes as Python floats.
+    KEPT_CELLS = 4096
 
     def __init__(self, n_signals: int = 0, capacity: int = 16) -> None:
         self.n = 0
@@ -100,6 +102,7 @@ class ContextAgentStore:
         #: Counts changes of any bound: what :meth:`scaled_boxes` caches on.
         self.moved = 0
         self._boxes: tuple[int, np.ndarray, tuple[np.ndarray, np.ndarray, float]] | None = None
+        self._boxes_over: tuple[tuple[int, int], dict[bytes, list[list[tuple[float, float]]]]] = ((-1, -1), {})
         self._work: tuple[np.ndarray, np.ndarray] = (np.empty(0), np.empty(0))
         self._open = (-1, False)
         self._alloc(capacity, n_signals)
@@ -292,6 +295,27 @@ class ContextAgentStore:
                  magnitude if math.isfinite(magnitude) else math.inf)
         self._boxes = (self.moved, scale, boxes)
         return boxes
+
+    def boxes_over(self, rows: list[int], columns: np.ndarray, key: bytes) -> list[list[tuple[float, float]]]:
+        """For each of ``rows``, the ``(lo, hi)`` of each of ``columns`` as Python floats (``key``: the
+        columns' presence mask, as bytes). For the few-agent distances of :mod:`alex.nearness`, which a
+        dozen numpy calls would dwarf. With a small store they are kept for every agent, for the last
+        few masks, until a bound moves (in autonomy, for good); a large one gathers ``rows`` alone,
+        never all its agents."""
+        n = self.n
+        if n * columns.size > self.KEPT_CELLS:
+            return [list(zip(lo, hi)) for lo, hi in zip(self.lo[rows][:, columns].tolist(),
+                                                        self.hi[rows][:, columns].tolist())]
+        if self._boxes_over[0] != (self.moved, n):
+            self._boxes_over = ((self.moved, n), {})
+        kept = self._boxes_over[1]
+        every = kept.get(key)
+        if every is None:
+            if len(kept) > 8:
+                kept.clear()
+            every = kept[key] = [list(zip(lo, hi)) for lo, hi in zip(self.lo[:n][:, columns].tolist(),
+                                                                      self.hi[:n][:, columns].tolist())]
+        return [every[r] for r in rows]
 
     def work(self, shape: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
         """Two scratch arrays of ``shape``, kept: fresh large arrays at every decision cost page faults."""

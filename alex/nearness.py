@@ -5,6 +5,11 @@ each signal's gap relative to its observed domain: ``sqrt(sum((max(lo - x, x - h
 (:func:`plain`). The agents nearest are those at the minimal distance; ties go to confidence
 (:func:`alex.proposal.best`).
 
+With few agents and signals (at most :data:`CELLS` agent-signal cells, the Mountain Car's sizes) the
+same formula runs on Python floats (:func:`plain_floats`): a dozen numpy calls on arrays of a few dozen
+numbers cost more than the arithmetic. It is the same IEEE arithmetic in the same order, so the two
+give the same bits (a property test holds them to it).
+
 With many agents the search runs in two passes, so that it costs about one pass over the agents'
 bounds and still finds exactly the agents :func:`plain` finds (near-ties included: an agent cut just
 past a value and one grown to it sit one float apart, and which of them acts must not depend on
@@ -29,6 +34,8 @@ from .perception import Situation
 
 #: Below this many agents the plain formula runs on all of them at once.
 FEW = 64
+#: Up to this many agent-signal cells the plain formula runs on Python floats.
+CELLS = 128
 #: Relative rounding error allowed for in the estimate (a hundred times what double precision makes).
 ROUNDING = 1e-14
 
@@ -49,8 +56,41 @@ def plain(store: ContextAgentStore, rows: np.ndarray, situation: Situation) -> n
     return (gap * gap).sum(axis=1)
 
 
+def plain_floats(store: ContextAgentStore, rows: list[int], situation: Situation) -> list[float]:
+    """:func:`plain` on Python floats, term by term in the order of the columns (the same bits).
+
+    ``max(lo - x, x - hi, 0)`` is taken by comparisons first: the subtraction that is positive is the
+    larger (both are, only for a box whose bounds cross, and then the larger is kept, as numpy does);
+    a zero term is not added, and adding it would change nothing."""
+    layout = situation.layout
+    values, sc = situation.values, situation.scale.tolist()
+    columns = layout.columns
+    terms = [(values[i], sc[c]) for c, i in zip(columns.tolist(), layout.order)]
+    out = []
+    for box in store.boxes_over(rows, columns, layout.key):
+        d = 0.0
+        for (lo, hi), (v, w) in zip(box, terms):
+            if v < lo:
+                g = lo - v
+                if v > hi and v - hi > g:
+                    g = v - hi
+            elif v > hi:
+                g = v - hi
+            else:
+                continue
+            g /= w
+            d += g * g
+        out.append(d)
+    return out
+
+
 def nearest(store: ContextAgentStore, rows: np.ndarray, situation: Situation) -> np.ndarray:
     """The rows of ``rows`` at the smallest distance from the situation (ties: all of them)."""
+    if rows.size * len(situation.values) <= CELLS:
+        d = plain_floats(store, rows.tolist(), situation)
+        least = min(d, default=0.0)
+        top = [i for i, e in enumerate(d) if e == least]
+        return rows[top[0]:top[0] + 1] if len(top) == 1 else rows[top]
     if rows.size <= FEW:
         d = plain(store, rows, situation)
         top = d == d.min()

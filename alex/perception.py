@@ -56,7 +56,7 @@ def read(observations: Any) -> tuple[tuple[str, ...], list[float]]:
 class Layout:
     """Where a set of present signal names sits among the learner's columns (cached per name tuple)."""
 
-    __slots__ = ("cols", "colist", "cols2", "present", "key", "s", "columns")
+    __slots__ = ("cols", "colist", "cols2", "present", "key", "s", "columns", "order")
 
     def __init__(self, colist: list[int], s: int) -> None:
         self.colist = colist
@@ -68,6 +68,8 @@ class Layout:
         self.s = s
         #: The present columns in ascending order (what sums over signals go through).
         self.columns = np.flatnonzero(self.present)
+        #: Positions in ``colist`` (and in a situation's ``values``) in that ascending order.
+        self.order = sorted(range(len(colist)), key=colist.__getitem__)
 
 
 class Situation:

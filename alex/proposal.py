@@ -108,16 +108,21 @@ def _guessers_but(store: ContextAgentStore, situation: Situation, aside: list[in
                   trust: float) -> np.ndarray | int:
     """:meth:`ContextAgentStore.guessers` without the agents set aside; if they were all set aside, the
     row of the one set aside longest ago (it guesses again)."""
-    pool = store.eligible(situation.present)
+    rows = store.guessers(situation.present, trust, situation.layout.key)
     row_of = store.row_of
-    rows = [row_of[k] for k in aside if k in row_of]
-    if rows:
-        free = pool.copy()
-        free[rows] = False
-        if not free.any():
-            held = pool.nonzero()[0]
-            if held.size:  # every guess here led back: the one set aside longest ago guesses again
-                return int(held[stalls.oldest(store.ids[held])])
-        pool = free
-    trusted = pool & (store.confidence[: store.n] >= trust)
-    return (trusted if trusted.any() else pool).nonzero()[0]
+    held = [row_of[k] for k in aside if k in row_of]
+    for r in held:  # a few at most
+        rows = rows[rows != r]
+    if rows.size or not held:
+        return rows
+    # The trusted ones (or, with none trusted, all) were set aside: the others with the presence pattern.
+    pool = store.eligible(situation.present, situation.layout.key)
+    free = pool.copy()
+    free[held] = False
+    rows = free.nonzero()[0]
+    if rows.size:
+        return rows
+    held_rows = pool.nonzero()[0]
+    if held_rows.size:  # every guess here led back: the one set aside longest ago guesses again
+        return int(held_rows[stalls.oldest(store.ids[held_rows])])
+    return rows

@@ -122,6 +122,37 @@ def test_the_store_tests_agree_with_the_agents_views(steps, probe):
     assert {int(r) for r in rows} == {r for r, g in enumerate(agents) if validable(g)}
 
 
+bound = st.one_of(st.floats(allow_nan=False), st.sampled_from([0.0, -0.0, 1e-300, 5e-324]))
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")  # gaps beyond floats are infinite
+@settings(max_examples=150, deadline=None)
+@given(st.integers(1, 4), st.data())
+def test_distances_on_python_floats_are_the_numpy_formula_to_the_bit(s, data):
+    """Any boxes (crossed, open, unranged, near the limits of floats) and any present signals: the
+    few-agent path gives exactly numpy's distances, so which agent acts never depends on the path."""
+    n = data.draw(st.integers(1, 12))
+    store = ContextAgentStore(s)
+    for i in range(n):
+        store.create(np.zeros(s), np.ones(s), np.full(s, 0.1), 0, i, 0, 0.0, 0.5)
+    store.lo[:n] = data.draw(st.lists(st.lists(bound, min_size=s, max_size=s), min_size=n, max_size=n))
+    store.hi[:n] = data.draw(st.lists(st.lists(bound, min_size=s, max_size=s), min_size=n, max_size=n))
+    store.refresh(np.arange(n))
+    names = tuple(f"s{i}" for i in range(s))
+    sig = Signals()
+    sig.add(names)
+    finite = st.floats(allow_nan=False, allow_infinity=False)
+    probe = data.draw(st.dictionaries(st.sampled_from(names), finite, min_size=1))
+    sig.observe([sig.column[k] for k in probe], list(probe.values()))
+    sit = Perception(sig).perceive(dict(data.draw(st.permutations(list(probe.items())))))
+    rows = np.array(data.draw(st.lists(st.integers(0, n - 1), min_size=1, max_size=n, unique=True)), dtype=np.intp)
+    with np.errstate(invalid="ignore"):
+        expected = nearness.plain(store, rows, sit)
+    got = nearness.plain_floats(store, rows.tolist(), sit)
+    assert np.array_equal(np.array(got), expected, equal_nan=True)
+    assert [np.signbit(v) for v in got] == np.signbit(expected).tolist()
+
+
 @pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")  # gaps beyond floats are infinite
 def test_observations_near_the_limits_of_floats_still_guess_the_nearest():
     a = Alex(seed=0)
@@ -179,7 +210,12 @@ def far_agents(names, gaps_a, gaps_b, x=0.5):
 G = float(np.sqrt(0.75 * 2.0**-53))
 
 
-def test_a_near_tie_does_not_depend_on_the_order_the_observations_list_their_signals():
+both_paths = pytest.mark.parametrize("cells", [nearness.CELLS, 0], ids=["python-floats", "numpy"])
+
+
+@both_paths
+def test_a_near_tie_does_not_depend_on_the_order_the_observations_list_their_signals(cells, monkeypatch):
+    monkeypatch.setattr(nearness, "CELLS", cells)
     names = ("a", "b", "c")
     a = far_agents(names, [G, G, 1.0], [0.0, 0.0, 1.0])  # summed a, b, c: a tie at 1.0; c, b, a: A is farther
     x = {"a": 0.5, "b": 0.5, "c": 0.5}
@@ -187,9 +223,11 @@ def test_a_near_tie_does_not_depend_on_the_order_the_observations_list_their_sig
     assert listed[0] == listed[1]
 
 
-def test_propose_is_what_step_does_when_a_new_signal_comes_with_many():
+@both_paths
+def test_propose_is_what_step_does_when_a_new_signal_comes_with_many(cells, monkeypatch):
     """Seven signals and a new one: step counts the new signal (every agent accepts it: a zero gap),
     propose does not; the near-tie between A and B must come out the same."""
+    monkeypatch.setattr(nearness, "CELLS", cells)
     names = tuple(f"s{i}" for i in range(7))
     a = far_agents(names, [1.0] + [G] * 6, [1.0] + [0.0] * 6)
     probe = {**{n: 0.5 for n in names}, "new": 0.3}
