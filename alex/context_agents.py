@@ -222,7 +222,7 @@ class ContextAgentStore:
         if validable is None and n <= self.SMALL:
             ok = _all(yc <= self.tests[:, :, :n], axis=1)
             rows = ok[0].nonzero()[0]
-            return rows, ok[1, rows]
+            return rows, (ok[1, rows] if rows.size else _NO_MASK)
         bounds = self.tests[0, :, :n] if validable is None else validable
         s, k = self.s, self.FIRST
         if s > 2 * k:  # many signals: the first few rule most agents out, the rest are tested on the others
@@ -234,7 +234,7 @@ class ContextAgentStore:
         else:
             rows = _all(yc <= bounds, axis=0).nonzero()[0]
         if rows.size == 0:
-            return rows, np.zeros(0, dtype=bool)
+            return rows, _NO_MASK
         return rows, _all(yc <= self.tests[1][:, rows], axis=0)
 
     def eligible(self, present: np.ndarray, key: bytes | None = None) -> np.ndarray:
@@ -474,6 +474,8 @@ class ContextAgentStore:
 
 
 _all = np.logical_and.reduce
+_NO_MASK = np.zeros(0, dtype=bool)
+_NO_MASK.flags.writeable = False
 
 
 def _around(x: np.ndarray, half_width: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -66,10 +66,11 @@ def plain_floats(store: ContextAgentStore, rows: list[int], situation: Situation
     values, sc = situation.values, situation.scale.tolist()
     columns = layout.columns
     terms = [(values[i], sc[c]) for c, i in zip(columns.tolist(), layout.order)]
-    out = []
-    for box in store.boxes_over(rows, columns, layout.key):
-        d = 0.0
-        for (lo, hi), (v, w) in zip(box, terms):
+    boxes = store.boxes_over(rows, columns, layout.key)
+    out = [0.0] * len(boxes)
+    for j, (v, w) in enumerate(terms):  # a column at a time, over the agents: fewer Python steps
+        for i, box in enumerate(boxes):
+            lo, hi = box[j]
             if v < lo:
                 g = lo - v
                 if v > hi and v - hi > g:
@@ -79,8 +80,7 @@ def plain_floats(store: ContextAgentStore, rows: list[int], situation: Situation
             else:
                 continue
             g /= w
-            d += g * g
-        out.append(d)
+            out[i] += g * g
     return out
 
 
