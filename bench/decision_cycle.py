@@ -18,7 +18,7 @@ disturbed):
    over the same agents x signals bounds, and the ratios. Target: a guess within 3x of the pass at
    1,000 and 10,000 agents.
 
-Run: ``make bench`` or ``python bench/decision_cycle.py`` (about 10 minutes; ``--quick``: a minute).
+Run: ``make bench`` or ``python bench/decision_cycle.py`` (about 3 minutes; ``--quick``: 20 seconds).
 """
 
 from __future__ import annotations
