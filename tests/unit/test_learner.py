@@ -78,17 +78,24 @@ def test_a_valid_agent_contradicted_by_the_tutor_loses_confidence_and_excludes_t
     assert a.last_decision.feedback is Feedback.NO_GOOD and agent.id in a.last_decision.valid
 
 
-def test_an_agent_wrong_twice_from_the_start_destroys_itself():
+def contradicted_once():
+    """A learner whose agent valid at (5, 5) the tutor contradicted once (confidence 0.1, alive by the
+    paper's arithmetic), and a situation where that agent is valid again."""
     a = Alex(seed=0)
     a.step({"x": 0.0, "y": 0.0}, 1)
     a.step({"x": 10.0, "y": 10.0}, 1)
     a.step({"x": 5.0, "y": 5.0}, 1)
     target = next(ag for ag in a.agents if ag.is_valid({"x": 5.0, "y": 5.0}))
-    a.step({"x": 4.95, "y": 4.95}, 2)  # first mistake: confidence 0.1, alive (paper arithmetic)
+    a.step({"x": 4.95, "y": 4.95}, 2)
+    again = {ag.id: ag for ag in a.agents}.get(target.id)
+    p = None if again is None else {"x": again.ranges["x"].lo + 0.001, "y": again.ranges["y"].lo + 0.001}
+    return a, target, again, p
+
+
+def test_an_agent_wrong_twice_from_the_start_destroys_itself():
+    a, target, again, p = contradicted_once()
     assert target.id in {ag.id for ag in a.agents}
-    # make it valid again where it is wrong and contradict it again
-    again = {ag.id: ag for ag in a.agents}[target.id]
-    p = {"x": again.ranges["x"].lo + 0.001, "y": again.ranges["y"].lo + 0.001}
+    # valid again where it is wrong: contradict it again
     assert again.is_valid(p)
     a.step(p, 2)
     assert target.id not in {ag.id for ag in a.agents}
@@ -486,14 +493,7 @@ def test_clone_state_is_an_independent_copy_with_what_was_learned():
 
 
 def test_the_decision_names_the_agents_as_they_were_before_the_step_destroyed_some():
-    a = Alex(seed=0)
-    a.step({"x": 0.0, "y": 0.0}, 1)
-    a.step({"x": 10.0, "y": 10.0}, 1)
-    a.step({"x": 5.0, "y": 5.0}, 1)
-    target = next(g for g in a.agents if g.is_valid({"x": 5.0, "y": 5.0}))
-    a.step({"x": 4.95, "y": 4.95}, 2)  # contradicted once: alive at 0.1
-    again = {g.id: g for g in a.agents}[target.id]
-    p = {"x": again.ranges["x"].lo + 0.001, "y": again.ranges["y"].lo + 0.001}
+    a, target, _, p = contradicted_once()
     a.step(p, 2)  # contradicted again: destroyed in this very step
     d = a.last_decision
     assert target.id in d.destroyed and target.id in d.valid and d.selected == target.id
