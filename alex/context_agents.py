@@ -331,10 +331,8 @@ class ContextAgentStore:
         ranged = np.isfinite(lo)
         out = np.empty((2 * s, n))
         with np.errstate(invalid="ignore"):
-            dlo = np.where(ranged, np.clip(self.dlo[:n], dmin, dmax), self.dlo[:n])
-            dhi = np.where(ranged, np.clip(self.dhi[:n], dmin, dmax), self.dhi[:n])
-            out[:s] = (dlo - lo).T
-            out[s:] = (hi + dhi).T
+            out[:s] = (_clamped(self.dlo[:n], ranged, dmin, dmax) - lo).T
+            out[s:] = (hi + _clamped(self.dhi[:n], ranged, dmin, dmax)).T
         return out
 
     # -- self-adaptation (the rules are alex.avrt's) -------------------------------------------------
@@ -404,7 +402,7 @@ class ContextAgentStore:
             return
         ranged = np.isfinite(self.lo[:n])
         for d in (self.dlo, self.dhi):
-            d[:n] = np.where(ranged, np.clip(d[:n], dmin, dmax), d[:n])
+            d[:n] = _clamped(d[:n], ranged, dmin, dmax)
         self.refresh(slice(0, n), deltas_only=True)
 
     def inverted(self, rows: np.ndarray) -> np.ndarray:
@@ -423,11 +421,10 @@ class ContextAgentStore:
                 ranges[name] = ValidityRange(float(lo[c]), float(hi[c]), float(lo[c] - dlo[c]), float(hi[c] + dhi[c]))
             elif hi[c] == np.inf:
                 open_signals.append(name)
-        origin = {n: float(self.origin[r, c]) for c, n in enumerate(names) if np.isfinite(self.origin[r, c])}
         return ContextAgent(
             id=int(self.ids[r]), action=actions[int(self.action[r])], confidence=float(self.confidence[r]),
             ranges=ranges, open_signals=tuple(open_signals), selections=int(self.selections[r]),
-            created_at=int(self.created_at[r]), origin=origin,
+            created_at=int(self.created_at[r]), origin=self._origin(r, names),
         )
 
     def row_to_dict(self, r: int, names: list[str]) -> dict[str, Any]:
@@ -444,8 +441,12 @@ class ContextAgentStore:
             "open": [n for c, n in enumerate(names) if self.hi[r, c] == np.inf and not np.isfinite(self.lo[r, c])],
             "selections": int(self.selections[r]), "created_at": int(self.created_at[r]),
             "tiebreak": float(self.tiebreak[r]),
-            "origin": {n: float(self.origin[r, c]) for c, n in enumerate(names) if np.isfinite(self.origin[r, c])},
+            "origin": self._origin(r, names),
         }
+
+    def _origin(self, r: int, names: list[str]) -> dict[str, float]:
+        """The observations at agent ``r``'s creation, by signal name (absent ones left out)."""
+        return {n: float(v) for n, v in zip(names, self.origin[r].tolist()) if math.isfinite(v)}
 
     @classmethod
     def from_rows(cls, rows: list[Mapping[str, Any]], names: list[str]) -> ContextAgentStore:
@@ -476,6 +477,11 @@ class ContextAgentStore:
 _all = np.logical_and.reduce
 _NO_MASK = np.zeros(0, dtype=bool)
 _NO_MASK.flags.writeable = False
+
+
+def _clamped(delta: np.ndarray, ranged: np.ndarray, dmin: np.ndarray, dmax: np.ndarray) -> np.ndarray:
+    """Tracker steps kept within ``[dmin, dmax]`` on the ranged cells (the others' steps unused)."""
+    return np.where(ranged, np.clip(delta, dmin, dmax), delta)
 
 
 def _around(x: np.ndarray, half_width: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

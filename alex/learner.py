@@ -63,7 +63,6 @@ from typing import Any
 import numpy as np
 
 from . import cooperation, proposal, snapshot
-from . import confidence as conf_rule
 from .actions import check_action
 from .context_agents import ContextAgent
 from .cooperation import Changes
@@ -109,20 +108,20 @@ class Alex:
     def __init__(
         self,
         *,
-        alpha: float = conf_rule.ALPHA,
-        initial_confidence: float = conf_rule.INITIAL,
-        death_threshold: float = conf_rule.DEATH_THRESHOLD,
-        initial_width: float = 0.02,
-        delta_init: float = 0.02,
-        delta_min: float = 0.001,
-        delta_max: float = 0.2,
-        extend_previous: bool = True,
-        autonomy: str = "guess",
-        learn_in_autonomy: bool = False,
-        action_tolerance: float = 0.0,
-        stall_repeats: int = 2,
-        action_space: Any = None,
-        seed: int | None = None,
+        alpha: float = Parameters.alpha,
+        initial_confidence: float = Parameters.initial_confidence,
+        death_threshold: float = Parameters.death_threshold,
+        initial_width: float = Parameters.initial_width,
+        delta_init: float = Parameters.delta_init,
+        delta_min: float = Parameters.delta_min,
+        delta_max: float = Parameters.delta_max,
+        extend_previous: bool = Parameters.extend_previous,
+        autonomy: str = Parameters.autonomy,
+        learn_in_autonomy: bool = Parameters.learn_in_autonomy,
+        action_tolerance: float = Parameters.action_tolerance,
+        stall_repeats: int = Parameters.stall_repeats,
+        action_space: Any = Parameters.action_space,
+        seed: int | None = Parameters.seed,
     ) -> None:
         self._params = Parameters(
             alpha=alpha, initial_confidence=initial_confidence, death_threshold=death_threshold,
@@ -255,7 +254,7 @@ class Alex:
         validable = None
         if st.agents.n and (sit.new or (sit.widens and clamp_due(st, sit.scale))):
             # The step would first clamp the trackers' steps to the widened domains (state.follow_domains).
-            validable = st.agents.validable_with(p.delta_min * sit.scale, p.delta_max * sit.scale)
+            validable = st.agents.validable_with(*p.clamps(sit.scale))
         prop = proposal.propose(st.agents, sit, validable)
         r = prop.winner
         if r < 0:

@@ -92,9 +92,7 @@ def nearest(store: ContextAgentStore, rows: np.ndarray, situation: Situation) ->
         top = [i for i, e in enumerate(d) if e == least]
         return rows[top[0]:top[0] + 1] if len(top) == 1 else rows[top]
     if rows.size <= FEW:
-        d = plain(store, rows, situation)
-        top = d == d.min()
-        return rows[top] if top.any() else rows  # no minimum (distances beyond floats): all tie
+        return nearest_plain(store, rows, situation)
     centre, half, magnitude = store.scaled_boxes(situation.scale)
     gap, other = store.work(centre.shape)
     xs = situation.xs
@@ -122,4 +120,4 @@ def nearest_plain(store: ContextAgentStore, rows: np.ndarray, situation: Situati
     """:func:`nearest` by :func:`plain` alone."""
     d = plain(store, rows, situation)
     top = d == d.min()
-    return rows[top] if top.any() else rows
+    return rows[top] if top.any() else rows  # no minimum (distances beyond floats): all tie

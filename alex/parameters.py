@@ -62,10 +62,14 @@ class Parameters:
         object.__setattr__(self, "learn_in_autonomy", bool(self.learn_in_autonomy))
         object.__setattr__(self, "action_space", make_action_space(self.action_space))
 
+    def clamps(self, scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per signal, from its domain width: the least and the greatest step of every tracker."""
+        return self.delta_min * scale, self.delta_max * scale
+
     def widths(self, scale: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Per signal, from its domain width: a new range's half-width, a new tracker's step, and the
         clamps of every step."""
-        dmin, dmax = self.delta_min * scale, self.delta_max * scale
+        dmin, dmax = self.clamps(scale)
         return self.initial_width * scale, np.clip(self.delta_init * scale, dmin, dmax), dmin, dmax
 
 

@@ -36,7 +36,6 @@ class Signals:
         self._low: list[float] = []
         self._high: list[float] = []
         self._scale: np.ndarray | None = None
-        self._scale_list: list[float] = []
 
     def __len__(self) -> int:
         return len(self.names)
@@ -86,13 +85,7 @@ class Signals:
         if self._scale is None:
             self._scale = self._width(self.low, self.high)
             self._scale.flags.writeable = False
-            self._scale_list = self._scale.tolist()
         return self._scale
-
-    def scale_list(self) -> list[float]:
-        """:meth:`scale` as a Python list (for work on a few values, cheaper than numpy)."""
-        self.scale()
-        return self._scale_list
 
     def scale_with(self, cols: np.ndarray, values: np.ndarray) -> np.ndarray:
         """The width of each domain as if ``values`` had been observed in ``cols`` (a new array)."""

@@ -78,5 +78,5 @@ def follow_domains(state: LearnerState, params: Parameters, scale: np.ndarray) -
     """Keep every tracker's step within its clamps as the domains widen (see
     :meth:`ContextAgentStore.clamp_deltas`)."""
     if clamp_due(state, scale):
-        state.agents.clamp_deltas(params.delta_min * scale, params.delta_max * scale)
+        state.agents.clamp_deltas(*params.clamps(scale))
         state.clamped_scale = scale

@@ -75,6 +75,7 @@ from sklearn.tree import DecisionTreeClassifier, DecisionTreeRegressor
 
 from alex import Alex, Interval
 from sim.arena import OBSERVATIONS, WHEELS
+from sim import tutors
 from sim.experiments import rover
 
 LEARNERS = ("ALEX", "tree", "1-NN", "hoeffding")
@@ -299,8 +300,8 @@ def make_hoeffding(continuous: bool, bounds: Bounds = None) -> RiverImitator:
 # -- the Gymnasium tasks ---------------------------------------------------------------------------------
 
 def mountain_car_tutor(state: np.ndarray) -> int:
-    """Push in the direction of the velocity (gym actions: 0 left, 2 right)."""
-    return 2 if state[1] >= 0 else 0
+    """The paper's virtual tutor (:func:`sim.tutors.mountain_car_tutor`) in gym's actions: 0 left, 2 right."""
+    return 1 + tutors.mountain_car_tutor({"velocity": float(state[1])})
 
 
 #: The direction of the LQR gain of the cart-pole linearised upright (Q = I, R = 1, Gymnasium's masses
