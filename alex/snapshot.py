@@ -51,6 +51,21 @@ def to_dict(params: Parameters, state: LearnerState) -> dict[str, Any]:
     }
 
 
+def _rng_state(d: Any) -> dict[str, Any]:
+    """The random generator's state as numpy writes it (PCG64: two integers and a buffered word), rebuilt
+    from its fields alone: whatever else a snapshot holds there is refused, not copied."""
+    if not isinstance(d, Mapping) or not isinstance(d.get("state"), Mapping):
+        raise ValueError("not an ALEX snapshot: rng must be a generator state {bit_generator, state, ...}")
+    inner = d["state"]
+    ints = {"state": inner.get("state"), "inc": inner.get("inc"), "has_uint32": d.get("has_uint32"),
+            "uinteger": d.get("uinteger")}
+    for name, v in ints.items():
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise ValueError(f"not an ALEX snapshot: rng {name} must be an integer, not {type(v).__name__}")
+    return {"bit_generator": d.get("bit_generator"), "state": {"state": ints["state"], "inc": ints["inc"]},
+            "has_uint32": ints["has_uint32"], "uinteger": ints["uinteger"]}
+
+
 def from_dict(d: Mapping[str, Any]) -> tuple[Parameters, LearnerState]:
     """The parameters and state of :func:`to_dict`; ``ValueError`` if ``d`` is not a whole snapshot."""
     try:
@@ -72,7 +87,7 @@ def from_dict(d: Mapping[str, Any]) -> tuple[Parameters, LearnerState]:
         state.last_action = d["last_action"]
         state.created_count = int(d["created_count"])
         state.destroyed_count = int(d["destroyed_count"])
-        state.rng.bit_generator.state = copy.deepcopy(d["rng"])
+        state.rng.bit_generator.state = _rng_state(d["rng"])
         state.clamped_scale = np.array([np.nan if v is None else v for v in d["clamped_scale"]], dtype=float)
         prev = d["previous_id"]
         state.previous_id = None if prev is None else int(prev)
@@ -82,6 +97,8 @@ def from_dict(d: Mapping[str, Any]) -> tuple[Parameters, LearnerState]:
         check(params, state)
     except (KeyError, TypeError, IndexError, OverflowError, AttributeError) as e:
         raise ValueError(f"not an ALEX snapshot: {type(e).__name__}: {e}") from None
+    except RecursionError:
+        raise ValueError("not an ALEX snapshot: nested too deeply") from None
     return params, state
 
 
@@ -115,5 +132,16 @@ def check(params: Parameters, state: LearnerState) -> None:
                     ("destroyed_count", state.destroyed_count)):
         if not 0 <= v < 2**62:
             raise ValueError(f"{name} {v} is out of range")
+    tb = store.tiebreak[:n]
+    if not (np.isfinite(tb) & (tb >= 0) & (tb < 1)).all():
+        raise ValueError("agents: a tiebreak is not a number in [0, 1)")
+    if n and (store.selections[:n].min() < 0 or store.created_at[:n].min() < 0):
+        raise ValueError("agents: selections and created_at must be non-negative")
+    if state.clamped_scale.size not in (0, len(sig.names)) or np.isinf(state.clamped_scale).any():
+        raise ValueError(f"clamped_scale: {state.clamped_scale.size} widths for {len(sig.names)} signals")
+    if state.previous_id is not None and state.previous_id not in store.row_of:
+        raise ValueError(f"previous_id {state.previous_id} is no living agent")
+    for a in state.actions.values:
+        check_action(a, params.action_space, params.action_tolerance)
     if state.last_action is not None:
         check_action(state.last_action, params.action_space, params.action_tolerance)

@@ -25,7 +25,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from .api import router
 from .owner import RATES
 from .registry import Registry
-from .security import MAX_BODY_BYTES, BodyLimit, FiniteJSON, LocalOnly, TokenGate, is_loopback
+from .security import MAX_BODY_BYTES, BodyLimit, FiniteJSON, LocalOnly, OriginGuard, TokenGate, is_loopback, own_origins
 from .store import Store
 
 DEFAULT_DB = "alex.db"
@@ -47,6 +47,10 @@ class Settings:
     max_worlds: int = 16
     max_body: int = MAX_BODY_BYTES
     rates: dict[str, float] = field(default_factory=lambda: dict(RATES))
+    #: Web pages, beyond the server's own, whose requests and WebSockets are served (``ALEX_ORIGINS``,
+    #: comma-separated, e.g. ``https://teach.example.org``); see :class:`app.security.OriginGuard`.
+    origins: tuple[str, ...] = field(default_factory=lambda: tuple(
+        o.strip() for o in os.environ.get("ALEX_ORIGINS", "").split(",") if o.strip()))
 
     def check(self) -> None:
         """Refuse to serve beyond this machine without an access token."""
@@ -89,8 +93,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(FiniteJSON)
     app.add_middleware(BodyLimit, limit=settings.max_body)  # added after FiniteJSON: outside it, bounds what it reads
     app.add_middleware(TokenGate, token=settings.token)  # no body is read for someone without the token
+    app.add_middleware(OriginGuard, allowed=own_origins(settings.host, settings.port) | set(settings.origins))
     if is_loopback(settings.host):
-        app.add_middleware(LocalOnly, names={settings.host})  # outermost: nothing from another site
+        app.add_middleware(LocalOnly, names={settings.host})  # outermost: no other name
     app.include_router(router)
 
     @app.exception_handler(RequestValidationError)
@@ -116,6 +121,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                    "nested too deeply" if isinstance(cause, RecursionError) else "it cannot be decoded")
             return JSONResponse(status_code=422, content={"detail": f"body: not valid JSON ({why})"})
         return await http_exception_handler(request, exc)
+
+    @app.exception_handler(Exception)
+    async def server_error(request: Request, exc: Exception) -> JSONResponse:
+        # Whatever no route foresaw still answers JSON (the error itself goes to the server's log).
+        if isinstance(exc, RecursionError):
+            return JSONResponse(status_code=422, content={"detail": "body: nested too deeply"})
+        return JSONResponse(status_code=500, content={"detail": f"internal error ({type(exc).__name__}): "
+                                                                "the server's log has it"})
 
     app.mount("/static", StaticFiles(directory=STATIC, html=True), name="static")
 

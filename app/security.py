@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import ipaddress
 import json
+import math
+import re
 import secrets
+from typing import Any
 
 from fastapi import HTTPException, Request, WebSocket
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
@@ -97,9 +100,11 @@ class BodyTooLarge(HTTPException):
 
 
 class FiniteJSON:
-    """ASGI middleware: refuse with 422 a JSON body that holds ``NaN`` or ``Infinity``.
+    """ASGI middleware: refuse with 422 a JSON body that holds ``NaN``, ``Infinity`` or a number beyond the
+    doubles (``1e309``).
 
-    JSON has no such numbers, but Python's parser (FastAPI's) reads them, and a body typed ``Any`` (a learner
+    JSON has no such numbers (the last is one, but Python reads it as infinity), yet Python's parser
+    (FastAPI's) reads them, and a body typed ``Any`` (a learner
     snapshot) would let them in: a learner holding one serves ``null`` in its place. The body is read whole
     (under :class:`BodyLimit`, which goes outside this one) and handed on unchanged; a body that is not JSON
     at all is left to the route to refuse.
@@ -124,7 +129,7 @@ class FiniteJSON:
         body = b"".join(chunks)
         constant = _non_finite_constant(body)
         if constant is not None:
-            detail = json.dumps({"detail": f"body: not valid JSON ({constant} is not a JSON number)"}).encode()
+            detail = json.dumps({"detail": f"body: not valid JSON ({constant})"}).encode()
             await send({"type": "http.response.start", "status": 422,
                         "headers": [(b"content-type", b"application/json"),
                                     (b"content-length", str(len(detail)).encode())]})
@@ -140,24 +145,45 @@ def _replay(messages: list[Message], receive: Receive) -> Receive:
     return replayed
 
 
-class _NonFinite(Exception):
-    pass
+class _NonFinite(str):
+    """What the parser read in place of a number that is not finite: why, to be reported with where."""
 
 
-def _raise_non_finite(constant: str) -> float:
-    raise _NonFinite(constant)
+def _constant(text: str) -> _NonFinite:
+    return _NonFinite(f"{text} is not a JSON number")
+
+
+def _finite_float(text: str) -> float | _NonFinite:
+    value = float(text)
+    if not math.isfinite(value):  # 1e309: a JSON number, but Python reads it as infinity
+        return _NonFinite(f"{text[:40]} is beyond the largest double")
+    return value
+
+
+#: What a body must hold for a number in it to be non-finite once read: a constant, or an exponent of three
+#: digits or more (the largest double is about 1.8e308; a literal of more than 308 digits needs one too).
+_SUSPECT = re.compile(rb"NaN|Infinity|[eE][+-]?0*\d{3}|\d{309}")
 
 
 def _non_finite_constant(body: bytes) -> str | None:
-    """The first ``NaN``, ``Infinity`` or ``-Infinity`` of a JSON ``body`` (``None``: none, or not JSON)."""
-    if not body or not (b"NaN" in body or b"Infinity" in body):
+    """Where and why a JSON ``body`` holds a number that is not finite (``NaN``, ``Infinity``,
+    ``-Infinity``, or a literal beyond the doubles such as ``1e309``): ``"at tutor.right (-1e400 is beyond
+    the largest double)"``; ``None``: nothing of the kind, or not JSON."""
+    if not body or not _SUSPECT.search(body):
         return None
     try:
-        json.loads(body, parse_constant=_raise_non_finite)
-    except _NonFinite as e:
-        return str(e)
+        doc = json.loads(body, parse_constant=_constant, parse_float=_finite_float)
     except (ValueError, RecursionError):
         return None
+    todo: list[tuple[str, Any]] = [("", doc)]  # depth first, in document order, without recursion
+    while todo:
+        where, node = todo.pop()
+        if isinstance(node, _NonFinite):
+            return f"at {where or 'the top'} ({node})"
+        if isinstance(node, dict):
+            todo.extend((f"{where}.{k}" if where else str(k), v) for k, v in reversed(node.items()))
+        elif isinstance(node, list):
+            todo.extend((f"{where}.{i}" if where else str(i), v) for i, v in reversed(list(enumerate(node))))
     return None
 
 
@@ -200,14 +226,12 @@ def _hostname(value: str) -> str:
 
 
 class LocalOnly:
-    """ASGI middleware for a server bound to loopback: only this machine's names, only its pages.
+    """ASGI middleware for a server bound to loopback: only this machine's names.
 
-    A loopback server needs no token, so two things must not reach it: a request whose ``Host`` is some
-    other name (DNS rebinding: a web page that made its own name point at 127.0.0.1) and a mutating
-    request or a WebSocket sent by a page of another site (``Origin``). Both are refused with 403.
+    A loopback server needs no token, so a request whose ``Host`` is some other name must not reach it
+    (DNS rebinding: a web page that made its own name point at 127.0.0.1). It is refused with 403.
+    Which pages may send requests is :class:`OriginGuard`'s.
     """
-
-    MUTATING = {"POST", "PUT", "PATCH", "DELETE"}
 
     def __init__(self, app: ASGIApp, names: set[str] | None = None) -> None:
         self.app = app
@@ -215,19 +239,71 @@ class LocalOnly:
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] in ("http", "websocket"):
-            headers = dict(scope.get("headers") or [])
-            host = _hostname(headers.get(b"host", b"").decode("latin-1"))
-            origin = headers.get(b"origin", b"").decode("latin-1")
-            checks_origin = scope["type"] == "websocket" or scope.get("method") in self.MUTATING
-            if (host and host not in self.names) or (checks_origin and origin and origin != "null"
-                                                        and _hostname(origin) not in self.names):
-                if scope["type"] == "websocket":
-                    await send({"type": "websocket.close", "code": 4403, "reason": "only this machine's pages"})
-                    return
-                body = b'{"detail": "this server only answers this machine (Host and Origin must be local)"}'
-                await send({"type": "http.response.start", "status": 403,
-                            "headers": [(b"content-type", b"application/json"),
-                                        (b"content-length", str(len(body)).encode())]})
-                await send({"type": "http.response.body", "body": body})
+            host = _hostname(_header(scope, b"host"))
+            if host and host not in self.names:
+                await _forbid(scope, send, "this server only answers this machine (Host must be local)")
                 return
         await self.app(scope, receive, send)
+
+
+def own_origins(host: str, port: int) -> set[str]:
+    """The origins of the server's own pages (the drive page, and the UI's frame of it) at ``host:port``:
+    on loopback under every local name."""
+    names = {host} | ({"localhost", "127.0.0.1", "[::1]"} if is_loopback(host) else set())
+    return {f"http://{n if ':' not in n or n.startswith('[') else f'[{n}]'}:{port}" for n in names}
+
+
+class OriginGuard:
+    """ASGI middleware: a request or WebSocket sent by a web page is served only if the page is allowed.
+
+    Browsers name the page behind every cross-site request and every WebSocket in ``Origin``; scripts and
+    other programs send none and are not concerned. Allowed: the origins in ``allowed`` (the server's own,
+    :func:`own_origins`, and any the deployment adds with ``ALEX_ORIGINS``) and the page's own server
+    (``Origin`` naming the ``Host`` it was sent to). ``Origin: null`` (a sandboxed frame, a ``file:``
+    page, a redirect across sites) names no page and is refused: on any site, a sandboxed frame could
+    otherwise open the WebSocket, read the live state and drive a world. Refused with 403 (a WebSocket:
+    closed with 4403), on every route, reading ones too.
+    """
+
+    def __init__(self, app: ASGIApp, allowed: set[str]) -> None:
+        self.app = app
+        self.allowed = {_origin(o) for o in allowed}
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] in ("http", "websocket"):
+            raw = _header(scope, b"origin")
+            if raw:
+                origin = _origin(raw)
+                own = _origin(("https://" if scope.get("scheme") in ("https", "wss") else "http://")
+                              + _header(scope, b"host"))
+                if origin == "null" or (origin not in self.allowed and origin != own):
+                    await _forbid(scope, send, f"requests from the page at {raw[:100]!r} are not allowed here "
+                                               "(its Origin is not the server's own nor in ALEX_ORIGINS)")
+                    return
+        await self.app(scope, receive, send)
+
+
+def _origin(value: str) -> str:
+    """An origin compared as browsers write it: lower case, no trailing slash, no default port."""
+    v = value.strip().lower().rstrip("/")
+    for scheme, port in (("http://", ":80"), ("https://", ":443")):
+        if v.startswith(scheme) and v.endswith(port):
+            v = v[: -len(port)]
+    return v
+
+
+def _header(scope: Scope, name: bytes) -> str:
+    for k, v in scope.get("headers") or []:
+        if k == name:
+            return v.decode("latin-1")
+    return ""
+
+
+async def _forbid(scope: Scope, send: Send, detail: str) -> None:
+    if scope["type"] == "websocket":
+        await send({"type": "websocket.close", "code": 4403, "reason": detail[:120]})
+        return
+    body = json.dumps({"detail": detail}).encode()
+    await send({"type": "http.response.start", "status": 403,
+                "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())]})
+    await send({"type": "http.response.body", "body": body})

@@ -221,10 +221,11 @@ def test_a_chunked_body_past_the_limit_is_a_413(fresh: tuple[Any, str, dict[str,
 
 @pytest.mark.parametrize("path", [("agents", 0, "confidence"), ("agents", 0, "ranges", "position", 0),
                                   ("signals", "low", 0), ("clamped_scale", 0), ("next_id",)])
-@pytest.mark.parametrize("value", ["NaN", "Infinity", "-Infinity"])
+@pytest.mark.parametrize("value", ["NaN", "Infinity", "-Infinity", "1e309", "-2.5E+400", "1" + "0" * 320 + ".0"])
 def test_a_snapshot_with_a_non_finite_number_is_refused(fresh: tuple[Any, str, dict[str, Any]], path: tuple,
                                                         value: str) -> None:
-    """Python reads NaN and Infinity in JSON text; a learner holding one was served back with ``null`` there."""
+    """Python reads NaN and Infinity in JSON text, and 1e309 as infinity; a learner holding one was served back
+    with ``null`` there (and its snapshot then refused)."""
     client, world_id, snap = fresh
     bad = copy.deepcopy(snap)
     node = bad
@@ -233,7 +234,8 @@ def test_a_snapshot_with_a_non_finite_number_is_refused(fresh: tuple[Any, str, d
     node[path[-1]] = "__HERE__"
     url = f"/api/worlds/{world_id}/learners/motor/snapshot"
     r = client.put(url, data=json.dumps(bad).replace('"__HERE__"', value), headers=JSON)
-    assert r.status_code == 422 and f"({value} is not a JSON number)" in r.json()["detail"], r.text
+    why = "is not a JSON number" if value.strip("-").isalpha() else "is beyond the largest double"
+    assert r.status_code == 422 and f"({value[:40]} {why})" in r.json()["detail"], r.text
     assert client.get(url).json() == snap
 
 
@@ -250,6 +252,27 @@ BROKEN_SNAPSHOTS = {
     # accepted (to_dict's null for a signal never observed), then GET policy raised ValueError (NaN grid)
     "signal without a domain": lambda s: s["signals"].update(low=[None, None], high=[None, None]),
 }
+
+# Snapshots that were accepted and served back as they were, learners whose parts do not fit together;
+# each is refused now, naming the part (the value: a word the detail must hold).
+ODD_SNAPSHOTS = {
+    "tiebreak": lambda s: s["agents"][0].__setitem__("tiebreak", None),
+    "clamped_scale": lambda s: s.__setitem__("clamped_scale", [1.0, 2.0, 3.0]),
+    "previous_id": lambda s: s.__setitem__("previous_id", s["next_id"] + 5),
+    "action space": lambda s: s.__setitem__("actions", s["actions"] + [7]),
+    "selections": lambda s: s["agents"][0].__setitem__("selections", -3),
+}
+
+
+@pytest.mark.parametrize("part", sorted(ODD_SNAPSHOTS))
+def test_a_snapshot_whose_parts_do_not_fit_is_refused(fresh: tuple[Any, str, dict[str, Any]], part: str) -> None:
+    client, world_id, snap = fresh
+    bad = copy.deepcopy(snap)
+    ODD_SNAPSHOTS[part](bad)
+    url = f"/api/worlds/{world_id}/learners/motor/snapshot"
+    r = client.put(url, json=bad)
+    assert r.status_code == 422 and part in r.json()["detail"], r.text
+    assert client.get(url).json() == snap
 
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")  # numpy, on a domain of infinite bounds
@@ -269,3 +292,38 @@ def test_a_snapshot_the_learner_cannot_use_is_refused(fresh: tuple[Any, str, dic
         for tutor in (-1, 0, 1):
             assert client.post(f"/api/worlds/{world_id}/step", json={"tutor": {"motor": tutor}}).status_code == 200
         assert client.get("/api/worlds").status_code == 200
+
+
+@pytest.mark.parametrize("where", ["rng", "rng.state", "stalls", "agents"])
+def test_a_snapshot_nested_too_deeply_is_a_422(fresh: tuple[Any, str, dict[str, Any]], where: str) -> None:
+    """900 nested lists in a snapshot's generator state ended in a RecursionError and a plain-text 500."""
+    client, world_id, snap = fresh
+    bad = copy.deepcopy(snap)
+    node, *rest = where.split(".")
+    if rest:
+        bad[node][rest[0]] = "__HERE__"
+    else:
+        bad[node] = "__HERE__"
+    url = f"/api/worlds/{world_id}/learners/motor/snapshot"
+    r = client.put(url, data=json.dumps(bad).replace('"__HERE__"', "[" * 900 + "]" * 900), headers=JSON)
+    assert r.status_code == 422 and r.headers["content-type"] == "application/json", r.text
+    assert "snapshot" in r.json()["detail"]
+    assert client.get(url).json() == snap
+
+
+def test_an_unforeseen_error_is_still_a_json_detail(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A bug (here: listing the worlds raises) answers a JSON ``detail``, not Starlette's plain text."""
+    from fastapi.testclient import TestClient
+
+    from app.registry import Registry
+
+    def broken(self: Registry) -> list[Any]:
+        raise RuntimeError("a bug")
+
+    app = create_app(Settings(db=str(tmp_path / "e.db"), token=None, ui=False, default_worlds=False))
+    with TestClient(app, raise_server_exceptions=False) as client:
+        with monkeypatch.context() as m:
+            m.setattr(Registry, "owners", broken)
+            r = client.get("/api/worlds")
+    assert r.status_code == 500 and r.headers["content-type"] == "application/json"
+    assert r.json() == {"detail": "internal error (RuntimeError): the server's log has it"}

@@ -218,12 +218,11 @@ def test_a_loopback_server_refuses_other_sites_and_other_names(tmp_path):
     app = create_app(Settings(db=str(tmp_path / "o.db"), ui=False, default_worlds=False))
     with TestClient(app) as client:
         r = client.post("/api/worlds", json={"kind": "mountain_car"}, headers={"Origin": "http://evil.example"})
-        assert r.status_code == 403 and "local" in r.json()["detail"]
+        assert r.status_code == 403 and "not allowed" in r.json()["detail"]
         assert client.get("/api/worlds", headers={"Host": "evil.example"}).status_code == 403  # DNS rebinding
         assert client.get("/api/worlds").json() == []
         ok = client.post("/api/worlds", json={"kind": "mountain_car"}, headers={"Origin": "http://127.0.0.1:8000"})
         assert ok.status_code == 201
-        assert client.get("/api/worlds", headers={"Origin": "http://evil.example"}).status_code == 200  # reading is fine
         from starlette.websockets import WebSocketDisconnect
 
         live = f"/api/worlds/{ok.json()['id']}/live"
@@ -231,3 +230,60 @@ def test_a_loopback_server_refuses_other_sites_and_other_names(tmp_path):
             with client.websocket_connect(live, headers={"Origin": "http://evil.example"}) as ws:
                 ws.receive_json()
         assert refused.value.code == 4403
+
+
+FOREIGN = ["null", "http://evil.example", "http://127.0.0.1:9999", "https://127.0.0.1:8000", "http://localhost.evil.example:8000"]
+
+
+@pytest.mark.parametrize("origin", FOREIGN)
+def test_pages_of_other_sites_and_null_origins_are_refused_on_every_route(tmp_path: Path, origin: str) -> None:
+    """A sandboxed frame (``Origin: null``) or another site's page can neither change, read nor watch a world."""
+    with serve(tmp_path) as client:
+        wid = create(client, "mountain_car")["id"]
+        before = everything(client, wid)
+        page = {"Origin": origin}
+        for method, path, body in [("POST", f"/api/worlds/{wid}/reset", {}), ("POST", "/api/worlds", {"kind": "arena"}),
+                                   ("PUT", f"/api/worlds/{wid}/mode", {"mode": "autonomy"}),
+                                   ("GET", "/api/worlds", None), ("GET", f"/api/worlds/{wid}", None)]:
+            r = client.request(method, path, json=body, headers=page)
+            assert r.status_code == 403, (method, path, r.text)
+            assert "not allowed" in r.json()["detail"]
+        with pytest.raises(WebSocketDisconnect) as refused:
+            with client.websocket_connect(f"/api/worlds/{wid}/live", headers=page) as ws:
+                ws.receive_json()
+        assert refused.value.code == 4403
+        assert everything(client, wid) == before
+        assert [w["id"] for w in client.get("/api/worlds").json()] == [wid]
+
+
+@pytest.mark.parametrize("origin", ["http://127.0.0.1:8000", "http://localhost:8000", "http://[::1]:8000",
+                                    "HTTP://LOCALHOST:8000/"])
+def test_the_servers_own_pages_are_served(tmp_path: Path, origin: str) -> None:
+    with serve(tmp_path) as client:
+        wid = create(client, "mountain_car", headers={"Origin": origin})["id"]
+        assert client.post(f"/api/worlds/{wid}/reset", json={}, headers={"Origin": origin}).status_code == 200
+        with client.websocket_connect(f"/api/worlds/{wid}/live", headers={"Origin": origin}) as ws:
+            assert ws.receive_json()["id"] == wid
+
+
+def test_a_token_server_refuses_foreign_pages_even_with_the_token(tmp_path: Path) -> None:
+    """Off loopback the token is not enough: a page of another site holding it (say, pasted in by its user) is
+    refused too; the server's own pages, named by the Host they were sent to, and ALEX_ORIGINS are served."""
+    with serve(tmp_path, host="0.0.0.0", token=TOKEN, origins=("https://teach.example.org",)) as client:
+        mine = {**AUTH, "Host": "rover.lab:8000", "Origin": "http://rover.lab:8000"}
+        wid = create(client, "mountain_car", headers=mine)["id"]
+        added = {**AUTH, "Origin": "https://teach.example.org"}
+        assert client.post(f"/api/worlds/{wid}/reset", json={}, headers=added).status_code == 200
+        for origin in ("null", "http://evil.example", "http://rover.lab:8001"):
+            r = client.post(f"/api/worlds/{wid}/reset", json={}, headers={**AUTH, "Host": "rover.lab:8000",
+                                                                          "Origin": origin})
+            assert r.status_code == 403, origin
+            with pytest.raises(WebSocketDisconnect) as refused:
+                with client.websocket_connect(f"/api/worlds/{wid}/live?token={TOKEN}", headers={"Origin": origin}) as ws:
+                    ws.receive_json()
+            assert refused.value.code == 4403
+
+
+def test_extra_origins_come_from_the_environment(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("ALEX_ORIGINS", "https://a.example, https://b.example:8443,")
+    assert Settings().origins == ("https://a.example", "https://b.example:8443")
