@@ -13,7 +13,7 @@ import asyncio
 import contextlib
 import threading
 import time
-from collections.abc import Hashable, Mapping
+from collections.abc import Hashable, Iterable, Mapping
 from typing import Any
 
 from alex import Alex
@@ -127,8 +127,10 @@ class WorldOwner:
 
     def reset(self) -> dict[str, Any]:
         with self.lock:
+            # A real-time period begun has its decision recorded: it counts as a step, or the next decision
+            # would be recorded under the same step number.
+            self._end_partial_period()
             self.world.reset()
-            self._part = 0
             self._dirty = True
             state = self.state()
         self._publish(state)
@@ -171,21 +173,41 @@ class WorldOwner:
         return state
 
     def replay(self, name: str | None = None) -> dict[str, Any]:
-        """Feed the whole recorded demonstration to fresh learners (all, or ``name``) and keep them."""
-        # The store's flush lock first: the flusher takes it and then each world's lock, so the other
-        # order (this world's lock, then a flush for its record) would deadlock with it.
-        with self.store.flushing() if self.store is not None else contextlib.nullcontext(), self.lock:
+        """Feed the whole recorded demonstration to fresh learners (all, or ``name``) and keep them.
+
+        The record is read in two parts so that no lock is held while most of it is learned: first,
+        with no lock at all, what the database holds (the other worlds go on being saved, and this one
+        goes on running); then, holding off the flusher and this world for a moment, the records that
+        came since. The fresh learners replace the world's at the end, as one change.
+        """
+        with self.lock:
             names = list(self.world.learner_names) if name is None else [name]
             fresh = {n: self.world.learners[n].clone() for n in names}
-            for record in self._all_records():
-                obs, tutor = record["observations"], record["tutor"]
-                for n, learner in fresh.items():
-                    learner.step(obs, tutor.get(n))
+        done = 0
+        if self.store is not None:
+            self.flush()
+            done = self._learn(fresh, self.store.records(self.world.id))
+        # The store's flush lock first: the flusher takes it and then each world's lock.
+        with self.store.flushing() if self.store is not None else contextlib.nullcontext(), self.lock:
+            if self.store is not None:
+                self.flush()
+                self._learn(fresh, self.store.records(self.world.id, after=done))
             self.world.learners.update(fresh)
             self._dirty = True
             state = self.state()
         self._publish(state)
         return state
+
+    @staticmethod
+    def _learn(learners: dict[str, Alex], records: Iterable[dict[str, Any]]) -> int:
+        """Every record as a decision cycle of each learner; returns how many records were read."""
+        n = 0
+        for record in records:
+            obs, tutor = record["observations"], record["tutor"]
+            for name, learner in learners.items():
+                learner.step(obs, tutor.get(name))
+            n += 1
+        return n
 
     def live_input(self, tutor: Mapping[str, Any] | None) -> None:
         """The live tutor's controls now (a WebSocket message or a UI event): checked, then kept."""
@@ -334,12 +356,6 @@ class WorldOwner:
         """Write what is pending now (before reading the record)."""
         if self.store is not None:
             self.store.flush(lambda: [self.collect()], lambda b: self.requeue(b))
-
-    def _all_records(self):
-        self.flush()
-        if self.store is None:
-            return iter(())
-        return self.store.records(self.world.id)
 
     def restore(self, mode: str, steps: int, env: Mapping[str, Any] | None,
                 snapshots: Mapping[str, Mapping[str, Any]]) -> None:

@@ -188,9 +188,9 @@ class Store:
                                     (world_id, limit, offset)).fetchall()
         return [{"seq": seq, **json.loads(r)} for seq, r in rows]
 
-    def records(self, world_id: str, chunk: int = 2000) -> Iterator[dict[str, Any]]:
-        """Every recorded step of a world, in order."""
-        last = -1
+    def records(self, world_id: str, chunk: int = 2000, after: int = 0) -> Iterator[dict[str, Any]]:
+        """Every recorded step of a world, in order (``after``: leaving out the first so many)."""
+        last = after - 1
         while True:
             with self._lock:
                 rows = self._db.execute("SELECT seq, record FROM steps WHERE world_id = ? AND seq > ? ORDER BY seq "

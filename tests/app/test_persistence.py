@@ -245,3 +245,49 @@ def test_a_paused_real_time_world_stays_paused_after_a_restart(tmp_path: Path) -
         assert state["paused"] is True
         time.sleep(0.3)  # a running world would take about 6 steps meanwhile
         assert client.get(f"/api/worlds/{world}").json()["step"] == state["step"] >= steps
+
+
+def test_the_other_worlds_are_saved_while_a_long_replay_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A replay held the store's flush lock for its whole run (9.5-18.2 s for 50k records): nothing was saved
+    meanwhile, and a ``kill -9`` then lost that much of every other world."""
+    with serve(tmp_path) as client:
+        store = client.app.state.registry.store
+        car = create(client, "mountain_car")["id"]
+        other = create(client, "mountain_car", seed=1)["id"]
+        step(client, car, {"motor": 1}, steps=300)
+        slow, started = store.records, threading.Event()
+
+        def records(world_id: str, *args: Any, **kwargs: Any):  # the recorded demonstration, read slowly
+            for r in slow(world_id, *args, **kwargs):
+                if world_id == car:
+                    started.set()
+                    time.sleep(0.005)
+                yield r
+
+        monkeypatch.setattr(store, "records", records)
+        replay = threading.Thread(target=lambda: client.post(f"/api/worlds/{car}/replay", json={}))
+        replay.start()
+        assert started.wait(10)
+        step(client, other, {"motor": -1}, steps=5)
+        saved_during_replay = False
+        while replay.is_alive() and not saved_during_replay:
+            saved_during_replay = sum(1 for _ in slow(other)) == 5
+            time.sleep(0.02)
+        replay.join()
+        assert saved_during_replay
+        assert len(record(client, car)) == 300
+
+
+def test_resets_of_a_running_real_time_world_keep_one_step_per_record(tmp_path: Path) -> None:
+    """Resetting a real-time arena in the middle of its decision period left the decision recorded and the step
+    not counted: 100 resets, 74 records sharing a step number."""
+    with serve(tmp_path, rates={"arena": 200.0, "mountain_car": 20.0}) as client:
+        arena = create(client, "arena", realtime=True)["id"]
+        for _ in range(60):
+            assert client.post(f"/api/worlds/{arena}/reset", json={}).status_code == 200
+            time.sleep(0.003)
+        state = client.put(f"/api/worlds/{arena}/paused", json={"paused": True}).json()
+        steps = [r["step"] for r in record(client, arena)]
+        assert len(steps) > 60  # it ran between the resets
+        assert len(set(steps)) == len(steps)
+        assert state["step"] in (len(steps), len(steps) - 1)  # the last period may have been begun, not ended
