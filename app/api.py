@@ -13,6 +13,7 @@ import contextlib
 from typing import Annotated, Any
 
 import numpy as np
+from fastapi.responses import JSONResponse
 from fastapi import APIRouter, Body, Depends, HTTPException, Query, Request, Response, WebSocket, WebSocketDisconnect
 from pydantic import ValidationError
 
@@ -28,6 +29,7 @@ ERRORS: dict[int | str, dict[str, Any]] = {
     409: {"model": s.Error, "description": "the world cannot take this now"},
     413: {"model": s.Error, "description": "request body too large"},
     422: {"model": s.Error, "description": "the request does not fit"},
+    503: {"model": s.Error, "description": "the database cannot be written: nothing was changed"},
 }
 READ_ERRORS = {k: ERRORS[k] for k in (404, 422)}
 #: A world's state has the fields of its kind only (the other kind's are left out, not null), as the WebSocket
@@ -35,7 +37,17 @@ READ_ERRORS = {k: ERRORS[k] for k in (404, 422)}
 STATE: dict[str, Any] = {"response_model": s.WorldState, "response_model_exclude_unset": True}
 
 router = APIRouter(prefix="/api")
-mutating = [Depends(require_token)]
+
+
+def writable(request: Request) -> None:
+    """Dependency of every mutating route: a change the database cannot keep is refused (503), not lost."""
+    store = request.app.state.registry.store
+    why = store.failing() if store is not None else None
+    if why is not None:
+        raise HTTPException(503, detail=f"{why}: nothing was changed; try again once it can")
+
+
+mutating = [Depends(require_token), Depends(writable)]
 
 
 def registry(request: Request) -> Registry:
@@ -65,8 +77,13 @@ def refused(e: Exception) -> HTTPException:
     return HTTPException(422, detail=str(e))
 
 
-@router.get("/health", response_model=s.Health)
-def health() -> dict[str, str]:
+@router.get("/health", response_model=s.Health, responses={503: {"model": s.Failing,
+                                                                "description": "the database cannot be written"}})
+def health(reg: Reg) -> Any:
+    """``ok`` when the server can keep what it is taught; 503 naming why when its database cannot be written."""
+    why = reg.store.failing() if reg.store is not None else None
+    if why is not None:
+        return JSONResponse(status_code=503, content={"status": "failing", "detail": why})
     return {"status": "ok"}
 
 

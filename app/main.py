@@ -26,7 +26,7 @@ from .api import router
 from .owner import RATES
 from .registry import Registry
 from .security import MAX_BODY_BYTES, BodyLimit, FiniteJSON, LocalOnly, OriginGuard, TokenGate, is_loopback, own_origins
-from .store import Store
+from .store import Store, StoreFailing
 
 DEFAULT_DB = "alex.db"
 #: The browser assets (the drive page), served at ``/static``.
@@ -121,6 +121,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                    "nested too deeply" if isinstance(cause, RecursionError) else "it cannot be decoded")
             return JSONResponse(status_code=422, content={"detail": f"body: not valid JSON ({why})"})
         return await http_exception_handler(request, exc)
+
+    @app.exception_handler(StoreFailing)
+    async def store_failing(request: Request, exc: StoreFailing) -> JSONResponse:
+        return JSONResponse(status_code=503, content={"detail": f"{exc}: try again once it can"})
 
     @app.exception_handler(Exception)
     async def server_error(request: Request, exc: Exception) -> JSONResponse:

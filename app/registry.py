@@ -58,11 +58,14 @@ class Registry:
         return owner
 
     def delete(self, world_id: str) -> None:
+        """Delete a world (``KeyError``: none of that id); from the database first, so that a delete the
+        database refuses (:class:`app.store.StoreFailing`) leaves the world running, not back at restart."""
         with self._lock:
-            owner = self._owners.pop(world_id)
+            owner = self._owners[world_id]
+            if self.store is not None:
+                self.store.delete_world(world_id)
+            del self._owners[world_id]
         owner.stop()
-        if self.store is not None:
-            self.store.delete_world(world_id)
         self._changed()
 
     def restore(self) -> int:

@@ -138,3 +138,10 @@ class DemonstrationPage(BaseModel):
 
 Snapshot = dict[str, Any]
 Health = dict[Literal["status"], Literal["ok"]]
+
+
+class Failing(BaseModel):
+    """``GET /api/health`` when the database cannot be written."""
+
+    status: Literal["failing"]
+    detail: str

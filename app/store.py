@@ -8,16 +8,24 @@ batch. Each world's steps are numbered (``seq``) from 0 for its life.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import sqlite3
 import threading
+import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
 FLUSH_S = 0.5
+#: While writes fail, how often :meth:`Store.failing` tries one again (a fixed disk is found within it).
+PROBE_S = 1.0
 log = logging.getLogger(__name__)
+
+
+class StoreFailing(RuntimeError):
+    """The database cannot be written: what a request would change would not be kept (the API's 503)."""
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS worlds (
@@ -79,6 +87,45 @@ class Store:
             self._db.executescript(SCHEMA)
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        #: Why the last write failed (``None``: it went through), and when writing was last tried.
+        self._failure: str | None = None
+        self._tried = 0.0
+        self._probe()
+
+    # -- health -----------------------------------------------------------------------------------------
+
+    def failing(self) -> str | None:
+        """Why the database cannot be written now (``None``: it can). While it cannot, a small write is
+        tried again at most every :data:`PROBE_S` seconds, so that a fixed disk is noticed."""
+        if self._failure is not None and time.monotonic() - self._tried >= PROBE_S:
+            self._probe()
+        return self._failure
+
+    def _probe(self) -> None:
+        """A real, committed write that changes nothing we keep: the database header's ``user_version``."""
+        with contextlib.suppress(StoreFailing), self._writing():
+            db = self._db
+            (v,) = db.execute("PRAGMA user_version").fetchone()
+            db.execute("BEGIN IMMEDIATE")
+            try:
+                db.execute(f"PRAGMA user_version = {(int(v) + 1) % 1000}")
+                db.execute("COMMIT")
+            finally:
+                if db.in_transaction:
+                    db.execute("ROLLBACK")
+
+    @contextlib.contextmanager
+    def _writing(self) -> Iterator[None]:
+        """One write under the lock: its failure is remembered (and raised as :class:`StoreFailing`), its
+        success clears the last one."""
+        with self._lock:
+            self._tried = time.monotonic()
+            try:
+                yield
+            except sqlite3.Error as e:
+                self._failure = f"the database {self.path} cannot be written ({type(e).__name__}: {e})"
+                raise StoreFailing(self._failure) from e
+            self._failure = None
 
     # -- the flusher ------------------------------------------------------------------------------------
 
@@ -88,11 +135,18 @@ class Store:
         self._requeue = requeue
 
         def loop() -> None:
+            failed = False
             while not self._stop.wait(FLUSH_S):
                 try:
                     self.flush(collect, requeue)
+                except StoreFailing as e:  # said once; the batch waits for the next flush
+                    if not failed:
+                        log.error("%s: the server keeps its worlds in memory and tries again", e)
+                    failed = True
+                    continue
                 except Exception:  # keep flushing: a failed batch must not end persistence
                     log.exception("could not write a batch to %s", self.path)
+                failed = False
 
         self._thread = threading.Thread(target=loop, name="alex-store", daemon=True)
         self._thread.start()
@@ -128,7 +182,7 @@ class Store:
         batches = [b for b in batches if b.records or b.snapshots is not None]
         if not batches:
             return
-        with self._lock:
+        with self._writing():
             db = self._db
             db.execute("BEGIN")
             try:
@@ -145,19 +199,20 @@ class Store:
                             [(b.world_id, n, json.dumps(s)) for n, s in b.snapshots.items()])
                 db.execute("COMMIT")
             except BaseException:
-                db.execute("ROLLBACK")
+                if db.in_transaction:
+                    db.execute("ROLLBACK")
                 raise
 
     # -- worlds -----------------------------------------------------------------------------------------
 
     def add_world(self, meta: dict[str, Any], mode: str, created: float) -> None:
-        with self._lock:
+        with self._writing():
             self._db.execute("INSERT INTO worlds (id, kind, seed, realtime, mode, steps, env, created) "
                              "VALUES (?, ?, ?, ?, ?, 0, NULL, ?)",
                              (meta["id"], meta["kind"], meta["seed"], int(meta["realtime"]), mode, created))
 
     def delete_world(self, world_id: str) -> None:
-        with self._lock:
+        with self._writing():
             self._db.execute("DELETE FROM worlds WHERE id = ?", (world_id,))
 
     def load(self) -> list[SavedWorld]:

@@ -291,3 +291,61 @@ def test_resets_of_a_running_real_time_world_keep_one_step_per_record(tmp_path: 
         assert len(steps) > 60  # it ran between the resets
         assert len(set(steps)) == len(steps)
         assert state["step"] in (len(steps), len(steps) - 1)  # the last period may have been begun, not ended
+
+
+def _read_only(store: Store, on: bool) -> None:
+    """Make the database refuse every write, as a read-only file or a full disk does (the same sqlite3 error)."""
+    with store._lock:
+        store._db.execute(f"PRAGMA query_only = {int(on)}")
+
+
+def _until(condition, timeout: float = 10.0) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if condition():
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def test_a_database_that_cannot_be_written_is_reported_and_changes_are_refused(tmp_path: Path) -> None:
+    """An unwritable database was not reported: /health said ok, steps answered 200 and were not saved, and a
+    DELETE that failed to persist came back after a restart."""
+    with serve(tmp_path) as client:
+        store = client.app.state.registry.store
+        car = create(client, "mountain_car")["id"]
+        step(client, car, {"motor": 1}, steps=10)
+        assert client.get("/api/health").json() == {"status": "ok"}
+        _read_only(store, True)
+        step(client, car, {"motor": 1}, steps=5)  # taken before the failure is known: kept in memory
+        assert _until(lambda: client.get("/api/health").status_code == 503)
+        health = client.get("/api/health").json()
+        assert health["status"] == "failing" and "readonly" in health["detail"]
+        before = client.get(f"/api/worlds/{car}").json()
+        for method, path, body in [("POST", f"/api/worlds/{car}/step", {"tutor": {"motor": 1}}),
+                                   ("POST", "/api/worlds", {"kind": "arena"}), ("DELETE", f"/api/worlds/{car}", None),
+                                   ("POST", f"/api/worlds/{car}/reset", {})]:
+            r = client.request(method, path, json=body)
+            assert r.status_code == 503 and "cannot be written" in r.json()["detail"], (method, path, r.text)
+        assert client.get(f"/api/worlds/{car}").json() == before
+        assert [w["id"] for w in client.get("/api/worlds").json()] == [car]
+        _read_only(store, False)
+        assert _until(lambda: client.get("/api/health").status_code == 200)
+        assert _until(lambda: len(record(client, car)) == 15)  # what waited in memory is written
+        assert client.delete(f"/api/worlds/{car}").status_code == 204
+    with serve(tmp_path) as client:
+        assert client.get("/api/worlds").json() == []
+
+
+def test_a_delete_the_database_refuses_leaves_the_world(tmp_path: Path) -> None:
+    """Even when the failure is found by the delete itself (no write failed before)."""
+    with serve(tmp_path) as client:
+        store = client.app.state.registry.store
+        car = create(client, "mountain_car")["id"]
+        _read_only(store, True)
+        r = client.delete(f"/api/worlds/{car}")
+        assert r.status_code == 503 and "readonly" in r.json()["detail"]
+        assert [w["id"] for w in client.get("/api/worlds").json()] == [car]
+        _read_only(store, False)
+    with serve(tmp_path) as client:
+        assert [w["id"] for w in client.get("/api/worlds").json()] == [car]
