@@ -165,6 +165,11 @@ class Alex:
         return tuple(store.view(r, names, actions) for r in range(store.n))
 
     @property
+    def agent_count(self) -> int:
+        """How many Context agents live: ``len(agents)`` without building one object per agent."""
+        return self._state.agents.n
+
+    @property
     def signals(self) -> tuple[str, ...]:
         """The names of all signals seen so far."""
         return tuple(self._state.signals.names)

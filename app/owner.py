@@ -18,6 +18,7 @@ from typing import Any
 
 from alex import Alex
 
+from .limits import check_snapshot_size
 from .store import Batch, Store
 from .worlds import MODES, World, WorldDone
 
@@ -33,13 +34,16 @@ def usable_learner(world: World, name: str, snapshot: Mapping[str, Any]) -> Alex
     """The learner rebuilt from ``snapshot`` for ``world``'s learner ``name``, or ``ValueError`` naming why not.
 
     ``Alex.from_dict`` refuses a snapshot whose parts do not fit together; here the learner must also fit
-    the world: its action space, and every action it holds, must be the world's.
+    the world: its action space, and every action it holds, must be the world's; and it must not cost
+    more than a world may (:mod:`app.limits`, checked before anything is built).
     """
+    check_snapshot_size(snapshot, world.signals)
     learner = Alex.from_dict(snapshot)
     old = world.learners[name]
     if learner.action_space != old.action_space:
         raise ValueError(f"the snapshot's action space {learner.action_space!r} is not {name}'s {old.action_space!r}")
-    actions = [a.action for a in learner.agents] + ([learner.last_action] if learner.last_action is not None else [])
+    # The actions table as the snapshot lists it (from_dict has read it, and refused what does not fit).
+    actions = list(snapshot["actions"]) + ([learner.last_action] if learner.last_action is not None else [])
     for action in actions:
         try:
             world.check_action(name, action)

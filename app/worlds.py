@@ -14,7 +14,7 @@ from collections.abc import Hashable, Mapping
 from typing import Any
 
 from alex import Alex
-from sim.arena import WHEELS, Arena
+from sim.arena import OBSERVATIONS, WHEELS, Arena
 from sim.experiments import mountain_car as mc_experiment
 from sim.experiments import rover as rover_experiment
 from sim.mountain_car import MountainCar
@@ -33,6 +33,8 @@ class World:
     kind = ""
     MAX_MARKS = 2000
     learner_names: tuple[str, ...] = ()
+    #: The observations its learners see (a snapshot ranging over any other is refused).
+    signals: tuple[str, ...] = ()
     #: The tutor's input with the controls at rest (what a live tutor sends when touching nothing).
     rest: dict[str, Hashable] = {}
 
@@ -149,7 +151,7 @@ class World:
             "id": self.id, "kind": self.kind, "seed": self.seed, "realtime": self.realtime, "step": self.steps,
             "done": self.done, "mode": self.mode, "observations": dict(self.observations),
             "actions": dict(self.actions), "learners": list(self.learner_names),
-            "agents": {n: len(learner.agents) for n, learner in self.learners.items()},
+            "agents": {n: learner.agent_count for n, learner in self.learners.items()},
             **self.extra_state(),
         }
 
@@ -163,6 +165,7 @@ class MountainCarWorld(World):
 
     kind = "mountain_car"
     learner_names = ("motor",)
+    signals = ("position", "velocity")
     rest = {"motor": 0}
 
     def __init__(self, world_id: str, seed: int | None = None, realtime: bool = False) -> None:
@@ -215,6 +218,7 @@ class ArenaWorld(World):
 
     kind = "arena"
     learner_names = WHEELS
+    signals = OBSERVATIONS
     rest = {"left": 0.0, "right": 0.0}
 
     def __init__(self, world_id: str, seed: int | None = None, realtime: bool = False) -> None:

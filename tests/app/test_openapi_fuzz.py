@@ -327,3 +327,4 @@ def test_an_unforeseen_error_is_still_a_json_detail(tmp_path: Path, monkeypatch:
             r = client.get("/api/worlds")
     assert r.status_code == 500 and r.headers["content-type"] == "application/json"
     assert r.json() == {"detail": "internal error (RuntimeError): the server's log has it"}
+

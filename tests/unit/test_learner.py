@@ -510,3 +510,11 @@ def test_a_pickled_learner_goes_on_exactly_as_the_original():
         assert b.step({"x": float(v)}) == a.step({"x": float(v)})
         assert b.last_decision == a.last_decision
     assert b.to_dict() == a.to_dict()
+
+
+def test_agent_count_is_the_number_of_living_agents() -> None:
+    learner = Alex(seed=0)
+    assert learner.agent_count == 0
+    for v, a in [(-0.01, -1), (0.01, 1), (0.03, 1), (-0.02, -1), (0.011, -1)]:
+        learner.step({"velocity": v}, a)
+    assert learner.agent_count == len(learner.agents) == learner.created_count - learner.destroyed_count > 0
