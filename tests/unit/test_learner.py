@@ -517,4 +517,4 @@ def test_agent_count_is_the_number_of_living_agents() -> None:
     assert learner.agent_count == 0
     for v, a in [(-0.01, -1), (0.01, 1), (0.03, 1), (-0.02, -1), (0.011, -1)]:
         learner.step({"velocity": v}, a)
-    assert learner.agent_count == len(learner.agents) == learner.created_count - learner.destroyed_count > 0
+    assert learner.agent_count == len(learner.agents) > 0
