@@ -229,6 +229,13 @@ def what_is_wrong(e: ValidationError) -> str:
     return "; ".join(f"{'.'.join(str(p) for p in err['loc']) or 'message'}: {err['msg']}" for err in e.errors())
 
 
+async def close_quietly(ws: WebSocket, code: int, reason: str) -> None:
+    """Close a connection that may be closing already, or whose client is gone (a best effort: the
+    connection's own handler ends either way)."""
+    with contextlib.suppress(Exception):
+        await ws.close(code=code, reason=reason)
+
+
 @router.websocket("/worlds/{world_id}/live")
 async def live(ws: WebSocket, world_id: str) -> None:
     """Pushes the state at every tick; takes ``{"tutor": {learner: value | null}}`` as the live tutor input."""
@@ -245,12 +252,8 @@ async def live(ws: WebSocket, world_id: str) -> None:
         await ws.close(code=4404, reason=f"no world {world_id!r}")
         return
     await ws.accept()
-    try:
-        # In a thread: the first state needs the world's lock, which a long operation may hold.
-        sub = await asyncio.to_thread(owner.subscribe, asyncio.get_running_loop())
-    except OverflowError as e:
-        await ws.close(code=1013, reason=str(e))
-        return
+    # In a thread: the first state needs the world's lock, which a long operation may hold.
+    sub = await asyncio.to_thread(owner.subscribe, asyncio.get_running_loop())
 
     async def push() -> None:
         while True:
@@ -259,8 +262,16 @@ async def live(ws: WebSocket, world_id: str) -> None:
                 await ws.close(code=4404, reason=f"world {world_id!r} was deleted")
                 return
             await ws.send_json(state)
+            sub.delivered()
 
     sender = asyncio.create_task(push())
+
+    def evict() -> None:  # on this loop: the sender may be stuck writing to a client that never reads
+        sender.cancel()
+        asyncio.ensure_future(close_quietly(ws, 1013, f"world {world_id!r} is full and this connection read the "
+                                                      "slowest"))
+
+    sub.on_evict = evict
     try:
         while True:
             message = await ws.receive()

@@ -13,7 +13,7 @@ import asyncio
 import contextlib
 import threading
 import time
-from collections.abc import Hashable, Iterable, Mapping
+from collections.abc import Callable, Hashable, Iterable, Mapping
 from typing import Any
 
 from alex import Alex
@@ -53,11 +53,30 @@ def usable_learner(world: World, name: str, snapshot: Mapping[str, Any]) -> Alex
 
 
 class Subscriber:
-    """A WebSocket's mailbox: the newest state, delivered on its event loop (older ones are dropped)."""
+    """A WebSocket's mailbox: the newest state, delivered on its event loop (older ones are dropped).
+
+    :attr:`delivered_at` is when its connection last took a state (:meth:`delivered`): a client that
+    never reads stops taking them, and is the first dropped when the world is full (:meth:`WorldOwner.subscribe`).
+    """
 
     def __init__(self, loop: asyncio.AbstractEventLoop) -> None:
         self.loop = loop
         self.queue: asyncio.Queue[dict[str, Any]] = asyncio.Queue(maxsize=1)
+        self.delivered_at = time.monotonic()
+        #: Called (on any thread) when the connection is dropped to make room; it must close it at once.
+        self.on_evict: Callable[[], None] | None = None
+
+    def delivered(self) -> None:
+        """The connection took a state."""
+        self.delivered_at = time.monotonic()
+
+    def evict(self) -> None:
+        """Drop the connection (on its event loop)."""
+        if self.on_evict is not None:
+            try:
+                self.loop.call_soon_threadsafe(self.on_evict)
+            except RuntimeError:
+                pass
 
     def offer(self, state: dict[str, Any]) -> None:
         def put() -> None:
@@ -300,12 +319,21 @@ class WorldOwner:
     MAX_SUBSCRIBERS = 64
 
     def subscribe(self, loop: asyncio.AbstractEventLoop) -> Subscriber:
-        """A mailbox for a new WebSocket, with the state now in it (``OverflowError`` past the bound)."""
+        """A mailbox for a new WebSocket, with the state now in it.
+
+        Past :attr:`MAX_SUBSCRIBERS` the connection that has gone longest without taking a state is
+        dropped to make room: clients that connect and never read can fill a world, but never lock a
+        tutor out of it (64 such clients used to, for 40-45 s).
+        """
         sub = Subscriber(loop)
         with self._io_lock:
+            victim = None
             if len(self._subscribers) >= self.MAX_SUBSCRIBERS:
-                raise OverflowError(f"world {self.world.id} already has {self.MAX_SUBSCRIBERS} live connections")
+                victim = min(self._subscribers, key=lambda s: s.delivered_at)
+                self._subscribers.discard(victim)
             self._subscribers.add(sub)
+        if victim is not None:
+            victim.evict()
         sub.offer(self.state())
         return sub
 

@@ -230,3 +230,45 @@ def test_a_real_client_sees_why_it_was_closed(tmp_path: Path) -> None:
         thread.join(10)
         sock.close()
     assert not thread.is_alive()
+
+
+def test_a_full_world_drops_the_connection_that_read_least_recently(client: TestClient) -> None:
+    """64 clients that connect and never read used to lock every other one out of the world (1013 "already has
+    64 live connections"); now the newcomer gets in and the stalest of them is dropped."""
+    from contextlib import ExitStack
+
+    wid = create(client, "mountain_car")["id"]
+    owner = client.app.state.registry.get(wid)
+    with ExitStack() as idle:
+        sockets = [idle.enter_context(live(client, wid)) for _ in range(owner.MAX_SUBSCRIBERS)]
+        assert _until(lambda: len(owner._subscribers) == owner.MAX_SUBSCRIBERS)
+        subs = sorted(owner._subscribers, key=lambda s: s.delivered_at)
+        for sub in subs[1:]:
+            sub.delivered()  # every one but the first took a state since
+        stalest = subs[0]
+        with live(client, wid) as newcomer:
+            assert newcomer.receive_json()["id"] == wid
+            assert stalest not in owner._subscribers and len(owner._subscribers) == owner.MAX_SUBSCRIBERS
+            assert _until(lambda: any(_closed_with(ws) == 1013 for ws in sockets))
+
+
+def _until(condition: Any, timeout_s: float = 10.0) -> bool:
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        if condition():
+            return True
+        time.sleep(0.02)
+    return False
+
+
+def _closed_with(ws: Any) -> int | None:
+    """The close code among what the server has sent a test socket so far, without waiting (``None``: open)."""
+    import anyio
+
+    while True:
+        try:
+            message = ws.portal.call(ws._send_rx.receive_nowait)  # the test session's queue from the server
+        except anyio.WouldBlock:
+            return None
+        if message["type"] == "websocket.close":
+            return message["code"]
