@@ -77,7 +77,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         if settings.ui:
             from .ui import TeachingUI  # viser is imported only when the UI runs
 
-            ui = TeachingUI(registry, settings.host, settings.viser_port, api_port=settings.port)
+            ui = TeachingUI(registry, settings.host, settings.viser_port, api_port=settings.port, token=settings.token,
+                            origins=settings.origins)
         try:
             yield
         finally:

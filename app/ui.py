@@ -20,6 +20,7 @@ import threading
 import time
 from collections import deque
 from typing import Any
+from urllib.parse import quote
 
 import numpy as np
 import viser
@@ -30,6 +31,7 @@ from sim.mountain_car import MountainCar
 from .owner import WorldOwner
 from .registry import Registry
 from .ui_agents import AgentsPanel
+from .ui_guard import UIGuard, UnguardedUI
 
 log = logging.getLogger(__name__)
 REFRESH_HZ = 20.0
@@ -45,11 +47,19 @@ def yaw(heading: float) -> tuple[float, float, float, float]:
 class TeachingUI:
     """The viser server and its panel (see the module docstring)."""
 
-    def __init__(self, registry: Registry, host: str, port: int, api_port: int = 8000) -> None:
+    def __init__(self, registry: Registry, host: str, port: int, api_port: int = 8000, token: str | None = None,
+                 origins: tuple[str, ...] = ()) -> None:
         self.registry = registry
         self.api_host = "127.0.0.1" if host in ("0.0.0.0", "::") else host
         self.api_port = api_port
+        self.token = token
         self.server = viser.ViserServer(host=host, port=port, label="ALEX", verbose=False)
+        try:  # at once: before any browser can connect
+            self.guard = UIGuard(self.server, host=host, port=self.server.get_port(), api_port=api_port, token=token,
+                                 origins=origins)
+        except UnguardedUI:
+            self.server.stop()
+            raise
         self._lock = threading.Lock()
         self._selected: str | None = None
         self._kind: str | None = None
@@ -133,6 +143,8 @@ class TeachingUI:
         self.pause.value = bool(state["paused"])
         self.speed.value = float(min(max(state["rate"], 0.5), 60.0))
         src = f"http://{self.api_host}:{self.api_port}/static/drive.html?world={world_id}"
+        if self.token:  # the frame's page calls the API; only connections the guard let in receive it
+            src += f"&token={quote(self.token)}"
         self.drive.content = (f'<iframe src="{html.escape(src)}" allow="gamepad" title="drive" '
                               'style="width:100%;height:640px;border:0"></iframe>')
 
