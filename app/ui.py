@@ -248,6 +248,10 @@ class TeachingUI:
                     with self._lock:
                         self._draw(owner, state)
                     last_step = moment
+                elif self.agents_panel.changed.is_set():  # the world is still, the panel's controls moved
+                    self.agents_panel.changed.clear()
+                    with self._lock:
+                        self.agents_panel.update(owner)
             except Exception:  # never let the refresh thread die; say what went wrong
                 log.exception("could not draw world %s", self._selected)
                 last_step = None

@@ -87,6 +87,7 @@ class AgentsPanel:
             self.agent_id = gui.add_number("Agent id", -1, min=-1, step=1, hint="-1: the most selected")
             self.table = gui.add_markdown("")
             self.ranges = gui.add_image(np.full((10, 10, 3), 255, dtype=np.uint8), label="ranges")
+            self.caption = gui.add_markdown("")  # whose ranges the image draws
         with gui.add_folder("Policy map"):
             self.x = gui.add_dropdown("x", ("-",))
             self.y = gui.add_dropdown("y", ("-",))
@@ -98,11 +99,17 @@ class AgentsPanel:
         self._trajectory: deque[tuple[float, float]] = deque(maxlen=200)
         self._actions: dict[Any, tuple[int, int, int]] = {}
         self._kind: str | None = None
+        #: Set when a control of the panel changed: the UI redraws it even if the world did not move (a
+        #: paused world's agents are inspected by clicking them).
+        self.changed = threading.Event()
         for control in (self.x, self.y):
             control.on_update(lambda _: self._forget())
         self.learner.on_update(lambda _: self._forget(reset_signals=True))
+        for control in (self.sort, self.agent_id):
+            control.on_update(lambda _: self.changed.set())
 
     def _forget(self, reset_signals: bool = False) -> None:
+        self.changed.set()
         with self._lock:
             self._drawn_key = None
             self._trajectory.clear()
@@ -162,6 +169,10 @@ class AgentsPanel:
         chosen = next((a for a in agents if a.id == wanted), None) if wanted >= 0 else (agents[0] if agents else None)
         if chosen is not None and chosen.ranges:
             self.ranges.image = ranges_image(chosen, data["observations"], data["domains"])
+            caption = (f"Ranges of agent **{chosen.id}** (action {chosen.action}): valid filled, validable "
+                       "striped, the situation now a white square")
+            if self.caption.content != caption:
+                self.caption.content = caption
 
     def _scene_xy(self, vx: float, vy: float, dx: tuple[float, float], dy: tuple[float, float]) -> tuple[float, float]:
         sx = (vx - dx[0]) / ((dx[1] - dx[0]) or 1.0)

@@ -316,7 +316,7 @@ REFUSED = [
     ("put", "car", "/learners/motor/snapshot", {"json": {"version": 1, "params": {}}}, 422, "snapshot"),
     ("put", "car", "/learners/motor/snapshot", {"json": [1, 2]}, 422, "body"),
     ("put", "car", "/learners/motor/snapshot", {"content": b"garbage", "headers": JSON}, 422, "JSON"),
-    ("put", "car", "/learners/motor/snapshot", {"json": arena_snapshot}, 422, "action space"),
+    ("put", "car", "/learners/motor/snapshot", {"json": arena_snapshot}, 422, "not this world's"),
     ("put", "car", "/learners/motor/snapshot",
      {"json": own_snapshot(lambda s: s.__setitem__("actions", [5 for _ in s["actions"]]))}, 422, "5"),
     ("put", "car", "/learners/motor/snapshot",

@@ -79,8 +79,9 @@ def test_the_inspector_and_the_policy_map_follow_the_learners(ui):
     assert panel._lit and all(panel._rectangles[i].opacity == 0.9 for i in panel._lit)
     assert panel.ranges.image.shape[0] > 10  # the selected agent's ranges are drawn
     target = owner.learner("motor").agents[-1].id
+    assert f"agent **{target}**" not in panel.caption.content
     panel.agent_id.value = target  # what clicking its rectangle does
-    assert wait_for(lambda: f"agent {target}" in panel.table.content or panel.agent_id.value == target)
+    assert wait_for(lambda: f"agent **{target}**" in panel.caption.content)
 
 
 def test_the_inspector_marks_the_agent_acting_with_the_tutor_idle(ui):
