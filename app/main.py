@@ -22,8 +22,8 @@ from fastapi.responses import HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
-from .api import router
-from .owner import RATES
+from .routes import router
+from .owner import RATES, WorldOwner
 from .registry import Registry
 from .security import MAX_BODY_BYTES, BodyLimit, FiniteJSON, LocalOnly, OriginGuard, TokenGate, is_loopback, own_origins
 from .store import Store, StoreFailing
@@ -151,22 +151,33 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``alex-server``: serve the API (and the viser UI) until interrupted."""
+    """``alex-server``: serve the API (and the viser UI) until interrupted.
+
+    Every default is :class:`Settings`' own (the environment's ``ALEX_DB``, ``ALEX_TOKEN`` and
+    ``ALEX_ORIGINS`` included); the flags override them.
+    """
+    d = Settings()
     parser = argparse.ArgumentParser(prog="alex-server", description="The ALEX teaching server.")
-    parser.add_argument("--host", default="127.0.0.1", help="address of the API (default 127.0.0.1; "
-                                                            "any other needs ALEX_TOKEN)")
-    parser.add_argument("--port", type=int, default=8000, help="port of the API (default 8000)")
-    parser.add_argument("--viser-port", type=int, default=8080, help="port of the viser UI (default 8080)")
-    parser.add_argument("--db", default=os.environ.get("ALEX_DB", DEFAULT_DB),
-                        help=f"SQLite database (default $ALEX_DB or {DEFAULT_DB})")
+    parser.add_argument("--host", default=d.host, help=f"address of the API (default {d.host}; any other needs "
+                                                       "ALEX_TOKEN)")
+    parser.add_argument("--port", type=int, default=d.port, help=f"port of the API (default {d.port})")
+    parser.add_argument("--viser-port", type=int, default=d.viser_port,
+                        help=f"port of the viser UI (default {d.viser_port})")
+    parser.add_argument("--db", default=d.db, help=f"SQLite database (default $ALEX_DB or {DEFAULT_DB})")
     parser.add_argument("--no-ui", action="store_true", help="do not start the viser UI")
-    parser.add_argument("--car-rate", type=float, default=RATES["mountain_car"], metavar="HZ",
-                        help=f"decisions per second of a real-time Mountain Car (default {RATES['mountain_car']:g})")
+    parser.add_argument("--max-worlds", type=int, default=d.max_worlds,
+                        help=f"worlds the server runs at once (default {d.max_worlds})")
+    car = d.rates["mountain_car"]
+    parser.add_argument("--car-rate", type=float, default=car, metavar="HZ",
+                        help=f"decisions per second of a real-time Mountain Car (default {car:g})")
     args = parser.parse_args(argv)
-    if not 0.1 <= args.car_rate <= 200:
-        parser.error(f"--car-rate must be in [0.1, 200] decisions per second, not {args.car_rate}")
+    low, high = WorldOwner.MIN_RATE, WorldOwner.MAX_RATE
+    if not low <= args.car_rate <= high:
+        parser.error(f"--car-rate must be in [{low:g}, {high:g}] decisions per second, not {args.car_rate}")
+    if args.max_worlds < 1:
+        parser.error(f"--max-worlds must be at least 1, not {args.max_worlds}")
     settings = Settings(host=args.host, port=args.port, viser_port=args.viser_port, db=args.db, ui=not args.no_ui,
-                        rates={**RATES, "mountain_car": args.car_rate})
+                        max_worlds=args.max_worlds, rates={**d.rates, "mountain_car": args.car_rate})
     app = create_app(settings)
 
     import uvicorn

@@ -496,3 +496,16 @@ def test_the_arena(client: TestClient) -> None:
     state = step(client, wid, steps=20)
     assert state["step"] == 260 and state["time_s"] == pytest.approx(65.0)
     assert all(state["actions"][w] is not None and -100 <= state["actions"][w] <= 100 for w in ("left", "right"))
+
+
+def test_the_docs_group_the_routes_by_resource_and_say_what_each_does(tmp_path: Path) -> None:
+    with serve(tmp_path) as client:
+        spec = client.get("/openapi.json").json()
+    tags: dict[str, set[str]] = {}
+    for path, operations in spec["paths"].items():
+        for method, op in operations.items():
+            assert len(op.get("tags", [])) == 1, (method, path)
+            assert op.get("description"), f"{method.upper()} {path} has no docstring"
+            tags.setdefault(op["tags"][0], set()).add(path)
+    assert set(tags) == {"server", "worlds", "learners", "record"}
+    assert all("/learners/" in p for p in tags["learners"])
