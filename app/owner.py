@@ -24,6 +24,9 @@ from .worlds import MODES, World, WorldDone
 
 IDLE_AFTER_S = 0.5
 COLLECT_WAIT_S = 0.1
+#: A learner that only acted (nothing taught: its agents' counters, its step count and its memory of
+#: stalls moved) is saved this often; one that was taught, at the next flush.
+SNAPSHOT_EVERY_S = 10.0
 #: What a live connection receives when its world is deleted.
 GONE: dict[str, Any] = {"gone": True}
 #: Decisions per second of a real-time world: the arena's is its 250 ms cycle.
@@ -104,6 +107,11 @@ class WorldOwner:
         self._pending: list[dict[str, Any]] = []
         self._seq = next_seq
         self._dirty = False
+        #: A learner may have learned since the snapshots were last saved (a tutor acted, a learner was
+        #: replaced); and decisions since then that changed only what a learner counts.
+        self._taught = False
+        self._acted = False
+        self._saved_at = time.monotonic()
         self._subscribers: set[Subscriber] = set()
         self._io_lock = threading.Lock()
         self._stop = threading.Event()
@@ -190,7 +198,7 @@ class WorldOwner:
         with self.lock:
             learner = usable_learner(self.world, name, snapshot)
             self.world.learners[name] = learner
-            self._dirty = True
+            self._dirty = self._taught = True
             state = self.state()
         self._publish(state)
         return state
@@ -216,7 +224,7 @@ class WorldOwner:
                 self.flush()
                 self._learn(fresh, self.store.records(self.world.id, after=done))
             self.world.learners.update(fresh)
-            self._dirty = True
+            self._dirty = self._taught = True
             state = self.state()
         self._publish(state)
         return state
@@ -306,12 +314,15 @@ class WorldOwner:
         self._thread.start()
 
     def stop(self) -> None:
-        """Stop the loop; the live connections are told the world is gone (they close)."""
+        """Stop the loop; the live connections are told the world is gone (they close). The last flush
+        then saves the learners whatever they did (a clean stop loses nothing)."""
         self._publish(GONE)
         self._stop.set()
         if self._thread is not None:
             self._thread.join()
             self._thread = None
+        with self.lock:
+            self._taught = self._taught or self._acted
 
     # -- live state -------------------------------------------------------------------------------------
 
@@ -351,10 +362,18 @@ class WorldOwner:
 
     def _record(self, record: dict[str, Any]) -> None:
         self._pending.append(record)
-        self._dirty = True
+        self._dirty = self._acted = True
+        if any(a is not None for a in record["tutor"].values()) or any(
+                learner.learn_in_autonomy for learner in self.world.learners.values()):
+            self._taught = True
 
     def collect(self) -> Batch:
         """The batch of new records and, if anything changed, the state to save (for the store).
+
+        The world's mode, step count and simulation go with every batch after a change; its learners'
+        snapshots (the costly part: every agent) only after they may have learned, or every
+        :data:`SNAPSHOT_EVERY_S` while they only acted: a world in autonomy, or idle, does not re-write
+        learners that learned nothing twice a second.
 
         A world busy for more than :data:`COLLECT_WAIT_S` (a long replay, a big policy map) gives an
         empty batch: it is saved at the next flush, and the other worlds are not held up meanwhile.
@@ -370,8 +389,12 @@ class WorldOwner:
                 # In the middle of a real-time period the decision is recorded but not yet counted.
                 batch.mode, batch.steps = w.mode, w.steps + (1 if self._part else 0)
                 batch.env = {**w.env_state(), "paused": self.paused}
-                batch.snapshots = {n: learner.to_dict() for n, learner in w.learners.items()}
                 self._dirty = False
+            now = time.monotonic()
+            if self._taught or (self._acted and now - self._saved_at >= SNAPSHOT_EVERY_S):
+                batch.snapshots = {n: learner.to_dict() for n, learner in self.world.learners.items()}
+                self._taught = self._acted = False
+                self._saved_at = now
         finally:
             self.lock.release()
         return batch
@@ -381,8 +404,10 @@ class WorldOwner:
         with self.lock:
             self._pending = batch.records + self._pending
             self._seq = batch.first_seq
-            if batch.snapshots is not None:
+            if batch.env is not None:
                 self._dirty = True
+            if batch.snapshots is not None:
+                self._taught = True
 
     def flush(self) -> None:
         """Write what is pending now (before reading the record)."""

@@ -45,7 +45,8 @@ CREATE TABLE IF NOT EXISTS steps (
 
 @dataclass
 class Batch:
-    """What one world hands to a flush: its new records and, if it learned, its current state."""
+    """What one world hands to a flush: its new records, its mode, step count and simulation if they
+    changed, and its learners' snapshots if they may have learned (:meth:`app.owner.WorldOwner.collect`)."""
 
     world_id: str
     first_seq: int
@@ -179,7 +180,7 @@ class Store:
 
     def write(self, batches: list[Batch]) -> None:
         """Write ``batches`` in one transaction."""
-        batches = [b for b in batches if b.records or b.snapshots is not None]
+        batches = [b for b in batches if b.records or b.env is not None or b.snapshots is not None]
         if not batches:
             return
         with self._writing():
@@ -191,9 +192,10 @@ class Store:
                         continue  # deleted meanwhile
                     db.executemany("INSERT OR REPLACE INTO steps (world_id, seq, record) VALUES (?, ?, ?)",
                                    [(b.world_id, b.first_seq + i, json.dumps(r)) for i, r in enumerate(b.records)])
-                    if b.snapshots is not None:
+                    if b.env is not None:
                         db.execute("UPDATE worlds SET mode = ?, steps = ?, env = ? WHERE id = ?",
                                    (b.mode, b.steps, json.dumps(b.env), b.world_id))
+                    if b.snapshots is not None:
                         db.executemany(
                             "INSERT OR REPLACE INTO snapshots (world_id, learner, snapshot) VALUES (?, ?, ?)",
                             [(b.world_id, n, json.dumps(s)) for n, s in b.snapshots.items()])

@@ -349,3 +349,36 @@ def test_a_delete_the_database_refuses_leaves_the_world(tmp_path: Path) -> None:
         _read_only(store, False)
     with serve(tmp_path) as client:
         assert [w["id"] for w in client.get("/api/worlds").json()] == [car]
+
+
+def test_learners_that_only_act_are_not_rewritten_at_every_flush(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every 0.5 s flush re-serialised every learner of every world that ticked, even one that learned nothing
+    (16 worlds of 1k-agent learners: 559-610 ms per flush, longer than the period). Now a learner is written
+    after it may have learned, or every SNAPSHOT_EVERY_S while it only acts; a clean stop writes it all."""
+    from alex import Alex
+
+    import app.owner
+
+    monkeypatch.setattr(app.owner, "SNAPSHOT_EVERY_S", 1000.0)
+    written: list[int] = []
+    to_dict = Alex.to_dict
+    monkeypatch.setattr(Alex, "to_dict", lambda self: written.append(1) or to_dict(self))
+    with serve(tmp_path) as client:
+        car = create(client, "mountain_car")["id"]
+        step(client, car, {"motor": 1}, steps=5)
+        assert _until(lambda: len(record(client, car)) == 5)
+        time.sleep(2 * app.store.FLUSH_S)
+        taught = len(written)
+        assert taught >= 1
+        for _ in range(4):  # the tutor idle: the learner acts, for several flushes
+            step(client, car, steps=3)
+            time.sleep(app.store.FLUSH_S)
+        assert _until(lambda: len(record(client, car)) == 17)  # the decisions are recorded all the same
+        assert len(written) == taught
+        step(client, car, {"motor": -1})  # taught again: written at the next flush
+        assert _until(lambda: len(written) > taught)
+        state = step(client, car, steps=2)
+    with serve(tmp_path) as client:  # the clean stop wrote what it had only done, too
+        again = client.get(f"/api/worlds/{car}").json()
+        assert again["step"] == state["step"]
+        assert client.get(f"/api/worlds/{car}/learners/motor/snapshot").json()["steps"] == state["step"]
