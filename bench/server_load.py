@@ -9,13 +9,20 @@ whose fresh database gets the default real-time worlds: a Mountain Car at 20 Hz 
 - 5 REST scripted tutors, each on a non-real-time Mountain Car of its own, looping ``POST step`` with the
   paper's tutor action (and ``reset`` when the car is at the goal), timing every request.
 
-Prints per real-time world the ticks achieved against the expected rate x seconds (from its ``step`` before
-and after) and whether within 10%; the REST latency p50/p95/p99/max and requests per second; the states
-received per WebSocket client per second (min/mean); the errors (any refused request, error message or
-dropped connection: must be 0). Exits 1 if a world is off by more than 10% or there was an error. The server
-is always terminated.
+With ``--taught N`` the server also runs N more real-time worlds, arenas and Mountain Cars in turn, each
+given taught learners before the load starts (``PUT`` of snapshots: the arena's two learners after the
+collector's 5-minute demonstration, the car's after one demonstration of the paper's tutor), driven by
+nobody (ALEX acts on its own, as a taught world left in autonomy); ``--max-worlds`` is raised to fit.
 
-Run: ``make bench`` or ``python bench/server_load.py [--seconds 30]``.
+Prints per real-time world the ticks achieved against the expected rate x seconds (from its ``step`` before
+and after) and whether within the tolerance (``--tolerance``, 10% by default; the taught worlds summarised
+as how many are within it, and the worst ratio); the REST latency p50/p95/p99/max and requests per
+second; the states received per WebSocket client per second (min/mean) and the loops' jitter as the
+WebSocket tutors see it (how late each state came after the one before, beyond the usual gap between
+two: p50/p99/max); the errors (any refused request, error message or dropped connection: must be 0). Exits 1
+if a world is off by more than the tolerance or there was an error. The server is always terminated.
+
+Run: ``make bench`` or ``python bench/server_load.py [--seconds 30] [--taught 100 --tolerance 0.05]``.
 """
 
 from __future__ import annotations
@@ -50,13 +57,14 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def start_server(db: Path, log: Path) -> tuple[subprocess.Popen, str]:
+def start_server(db: Path, log: Path, max_worlds: int = 16) -> tuple[subprocess.Popen, str]:
     """``alex-server --no-ui`` on a free loopback port, once ``/api/health`` answers."""
     port = free_port()
     env = {k: v for k, v in os.environ.items() if k not in ("ALEX_TOKEN", "ALEX_DB")}
     with log.open("wb") as out:
         proc = subprocess.Popen([sys.executable, "-m", "app.main", "--host", "127.0.0.1", "--port", str(port),
-                                 "--no-ui", "--db", str(db)], cwd=ROOT, env=env, stdout=out, stderr=subprocess.STDOUT)
+                                 "--no-ui", "--db", str(db), "--max-worlds", str(max_worlds)], cwd=ROOT, env=env,
+                                stdout=out, stderr=subprocess.STDOUT)
     url = f"http://127.0.0.1:{port}"
     deadline = time.monotonic() + START_TIMEOUT_S
     while time.monotonic() < deadline:
@@ -99,8 +107,10 @@ class Errors:
 
 
 async def live_client(url: str, world_id: str, tutor: dict, start: asyncio.Event, stop: asyncio.Event,
-                      counts: list[int], slot: int, errors: Errors, connected: asyncio.Semaphore) -> None:
-    """One WebSocket tutor: sends ``tutor`` at :data:`LIVE_HZ` from ``start`` to ``stop``, counts the states."""
+                      counts: list[int], slot: int, errors: Errors, connected: asyncio.Semaphore,
+                      arrivals: list[float]) -> None:
+    """One WebSocket tutor: sends ``tutor`` at :data:`LIVE_HZ` from ``start`` to ``stop``, counts the states
+    (and notes when each came, in ``arrivals``)."""
     ws_url = url.replace("http://", "ws://") + f"/api/worlds/{world_id}/live"
     try:
         async with connect(ws_url, open_timeout=10, close_timeout=2, max_size=1 << 20) as ws:
@@ -113,6 +123,7 @@ async def live_client(url: str, world_id: str, tutor: dict, start: asyncio.Event
                         errors.add(f"{world_id} live: {message['error']}")
                     elif start.is_set() and not stop.is_set():
                         counts[slot] += 1
+                        arrivals.append(time.monotonic())
 
             receiver = asyncio.create_task(receive())
             period, text = 1.0 / LIVE_HZ, json.dumps({"tutor": tutor})
@@ -160,21 +171,62 @@ def rest_tutor(url: str, start: threading.Event, stop: threading.Event, latencie
             state = r.json()
 
 
+# -- the taught worlds --------------------------------------------------------------------------------------------
+
+
+def taught_snapshots() -> dict[str, dict[str, dict]]:
+    """Per kind, its learners' snapshots after a demonstration (the arena: the collector's 5 minutes)."""
+    from sim.experiments import mountain_car, rover
+
+    session = rover.Session(seed=0, tutor="collector")
+    session.demonstrate(5 * rover.STEPS_PER_MINUTE)
+    _, car, _, _ = mountain_car.run_full(0)
+    return {"arena": {w: learner.to_dict() for w, learner in session.learners.items()},
+            "mountain_car": {"motor": car.to_dict()}}
+
+
+def add_taught(client: httpx.Client, n: int, errors: Errors) -> list[dict]:
+    """``n`` real-time worlds, arenas and cars in turn, their learners replaced by taught ones, in autonomy."""
+    snaps = taught_snapshots() if n else {}
+    out = []
+    for i in range(n):
+        kind = ("arena", "mountain_car")[i % 2]
+        r = client.post("/api/worlds", json={"kind": kind, "seed": i, "realtime": True})
+        if r.status_code != 201:
+            errors.add(f"create taught {kind}: {r.status_code} {r.text[:200]}")
+            continue
+        wid = r.json()["id"]
+        for name, snap in snaps[kind].items():
+            r = client.put(f"/api/worlds/{wid}/learners/{name}/snapshot", json=snap)
+            if r.status_code != 200:
+                errors.add(f"taught {wid}/{name}: {r.status_code} {r.text[:200]}")
+        client.put(f"/api/worlds/{wid}/mode", json={"mode": "autonomy"})
+        out.append(client.get(f"/api/worlds/{wid}").json())
+    return out
+
+
 # -- the run ------------------------------------------------------------------------------------------------------
 
 
-async def run(url: str, seconds: float, clients_per_world: int, rest_tutors: int) -> int:
-    with httpx.Client(base_url=url, timeout=10.0) as client:
-        worlds = {w["kind"]: w for w in client.get("/api/worlds").json() if w["realtime"]}
-    if sorted(worlds) != ["arena", "mountain_car"]:
-        raise SystemExit(f"expected the default real-time Mountain Car and arena, found {sorted(worlds)}")
-
+async def run(url: str, seconds: float, clients_per_world: int, rest_tutors: int, taught: int = 0,
+              tolerance: float = TOLERANCE) -> int:
     errors = Errors()
+    with httpx.Client(base_url=url, timeout=30.0) as client:
+        worlds = {w["kind"]: w for w in client.get("/api/worlds").json() if w["realtime"]}
+        if sorted(worlds) != ["arena", "mountain_car"]:
+            raise SystemExit(f"expected the default real-time Mountain Car and arena, found {sorted(worlds)}")
+        extra = add_taught(client, taught, errors)
+        if extra:
+            agents = extra[0]["agents"]
+            print(f"{len(extra)} taught real-time worlds added (an arena's learners hold {agents})")
+
     start, stop = asyncio.Event(), asyncio.Event()
     live = [(kind, w["id"]) for kind, w in worlds.items() for _ in range(clients_per_world)]
     counts = [0] * len(live)
+    arrivals: list[list[float]] = [[] for _ in live]
     connected = asyncio.Semaphore(0)
-    tasks = [asyncio.create_task(live_client(url, wid, LIVE_INPUT[kind], start, stop, counts, i, errors, connected))
+    tasks = [asyncio.create_task(live_client(url, wid, LIVE_INPUT[kind], start, stop, counts, i, errors, connected,
+                                             arrivals[i]))
              for i, (kind, wid) in enumerate(live)]
     rest_start, rest_stop = threading.Event(), threading.Event()
     latencies: list[list[float]] = [[] for _ in range(rest_tutors)]
@@ -186,7 +238,9 @@ async def run(url: str, seconds: float, clients_per_world: int, rest_tutors: int
         await asyncio.wait_for(asyncio.gather(*(connected.acquire() for _ in live)), timeout=20)
         async with httpx.AsyncClient(base_url=url, timeout=10.0) as aclient:
             async def steps() -> dict[str, int]:
-                return {kind: (await aclient.get(f"/api/worlds/{w['id']}")).json()["step"] for kind, w in worlds.items()}
+                listed = {w["id"]: w["step"] for w in (await aclient.get("/api/worlds")).json()}
+                return {**{kind: listed[w["id"]] for kind, w in worlds.items()},
+                        **{w["id"]: listed[w["id"]] for w in extra}}
 
             before, t0 = await steps(), time.monotonic()
             start.set()
@@ -206,13 +260,20 @@ async def run(url: str, seconds: float, clients_per_world: int, rest_tutors: int
     ok = True
     print(f"{seconds:.0f} s: {len(live)} WebSocket tutors at {LIVE_HZ:.0f} Hz, {rest_tutors} REST tutors "
           f"(measured over {elapsed:.2f} s)")
-    print(f"{'world':>14} {'rate Hz':>8} {'ticks':>6} {'expected':>9} {'ratio':>6} {'within 10%':>10}")
+    within_label = f"within {tolerance:.0%}"
+    print(f"{'world':>14} {'rate Hz':>8} {'ticks':>6} {'expected':>9} {'ratio':>6} {within_label:>10}")
     for kind, w in worlds.items():
         ticks, expected = after[kind] - before[kind], w["rate"] * elapsed
-        within = abs(ticks / expected - 1.0) <= TOLERANCE
+        within = abs(ticks / expected - 1.0) <= tolerance
         ok &= within
         print(f"{w['id']:>14} {w['rate']:>8.1f} {ticks:>6} {expected:>9.1f} {ticks / expected:>6.3f} "
               f"{'yes' if within else 'NO':>10}")
+    if extra:
+        ratios = np.array([(after[w["id"]] - before[w["id"]]) / (w["rate"] * elapsed) for w in extra])
+        inside = int((np.abs(ratios - 1.0) <= tolerance).sum())
+        ok &= inside == len(extra)
+        print(f"taught worlds: {inside}/{len(extra)} {within_label}; tick ratio min {ratios.min():.3f} "
+              f"median {np.median(ratios):.3f} max {ratios.max():.3f}")
     lat = np.array([x for per in latencies for x in per]) * 1e3
     if lat.size:
         p50, p95, p99 = np.percentile(lat, [50, 95, 99])
@@ -223,8 +284,11 @@ async def run(url: str, seconds: float, clients_per_world: int, rest_tutors: int
         ok = False
     for kind, w in worlds.items():
         per_s = np.array([c for c, (k, _) in zip(counts, live) if k == kind]) / elapsed
+        gaps = [np.diff(a) for a, (k, _) in zip(arrivals, live) if k == kind and len(a) > 2]
+        late = np.concatenate([g - np.median(g) for g in gaps] or [np.zeros(1)])  # beyond the usual period
+        p50, p99 = np.percentile(late * 1e3, [50, 99])
         print(f"WebSocket {w['id']}: states per client per second min {per_s.min():.2f} mean {per_s.mean():.2f} "
-              f"(ticks {w['rate']:.0f}/s)")
+              f"(ticks {w['rate']:.0f}/s); jitter ms p50 {p50:.1f} p99 {p99:.1f} max {late.max() * 1e3:.1f}")
     print(f"errors: {errors.count}" + "".join(f"\n  {e}" for e in errors.first))
     return 0 if ok and errors.count == 0 else 1
 
@@ -234,12 +298,15 @@ def main() -> int:
     parser.add_argument("--seconds", type=float, default=30.0, help="how long the load runs (default 30)")
     parser.add_argument("--clients", type=int, default=10, help="WebSocket tutors per real-time world (default 10)")
     parser.add_argument("--rest", type=int, default=5, help="REST scripted tutors (default 5)")
+    parser.add_argument("--taught", type=int, default=0, help="taught real-time worlds added (default 0)")
+    parser.add_argument("--tolerance", type=float, default=TOLERANCE, help="allowed tick ratio error (default 0.1)")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="alex-load-") as tmp:
-        proc, url = start_server(Path(tmp) / "alex.db", Path(tmp) / "server.log")
+        proc, url = start_server(Path(tmp) / "alex.db", Path(tmp) / "server.log",
+                                 max_worlds=max(16, 2 + args.rest + args.taught))
         try:
-            code = asyncio.run(asyncio.wait_for(run(url, args.seconds, args.clients, args.rest),
-                                                timeout=args.seconds + 90))
+            code = asyncio.run(asyncio.wait_for(run(url, args.seconds, args.clients, args.rest, args.taught,
+                                                    args.tolerance), timeout=args.seconds + 300))
         finally:
             stop_server(proc)
         if proc.returncode not in (0, -15):
