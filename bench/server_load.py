@@ -12,7 +12,9 @@ whose fresh database gets the default real-time worlds: a Mountain Car at 20 Hz 
 With ``--taught N`` the server also runs N more real-time worlds, arenas and Mountain Cars in turn, each
 given taught learners before the load starts (``PUT`` of snapshots: the arena's two learners after the
 collector's 5-minute demonstration, the car's after one demonstration of the paper's tutor), driven by
-nobody (ALEX acts on its own, as a taught world left in autonomy); ``--max-worlds`` is raised to fit.
+nobody (ALEX acts on its own, as a taught world left in autonomy); ``--max-worlds`` is raised to fit. A car
+that reaches the goal stops (it is done) until reset: a thread resets the taught cars when it finds them
+done (it looks every 0.1 s, so each episode of about 6 s loses at most two ticks of the rate).
 
 Prints per real-time world the ticks achieved against the expected rate x seconds (from its ``step`` before
 and after) and whether within the tolerance (``--tolerance``, 10% by default; the taught worlds summarised
@@ -205,6 +207,20 @@ def add_taught(client: httpx.Client, n: int, errors: Errors) -> list[dict]:
     return out
 
 
+def resetter(url: str, worlds: list[dict], stop: threading.Event, resets: list[int], errors: Errors) -> None:
+    """Reset the taught cars that reached the goal, until ``stop``."""
+    cars = {w["id"] for w in worlds if w["kind"] == "mountain_car"}
+    with httpx.Client(base_url=url, timeout=10.0) as client:
+        while cars and not stop.wait(0.1):
+            try:
+                for w in client.get("/api/worlds").json():
+                    if w["id"] in cars and w["done"]:
+                        client.post(f"/api/worlds/{w['id']}/reset", json={})
+                        resets[0] += 1
+            except httpx.HTTPError as e:
+                errors.add(f"resetter: {type(e).__name__}: {e}")
+
+
 # -- the run ------------------------------------------------------------------------------------------------------
 
 
@@ -232,6 +248,8 @@ async def run(url: str, seconds: float, clients_per_world: int, rest_tutors: int
     latencies: list[list[float]] = [[] for _ in range(rest_tutors)]
     threads = [threading.Thread(target=rest_tutor, args=(url, rest_start, rest_stop, latencies[i], errors),
                                 name=f"rest-{i}", daemon=True) for i in range(rest_tutors)]
+    resets = [0]
+    threads.append(threading.Thread(target=resetter, args=(url, extra, rest_stop, resets, errors), daemon=True))
     for t in threads:
         t.start()
     try:
@@ -273,7 +291,12 @@ async def run(url: str, seconds: float, clients_per_world: int, rest_tutors: int
         inside = int((np.abs(ratios - 1.0) <= tolerance).sum())
         ok &= inside == len(extra)
         print(f"taught worlds: {inside}/{len(extra)} {within_label}; tick ratio min {ratios.min():.3f} "
-              f"median {np.median(ratios):.3f} max {ratios.max():.3f}")
+              f"median {np.median(ratios):.3f} max {ratios.max():.3f} ({resets[0]} resets of cars at the goal)")
+        for kind in ("arena", "mountain_car"):
+            r = np.array([x for x, w in zip(ratios, extra) if w["kind"] == kind])
+            if r.size:
+                print(f"  {kind}: {int((np.abs(r - 1.0) <= tolerance).sum())}/{r.size} {within_label}, "
+                      f"min {r.min():.3f} median {np.median(r):.3f}")
     lat = np.array([x for per in latencies for x in per]) * 1e3
     if lat.size:
         p50, p95, p99 = np.percentile(lat, [50, 95, 99])
