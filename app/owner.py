@@ -284,8 +284,10 @@ class WorldOwner:
                 w.finish()
                 self._part = 0
             self.ticks += 1
-            state = self.state()
-        self._publish(state)
+            # Built only for someone to see it: a world nobody watches does not pay for its state.
+            state = self.state() if self._subscribers else None
+        if state is not None:
+            self._publish(state)
 
     def _end_partial_period(self) -> None:
         """Before a whole step by hand on a real-time world: close the period its loop had begun."""
