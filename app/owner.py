@@ -131,9 +131,25 @@ class WorldOwner:
 
     # -- commands ---------------------------------------------------------------------------------------
 
+    def _command(self, change: Callable[[], None], *, saves: bool = True, teaches: bool = False) -> dict[str, Any]:
+        """The one way a command runs: ``change()`` under the world's lock (a ``ValueError`` or
+        ``WorldDone`` it raises leaves the world as it was), then what must be saved is marked
+        (``saves``: the world's mode, steps, simulation; ``teaches``: its learners too), and the state
+        after it is published to every live connection and returned."""
+        with self.lock:
+            change()
+            if saves:
+                self._dirty = True
+            if teaches:
+                self._taught = True
+            state = self.state()
+        self._publish(state)
+        return state
+
     def step(self, steps: int, tutor: Mapping[str, Any] | None) -> dict[str, Any]:
         """``steps`` decision cycles with the same tutor input; ``ValueError`` / ``WorldDone`` change nothing."""
-        with self.lock:
+
+        def run() -> None:
             checked = self.world.check_tutor(tutor)
             if self.world.done:
                 raise WorldDone(f"world {self.world.id} is done: reset it to go on")
@@ -142,30 +158,25 @@ class WorldOwner:
                 if self.world.done:
                     break
                 self._record(self.world.step(checked))
-            state = self.state()
-        self._publish(state)
-        return state
+
+        return self._command(run, saves=False)  # each record marks what it changed
 
     def set_mode(self, mode: str) -> dict[str, Any]:
+        """How a live tutor's input counts (``demonstration`` or ``autonomy``)."""
         if mode not in MODES:
             raise ValueError(f"mode must be one of {list(MODES)}, not {mode!r}")
-        with self.lock:
-            self.world.mode = mode
-            self._dirty = True
-            state = self.state()
-        self._publish(state)
-        return state
+        return self._command(lambda: setattr(self.world, "mode", mode))
 
     def reset(self) -> dict[str, Any]:
-        with self.lock:
+        """The world at its start; the learners keep what they learned."""
+
+        def run() -> None:
             # A real-time period begun has its decision recorded: it counts as a step, or the next decision
             # would be recorded under the same step number.
             self._end_partial_period()
             self.world.reset()
-            self._dirty = True
-            state = self.state()
-        self._publish(state)
-        return state
+
+        return self._command(run)
 
     #: Bounds of a real-time world's decisions per second (the UI's speed control).
     MIN_RATE, MAX_RATE = 0.1, 200.0
@@ -174,11 +185,7 @@ class WorldOwner:
         """The simulation speed of a real-time world, in decisions per second."""
         if not self.MIN_RATE <= rate <= self.MAX_RATE:
             raise ValueError(f"rate must be in [{self.MIN_RATE}, {self.MAX_RATE}] decisions per second, not {rate!r}")
-        with self.lock:
-            self.rate = float(rate)
-            state = self.state()
-        self._publish(state)
-        return state
+        return self._command(lambda: setattr(self, "rate", float(rate)), saves=False)
 
     def marks(self) -> list[tuple[float, float]]:
         """Where Context agents were created (for the UI)."""
@@ -186,22 +193,16 @@ class WorldOwner:
             return list(self.world.creations)
 
     def set_paused(self, paused: bool) -> dict[str, Any]:
-        with self.lock:
-            self.paused = bool(paused)
-            self._dirty = True
-            state = self.state()
-        self._publish(state)
-        return state
+        """Pause or resume a real-time world."""
+        return self._command(lambda: setattr(self, "paused", bool(paused)))
 
     def replace_learner(self, name: str, snapshot: Mapping[str, Any]) -> dict[str, Any]:
         """Put a learner rebuilt from ``snapshot`` in place of ``name`` (``ValueError``: nothing changes)."""
-        with self.lock:
-            learner = usable_learner(self.world, name, snapshot)
-            self.world.learners[name] = learner
-            self._dirty = self._taught = True
-            state = self.state()
-        self._publish(state)
-        return state
+
+        def run() -> None:
+            self.world.learners[name] = usable_learner(self.world, name, snapshot)
+
+        return self._command(run, teaches=True)
 
     def replay(self, name: str | None = None) -> dict[str, Any]:
         """Feed the whole recorded demonstration to fresh learners (all, or ``name``) and keep them.
@@ -219,15 +220,14 @@ class WorldOwner:
             self.flush()
             done = self._learn(fresh, self.store.records(self.world.id))
         # The store's flush lock first: the flusher takes it and then each world's lock.
-        with self.store.flushing() if self.store is not None else contextlib.nullcontext(), self.lock:
+        def catch_up() -> None:
             if self.store is not None:
                 self.flush()
                 self._learn(fresh, self.store.records(self.world.id, after=done))
             self.world.learners.update(fresh)
-            self._dirty = self._taught = True
-            state = self.state()
-        self._publish(state)
-        return state
+
+        with self.store.flushing() if self.store is not None else contextlib.nullcontext():
+            return self._command(catch_up, teaches=True)
 
     @staticmethod
     def _learn(learners: dict[str, Alex], records: Iterable[dict[str, Any]]) -> int:
