@@ -219,13 +219,13 @@ class WorldOwner:
         if self.store is not None:
             self.flush()
             done = self._learn(fresh, self.store.records(self.world.id))
-        # The store's flush lock first: the flusher takes it and then each world's lock.
         def catch_up() -> None:
             if self.store is not None:
                 self.flush()
                 self._learn(fresh, self.store.records(self.world.id, after=done))
             self.world.learners.update(fresh)
 
+        # The store's flush lock first: the flusher takes it and then each world's lock.
         with self.store.flushing() if self.store is not None else contextlib.nullcontext():
             return self._command(catch_up, teaches=True)
 
