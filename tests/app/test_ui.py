@@ -75,8 +75,9 @@ def test_the_inspector_and_the_policy_map_follow_the_learners(ui):
     assert wait_for(lambda: f"{n} agents" in panel.table.content)
     assert wait_for(lambda: len(panel._rectangles) == n)
     now = owner.learner("motor").last_decision
-    assert wait_for(lambda: panel._lit == (set(now.valid) | set(now.validable)) & set(panel._rectangles))
-    assert panel._lit and all(panel._rectangles[i].opacity == 0.9 for i in panel._lit)
+    # (non-empty: read between a redraw's clearing and its refilling, both sides would be empty)
+    assert wait_for(lambda: panel._lit and panel._lit == (set(now.valid) | set(now.validable)) & set(panel._rectangles))
+    assert all(panel._rectangles[i].opacity == 0.9 for i in panel._lit)
     assert panel.ranges.image.shape[0] > 10  # the selected agent's ranges are drawn
     target = owner.learner("motor").agents[-1].id
     assert f"agent **{target}**" not in panel.caption.content
