@@ -20,7 +20,7 @@ from alex import Alex
 
 from .limits import check_snapshot_size
 from .store import Batch, Store
-from .worlds import MODES, World, WorldDone
+from .worlds import MODES, WORLDS, World, WorldDone
 
 IDLE_AFTER_S = 0.5
 COLLECT_WAIT_S = 0.1
@@ -29,8 +29,8 @@ COLLECT_WAIT_S = 0.1
 SNAPSHOT_EVERY_S = 10.0
 #: What a live connection receives when its world is deleted.
 GONE: dict[str, Any] = {"gone": True}
-#: Decisions per second of a real-time world: the arena's is its 250 ms cycle.
-RATES = {"mountain_car": 20.0, "arena": 4.0}
+#: Decisions per second of a real-time world of each kind (each kind's own ``World.rate``).
+RATES = {kind: cls.rate for kind, cls in WORLDS.items()}
 
 
 def usable_learner(world: World, name: str, snapshot: Mapping[str, Any]) -> Alex:

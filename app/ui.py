@@ -28,13 +28,16 @@ import viser
 from sim.arena import Arena
 from sim.mountain_car import MountainCar
 
-from .owner import WorldOwner
+from .owner import RATES, WorldOwner
 from .registry import Registry
 from .ui_agents import AgentsPanel
 from .ui_guard import UIGuard, UnguardedUI
 
 log = logging.getLogger(__name__)
 REFRESH_HZ = 20.0
+#: The speed slider's range, within what a world takes (:attr:`WorldOwner.MIN_RATE`, ``MAX_RATE``): the
+#: useful speeds to watch a world by.
+SPEED = (max(0.5, WorldOwner.MIN_RATE), min(60.0, WorldOwner.MAX_RATE))
 PANEL_HZ = 3.0  # the inspector and the policy map
 TRAIL = 400
 
@@ -83,7 +86,7 @@ class TeachingUI:
         self.selector = gui.add_dropdown("World", ("(none)",), initial_value="(none)")
         self.autonomy = gui.add_checkbox("Autonomy", False, hint="on: a tutor at rest is idle and ALEX drives")
         self.pause = gui.add_checkbox("Pause", False)
-        self.speed = gui.add_slider("Decisions / s", 0.5, 60.0, 0.5, 4.0)
+        self.speed = gui.add_slider("Decisions / s", *SPEED, 0.5, RATES["arena"])
         self.reset = gui.add_button("Reset", hint="the world at its start; the learners keep what they learned")
         self.figures = gui.add_markdown("")
         self.drive = gui.add_html("")
@@ -141,7 +144,7 @@ class TeachingUI:
         state = owner.state()
         self.autonomy.value = state["mode"] == "autonomy"
         self.pause.value = bool(state["paused"])
-        self.speed.value = float(min(max(state["rate"], 0.5), 60.0))
+        self.speed.value = float(min(max(state["rate"], SPEED[0]), SPEED[1]))
         src = f"http://{self.api_host}:{self.api_port}/static/drive.html?world={world_id}"
         if self.token:  # the frame's page calls the API; only connections the guard let in receive it
             src += f"&token={quote(self.token)}"

@@ -19,7 +19,6 @@ from sim.experiments import mountain_car as mc_experiment
 from sim.experiments import rover as rover_experiment
 from sim.mountain_car import MountainCar
 
-KINDS = ("mountain_car", "arena")
 MODES = ("demonstration", "autonomy")
 
 
@@ -35,6 +34,8 @@ class World:
     learner_names: tuple[str, ...] = ()
     #: The observations its learners see (a snapshot ranging over any other is refused).
     signals: tuple[str, ...] = ()
+    #: Decisions per second when it runs in real time (the default; a server may set its own).
+    rate: float = 1.0
     #: The tutor's input with the controls at rest (what a live tutor sends when touching nothing).
     rest: dict[str, Hashable] = {}
 
@@ -166,6 +167,7 @@ class MountainCarWorld(World):
     kind = "mountain_car"
     learner_names = ("motor",)
     signals = ("position", "velocity")
+    rate = 20.0  # the car's steps at a pace a person can watch and drive
     rest = {"motor": 0}
 
     def __init__(self, world_id: str, seed: int | None = None, realtime: bool = False) -> None:
@@ -219,6 +221,7 @@ class ArenaWorld(World):
     kind = "arena"
     learner_names = WHEELS
     signals = OBSERVATIONS
+    rate = 1.0 / Arena.STEP_S  # one decision per cycle of its camera (250 ms)
     rest = {"left": 0.0, "right": 0.0}
 
     def __init__(self, world_id: str, seed: int | None = None, realtime: bool = False) -> None:
@@ -275,10 +278,13 @@ class ArenaWorld(World):
         self.actions = self.saved_actions(state)
 
 
+#: Every kind of world, by name.
+WORLDS: dict[str, type[World]] = {cls.kind: cls for cls in (MountainCarWorld, ArenaWorld)}
+KINDS = tuple(WORLDS)
+
+
 def make_world(kind: str, world_id: str, seed: int | None = None, realtime: bool = False) -> World:
     """A new world of ``kind`` (one of :data:`KINDS`)."""
-    if kind == "mountain_car":
-        return MountainCarWorld(world_id, seed, realtime)
-    if kind == "arena":
-        return ArenaWorld(world_id, seed, realtime)
-    raise ValueError(f"kind must be one of {list(KINDS)}, not {kind!r}")
+    if kind not in WORLDS:
+        raise ValueError(f"kind must be one of {list(KINDS)}, not {kind!r}")
+    return WORLDS[kind](world_id, seed, realtime)
