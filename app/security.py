@@ -127,7 +127,7 @@ class FiniteJSON:
             if not message.get("more_body", False):
                 break
         body = b"".join(chunks)
-        constant = _non_finite_constant(body)
+        constant = _non_finite(body)
         if constant is not None:
             detail = json.dumps({"detail": f"body: not valid JSON ({constant})"}).encode()
             await send({"type": "http.response.start", "status": 422,
@@ -165,7 +165,7 @@ def _finite_float(text: str) -> float | _NonFinite:
 _SUSPECT = re.compile(rb"NaN|Infinity|[eE][+-]?0*\d{3}|\d{309}")
 
 
-def _non_finite_constant(body: bytes) -> str | None:
+def _non_finite(body: bytes) -> str | None:
     """Where and why a JSON ``body`` holds a number that is not finite (``NaN``, ``Infinity``,
     ``-Infinity``, or a literal beyond the doubles such as ``1e309``): ``"at tutor.right (-1e400 is beyond
     the largest double)"``; ``None``: nothing of the kind, or not JSON."""
@@ -217,7 +217,7 @@ class TokenGate:
 LOCAL_NAMES = {"localhost", "127.0.0.1", "::1", "[::1]", "testserver"}  # testserver: Starlette's TestClient
 
 
-def _hostname(value: str) -> str:
+def hostname(value: str) -> str:
     """``host[:port]`` or ``scheme://host[:port]`` to ``host``, lower case."""
     v = value.lower().split("://", 1)[-1].split("/", 1)[0]
     if v.startswith("["):
@@ -239,7 +239,7 @@ class LocalOnly:
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] in ("http", "websocket"):
-            host = _hostname(_header(scope, b"host"))
+            host = hostname(_header(scope, b"host"))
             if host and host not in self.names:
                 await _forbid(scope, send, "this server only answers this machine (Host must be local)")
                 return
@@ -267,29 +267,36 @@ class OriginGuard:
 
     def __init__(self, app: ASGIApp, allowed: set[str]) -> None:
         self.app = app
-        self.allowed = {_origin(o) for o in allowed}
+        self.allowed = {normal_origin(o) for o in allowed}
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] in ("http", "websocket"):
             raw = _header(scope, b"origin")
             if raw:
-                origin = _origin(raw)
-                own = _origin(("https://" if scope.get("scheme") in ("https", "wss") else "http://")
-                              + _header(scope, b"host"))
-                if origin == "null" or (origin not in self.allowed and origin != own):
+                secure = scope.get("scheme") in ("https", "wss")
+                if foreign_origin(raw, _header(scope, b"host"), self.allowed, secure=secure):
                     await _forbid(scope, send, f"requests from the page at {raw[:100]!r} are not allowed here "
                                                "(its Origin is not the server's own nor in ALEX_ORIGINS)")
                     return
         await self.app(scope, receive, send)
 
 
-def _origin(value: str) -> str:
+def normal_origin(value: str) -> str:
     """An origin compared as browsers write it: lower case, no trailing slash, no default port."""
     v = value.strip().lower().rstrip("/")
     for scheme, port in (("http://", ":80"), ("https://", ":443")):
         if v.startswith(scheme) and v.endswith(port):
             v = v[: -len(port)]
     return v
+
+
+def foreign_origin(origin: str, host: str, allowed: set[str], secure: bool = False) -> bool:
+    """Whether a page at ``origin`` must be refused by a server reached as ``host``: ``null``, or neither in
+    ``allowed`` (normalised, :func:`normal_origin`) nor the server itself (the rule of :class:`OriginGuard`,
+    and of the viser UI's guard)."""
+    o = normal_origin(origin)
+    own = normal_origin(("https://" if secure else "http://") + host)
+    return o == "null" or (o not in allowed and o != own)
 
 
 def _header(scope: Scope, name: bytes) -> str:

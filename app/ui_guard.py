@@ -27,19 +27,17 @@ from collections.abc import Awaitable, Callable
 from typing import Any
 from urllib.parse import parse_qs, urlsplit
 
-from .security import LOCAL_NAMES, _hostname, _origin, is_loopback, own_origins, token_ok
+from .security import LOCAL_NAMES, foreign_origin, hostname, is_loopback, normal_origin, own_origins, token_ok
 
 
 def refusal(host: str, origin: str | None, path: str, *, loopback: bool, allowed: set[str],
             token: str | None) -> tuple[int, str] | None:
     """Why a WebSocket opened with these ``Host``, ``Origin`` and request path is refused, as
     ``(close code, reason)``; ``None``: it is served."""
-    if loopback and _hostname(host) not in LOCAL_NAMES:
+    if loopback and hostname(host) not in LOCAL_NAMES:
         return 4403, "the UI only answers this machine (Host must be local)"
-    if origin is not None:
-        o = _origin(origin)
-        if o == "null" or (o not in allowed and o != _origin("http://" + host)):
-            return 4403, "the UI is not served to pages of another site"
+    if origin is not None and foreign_origin(origin, host, allowed):
+        return 4403, "the UI is not served to pages of another site"
     given = parse_qs(urlsplit(path).query).get("token", [None])[0]
     if not token_ok(token, None, given):
         return 4401, "this server needs its access token: open the UI with ?websocket=ws://HOST:PORT/?token=..."
@@ -57,7 +55,7 @@ class UIGuard:
                  origins: tuple[str, ...] = ()) -> None:
         self.token = token
         self.loopback = is_loopback(host)
-        self.allowed = {_origin(o) for o in own_origins(host, port) | own_origins(host, api_port) | set(origins)}
+        self.allowed = {normal_origin(o) for o in own_origins(host, port) | own_origins(host, api_port) | set(origins)}
         #: Client ids of the connections accepted (the others' messages are dropped).
         self.accepted: set[int] = set()
         self._ws = getattr(server, "_websock_server", None)
