@@ -12,6 +12,7 @@ import json
 import socket
 import threading
 import time
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +25,12 @@ from starlette.websockets import WebSocketDisconnect
 
 import app.owner
 
+from tests.net import wait_until
+
 from .support import create, make_app, record, serve, step
+
+#: tests.net's poller, with 10 s for what waits on a flush or a redraw
+_until = partial(wait_until, timeout=10.0)
 
 RATE = 50.0
 
@@ -251,14 +257,6 @@ def test_a_full_world_drops_the_connection_that_read_least_recently(client: Test
             assert stalest not in owner._subscribers and len(owner._subscribers) == owner.MAX_SUBSCRIBERS
             assert _until(lambda: any(_closed_with(ws) == 1013 for ws in sockets))
 
-
-def _until(condition: Any, timeout_s: float = 10.0) -> bool:
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        if condition():
-            return True
-        time.sleep(0.02)
-    return False
 
 
 def _closed_with(ws: Any) -> int | None:

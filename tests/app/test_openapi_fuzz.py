@@ -219,6 +219,31 @@ def test_a_chunked_body_past_the_limit_is_a_413(fresh: tuple[Any, str, dict[str,
     assert [w["kind"] for w in client.get("/api/worlds").json()] == ["mountain_car"]
 
 
+SNAPSHOT_URL = "/api/worlds/{}/learners/motor/snapshot"
+
+
+def put_with(fresh: tuple[Any, str, dict[str, Any]], path: tuple = (), text: str | None = None,
+             change: Any = None) -> Any:
+    """PUT the motor's snapshot with one change: ``change(copy)``, or the JSON ``text`` written at ``path``
+    (a sequence of keys; text such as ``NaN`` that ``json`` would not write). The response."""
+    client, world_id, snap = fresh
+    bad = copy.deepcopy(snap)
+    if change is not None:
+        change(bad)
+    if text is None:
+        return client.put(SNAPSHOT_URL.format(world_id), json=bad)
+    node = bad
+    for key in path[:-1]:
+        node = node[key]
+    node[path[-1]] = "__HERE__"
+    return client.put(SNAPSHOT_URL.format(world_id), data=json.dumps(bad).replace('"__HERE__"', text), headers=JSON)
+
+
+def unchanged(fresh: tuple[Any, str, dict[str, Any]]) -> bool:
+    client, world_id, snap = fresh
+    return client.get(SNAPSHOT_URL.format(world_id)).json() == snap
+
+
 @pytest.mark.parametrize("path", [("agents", 0, "confidence"), ("agents", 0, "ranges", "position", 0),
                                   ("signals", "low", 0), ("clamped_scale", 0), ("next_id",)])
 @pytest.mark.parametrize("value", ["NaN", "Infinity", "-Infinity", "1e309", "-2.5E+400", "1" + "0" * 320 + ".0"])
@@ -226,17 +251,10 @@ def test_a_snapshot_with_a_non_finite_number_is_refused(fresh: tuple[Any, str, d
                                                         value: str) -> None:
     """Python reads NaN and Infinity in JSON text, and 1e309 as infinity; a learner holding one was served back
     with ``null`` there (and its snapshot then refused)."""
-    client, world_id, snap = fresh
-    bad = copy.deepcopy(snap)
-    node = bad
-    for key in path[:-1]:
-        node = node[key]
-    node[path[-1]] = "__HERE__"
-    url = f"/api/worlds/{world_id}/learners/motor/snapshot"
-    r = client.put(url, data=json.dumps(bad).replace('"__HERE__"', value), headers=JSON)
+    r = put_with(fresh, path, value)
     why = "is not a JSON number" if value.strip("-").isalpha() else "is beyond the largest double"
     assert r.status_code == 422 and f"({value[:40]} {why})" in r.json()["detail"], r.text
-    assert client.get(url).json() == snap
+    assert unchanged(fresh)
 
 
 # Snapshots that Alex.from_dict rebuilds but the world cannot use. Before app/owner.py checked the learner first,
@@ -266,25 +284,18 @@ ODD_SNAPSHOTS = {
 
 @pytest.mark.parametrize("part", sorted(ODD_SNAPSHOTS))
 def test_a_snapshot_whose_parts_do_not_fit_is_refused(fresh: tuple[Any, str, dict[str, Any]], part: str) -> None:
-    client, world_id, snap = fresh
-    bad = copy.deepcopy(snap)
-    ODD_SNAPSHOTS[part](bad)
-    url = f"/api/worlds/{world_id}/learners/motor/snapshot"
-    r = client.put(url, json=bad)
+    r = put_with(fresh, change=ODD_SNAPSHOTS[part])
     assert r.status_code == 422 and part in r.json()["detail"], r.text
-    assert client.get(url).json() == snap
+    assert unchanged(fresh)
 
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")  # numpy, on a domain of infinite bounds
 @pytest.mark.parametrize("broken", sorted(BROKEN_SNAPSHOTS))
 def test_a_snapshot_the_learner_cannot_use_is_refused(fresh: tuple[Any, str, dict[str, Any]], broken: str) -> None:
-    client, world_id, snap = fresh
-    bad = copy.deepcopy(snap)
-    BROKEN_SNAPSHOTS[broken](bad)
-    url = f"/api/worlds/{world_id}/learners/motor/snapshot"
-    r = client.put(url, json=bad)
+    client, world_id, _ = fresh
+    r = put_with(fresh, change=BROKEN_SNAPSHOTS[broken])
     if r.status_code == 422:
-        assert client.get(url).json() == snap
+        assert unchanged(fresh)
     else:  # accepted: then the world must still work
         assert r.status_code == 200, r.text
         policy = client.get(f"/api/worlds/{world_id}/learners/motor/policy", params={"x": "position", "y": "velocity"})
@@ -297,18 +308,10 @@ def test_a_snapshot_the_learner_cannot_use_is_refused(fresh: tuple[Any, str, dic
 @pytest.mark.parametrize("where", ["rng", "rng.state", "stalls", "agents"])
 def test_a_snapshot_nested_too_deeply_is_a_422(fresh: tuple[Any, str, dict[str, Any]], where: str) -> None:
     """900 nested lists in a snapshot's generator state ended in a RecursionError and a plain-text 500."""
-    client, world_id, snap = fresh
-    bad = copy.deepcopy(snap)
-    node, *rest = where.split(".")
-    if rest:
-        bad[node][rest[0]] = "__HERE__"
-    else:
-        bad[node] = "__HERE__"
-    url = f"/api/worlds/{world_id}/learners/motor/snapshot"
-    r = client.put(url, data=json.dumps(bad).replace('"__HERE__"', "[" * 900 + "]" * 900), headers=JSON)
+    r = put_with(fresh, tuple(where.split(".")), "[" * 900 + "]" * 900)
     assert r.status_code == 422 and r.headers["content-type"] == "application/json", r.text
     assert "snapshot" in r.json()["detail"]
-    assert client.get(url).json() == snap
+    assert unchanged(fresh)
 
 
 def test_an_unforeseen_error_is_still_a_json_detail(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

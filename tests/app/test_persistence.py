@@ -9,6 +9,7 @@ from __future__ import annotations
 import sqlite3
 import threading
 import time
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +20,12 @@ import app.store
 from app.registry import Registry
 from app.store import Batch, Store
 
+from tests.net import wait_until
+
 from .support import agents, create, record, serve, step, teach_mountain_car
+
+#: tests.net's poller, with 10 s for what waits on a flush or a redraw
+_until = partial(wait_until, timeout=10.0)
 
 FEEDBACK = {"good", "no_good", "nothing", "none"}
 
@@ -297,15 +303,6 @@ def _read_only(store: Store, on: bool) -> None:
     """Make the database refuse every write, as a read-only file or a full disk does (the same sqlite3 error)."""
     with store._lock:
         store._db.execute(f"PRAGMA query_only = {int(on)}")
-
-
-def _until(condition, timeout: float = 10.0) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if condition():
-            return True
-        time.sleep(0.05)
-    return False
 
 
 def test_a_database_that_cannot_be_written_is_reported_and_changes_are_refused(tmp_path: Path) -> None:
