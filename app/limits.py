@@ -46,8 +46,8 @@ def check_snapshot_size(snapshot: Mapping[str, Any], signals: Sequence[str]) -> 
         raise ValueError(f"the snapshot holds {len(actions)} distinct actions; at most {MAX_ACTIONS}")
     listed = set(names)
     for a in agents:
-        ranges = _mapping(a).get("ranges") if isinstance(a, Mapping) else None
-        if isinstance(ranges, Mapping) and len(ranges) > len(names):
+        ranges = _mapping(_mapping(a).get("ranges"))
+        if len(ranges) > len(names):
             extra = [str(k)[:40] for k in list(ranges)[: len(names) + 5] if k not in listed][:5]
             raise ValueError(f"a Context agent of the snapshot ranges over {len(ranges)} signals, {extra} among "
                              f"them, where the snapshot lists {len(names)}")

@@ -365,8 +365,8 @@ class WorldOwner:
     def _record(self, record: dict[str, Any]) -> None:
         self._pending.append(record)
         self._dirty = self._acted = True
-        if any(a is not None for a in record["tutor"].values()) or any(
-                learner.learn_in_autonomy for learner in self.world.learners.values()):
+        if not self._taught and (any(a is not None for a in record["tutor"].values()) or any(
+                learner.learn_in_autonomy for learner in self.world.learners.values())):
             self._taught = True
 
     def collect(self) -> Batch:
