@@ -23,7 +23,8 @@ from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from .routes import router
-from .owner import RATES, WorldOwner
+from .kinds import RATES
+from .owner import WorldOwner
 from .registry import Registry
 from .security import MAX_BODY_BYTES, BodyLimit, FiniteJSON, LocalOnly, OriginGuard, TokenGate, is_loopback, own_origins
 from .store import Store, StoreFailing
@@ -59,6 +60,11 @@ class Settings:
                              "(clients then send 'Authorization: Bearer <token>')")
 
 
+#: The worlds a new database starts with (real time, seed 0), in this order: ``mountain-car-1``,
+#: ``arena-2``, ``pendulum-3``.
+DEFAULT_KINDS = ("mountain_car", "arena", "pendulum")
+
+
 def create_app(settings: Settings | None = None) -> FastAPI:
     """The application (see the module docstring); nothing runs until its lifespan starts."""
     settings = settings or Settings()
@@ -70,8 +76,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         registry = Registry(store, max_worlds=settings.max_worlds, rates=settings.rates)
         app.state.registry = registry
         if registry.restore() == 0 and settings.default_worlds:
-            registry.create("mountain_car", seed=0, realtime=True)
-            registry.create("arena", seed=0, realtime=True)
+            for kind in DEFAULT_KINDS:
+                registry.create(kind, seed=0, realtime=True)
         store.start(registry.collect, registry.requeue)
         ui = None
         if settings.ui:

@@ -2,9 +2,12 @@
 
 REST handlers, WebSocket connections, the viser UI (whose callbacks run on viser's own threads) and the
 real-time loop all call the owner, which holds the world's lock for the whole of an operation: no
-request ever sees a half-updated world. A real-time world is stepped by the owner's own thread at the
-world's rate; its tutor input is the latest live input (WebSocket or UI), which counts as idle once it
-is :data:`IDLE_AFTER_S` old (a dropped connection never means "full speed for ever").
+request ever sees a half-updated world. Every command runs one way (:meth:`WorldOwner._command`): the
+change under the lock, then what must be saved is marked, then the state after it is published.
+
+The owner's other jobs are parts of their own: the live tutor and what its input means in each mode
+(:mod:`app.tutoring`), the real-time thread (:mod:`app.clock`), the live connections
+(:mod:`app.mailboxes`) and what waits to be saved (:mod:`app.batching`).
 """
 
 from __future__ import annotations
@@ -12,25 +15,22 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import threading
-import time
 from collections.abc import Callable, Hashable, Iterable, Mapping
 from typing import Any
 
 from alex import Alex
 
+from .batching import Pending
+from .clock import RealTimeLoop
 from .limits import check_snapshot_size
+from .mailboxes import GONE, Mailboxes, Subscriber
 from .store import Batch, Store
-from .worlds import MODES, WORLDS, World, WorldDone
+from .tutoring import LiveTutor
+from .worlds import MODES, World, WorldDone
 
-IDLE_AFTER_S = 0.5
+__all__ = ["GONE", "WorldOwner", "usable_learner"]
+#: How long the flusher waits for a busy world before leaving it for the next flush.
 COLLECT_WAIT_S = 0.1
-#: A learner that only acted (nothing taught: its agents' counters, its step count and its memory of
-#: stalls moved) is saved this often; one that was taught, at the next flush.
-SNAPSHOT_EVERY_S = 10.0
-#: What a live connection receives when its world is deleted.
-GONE: dict[str, Any] = {"gone": True}
-#: Decisions per second of a real-time world of each kind (each kind's own ``World.rate``).
-RATES = {kind: cls.rate for kind, cls in WORLDS.items()}
 
 
 def usable_learner(world: World, name: str, snapshot: Mapping[str, Any]) -> Alex:
@@ -55,44 +55,6 @@ def usable_learner(world: World, name: str, snapshot: Mapping[str, Any]) -> Alex
     return learner
 
 
-class Subscriber:
-    """A WebSocket's mailbox: the newest state, delivered on its event loop (older ones are dropped).
-
-    :attr:`delivered_at` is when its connection last took a state (:meth:`delivered`): a client that
-    never reads stops taking them, and is the first dropped when the world is full (:meth:`WorldOwner.subscribe`).
-    """
-
-    def __init__(self, loop: asyncio.AbstractEventLoop) -> None:
-        self.loop = loop
-        self.queue: asyncio.Queue[dict[str, Any]] = asyncio.Queue(maxsize=1)
-        self.delivered_at = time.monotonic()
-        #: Called (on any thread) when the connection is dropped to make room; it must close it at once.
-        self.on_evict: Callable[[], None] | None = None
-
-    def delivered(self) -> None:
-        """The connection took a state."""
-        self.delivered_at = time.monotonic()
-
-    def evict(self) -> None:
-        """Drop the connection (on its event loop)."""
-        if self.on_evict is not None:
-            try:
-                self.loop.call_soon_threadsafe(self.on_evict)
-            except RuntimeError:
-                pass
-
-    def offer(self, state: dict[str, Any]) -> None:
-        def put() -> None:
-            if self.queue.full():
-                self.queue.get_nowait()
-            self.queue.put_nowait(state)
-
-        try:
-            self.loop.call_soon_threadsafe(put)
-        except RuntimeError:  # the loop is closed: the connection is gone
-            pass
-
-
 class WorldOwner:
     """The single owner of one world (see the module docstring)."""
 
@@ -100,22 +62,12 @@ class WorldOwner:
         self.world = world
         self.store = store
         self.lock = threading.RLock()
-        self.rate = rate or RATES[world.kind]
+        self.rate = rate or world.rate
         self.paused = False
-        self._live: dict[str, Hashable | None] | None = None
-        self._live_at = -1e9
-        self._pending: list[dict[str, Any]] = []
-        self._seq = next_seq
-        self._dirty = False
-        #: A learner may have learned since the snapshots were last saved (a tutor acted, a learner was
-        #: replaced); and decisions since then that changed only what a learner counts.
-        self._taught = False
-        self._acted = False
-        self._saved_at = time.monotonic()
-        self._subscribers: set[Subscriber] = set()
-        self._io_lock = threading.Lock()
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
+        self.tutor = LiveTutor(world.rest)
+        self.mailboxes = Mailboxes()
+        self.pending = Pending(world.id, next_seq)
+        self.clock = RealTimeLoop(f"world-{world.id}", self.tick, lambda: 1.0 / (self.rate * self.world.PARTS))
         self.ticks = 0
         self._part = 0
 
@@ -138,12 +90,9 @@ class WorldOwner:
         after it is published to every live connection and returned."""
         with self.lock:
             change()
-            if saves:
-                self._dirty = True
-            if teaches:
-                self._taught = True
+            self.pending.mark(saves=saves, teaches=teaches)
             state = self.state()
-        self._publish(state)
+        self.mailboxes.publish(state)
         return state
 
     def step(self, steps: int, tutor: Mapping[str, Any] | None) -> dict[str, Any]:
@@ -186,6 +135,11 @@ class WorldOwner:
         if not self.MIN_RATE <= rate <= self.MAX_RATE:
             raise ValueError(f"rate must be in [{self.MIN_RATE}, {self.MAX_RATE}] decisions per second, not {rate!r}")
         return self._command(lambda: setattr(self, "rate", float(rate)), saves=False)
+
+    def where(self) -> tuple[float, float]:
+        """Where the world is now, in its drawing's units (for the UI's trail)."""
+        with self.lock:
+            return self.world.where()
 
     def marks(self) -> list[tuple[float, float]]:
         """Where Context agents were created (for the UI)."""
@@ -242,22 +196,11 @@ class WorldOwner:
 
     def live_input(self, tutor: Mapping[str, Any] | None) -> None:
         """The live tutor's controls now (a WebSocket message or a UI event): checked, then kept."""
-        checked = self.world.check_tutor(tutor) if tutor is not None else None
-        with self._io_lock:  # not the world's lock: a WebSocket must never wait for a long operation
-            self._live = checked
-            self._live_at = time.monotonic()
+        self.tutor.give(self.world.check_tutor(tutor) if tutor is not None else None)
 
     def live_tutor(self) -> dict[str, Hashable | None] | None:
         """The tutor's action for a real-time tick from the live input and the mode (``None``: idle)."""
-        with self._io_lock:
-            live, at = self._live, self._live_at
-        if live is None or time.monotonic() - at > IDLE_AFTER_S:
-            return None
-        at_rest = all(v is None or v == self.world.rest[n] for n, v in live.items())
-        if self.world.mode == "autonomy" and at_rest:
-            return None
-        # Demonstration: the input is the tutor's action even at rest; a correction gives every control.
-        return {n: self.world.rest[n] if v is None else v for n, v in live.items()}
+        return self.tutor.action(self.world.mode)
 
     # -- the real-time loop -----------------------------------------------------------------------------
 
@@ -285,9 +228,9 @@ class WorldOwner:
                 self._part = 0
             self.ticks += 1
             # Built only for someone to see it: a world nobody watches does not pay for its state.
-            state = self.state() if self._subscribers else None
+            state = self.state() if self.mailboxes else None
         if state is not None:
-            self._publish(state)
+            self.mailboxes.publish(state)
 
     def _end_partial_period(self) -> None:
         """Before a whole step by hand on a real-time world: close the period its loop had begun."""
@@ -297,119 +240,54 @@ class WorldOwner:
 
     def start(self) -> None:
         """Step the world at :attr:`rate` in a thread of its own, if it is a real-time world."""
-        if not self.world.realtime or self._thread is not None:
-            return
-
-        def loop() -> None:
-            next_at = time.monotonic()
-            while not self._stop.is_set():
-                period = 1.0 / (self.rate * self.world.PARTS)  # read at every tick: the speed may change
-                next_at += period
-                self.tick()
-                delay = next_at - time.monotonic()
-                if delay < -period:  # fell far behind (a long request held the lock): do not rush to catch up
-                    next_at = time.monotonic()
-                elif delay > 0:
-                    self._stop.wait(delay)
-
-        self._thread = threading.Thread(target=loop, name=f"world-{self.world.id}", daemon=True)
-        self._thread.start()
+        if self.world.realtime:
+            self.clock.start()
 
     def stop(self) -> None:
         """Stop the loop; the live connections are told the world is gone (they close). The last flush
         then saves the learners whatever they did (a clean stop loses nothing)."""
-        self._publish(GONE)
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join()
-            self._thread = None
+        self.mailboxes.publish(GONE)
+        self.clock.stop()
         with self.lock:
-            self._taught = self._taught or self._acted
+            self.pending.closing()
 
     # -- live state -------------------------------------------------------------------------------------
 
-    #: WebSocket connections one world accepts at once.
-    MAX_SUBSCRIBERS = 64
+    #: WebSocket connections one world accepts at once (past it, the stalest reader is dropped).
+    MAX_SUBSCRIBERS = Mailboxes.LIMIT
 
     def subscribe(self, loop: asyncio.AbstractEventLoop) -> Subscriber:
-        """A mailbox for a new WebSocket, with the state now in it.
-
-        Past :attr:`MAX_SUBSCRIBERS` the connection that has gone longest without taking a state is
-        dropped to make room: clients that connect and never read can fill a world, but never lock a
-        tutor out of it (64 such clients used to, for 40-45 s).
-        """
-        sub = Subscriber(loop)
-        with self._io_lock:
-            victim = None
-            if len(self._subscribers) >= self.MAX_SUBSCRIBERS:
-                victim = min(self._subscribers, key=lambda s: s.delivered_at)
-                self._subscribers.discard(victim)
-            self._subscribers.add(sub)
-        if victim is not None:
-            victim.evict()
+        """A mailbox for a new WebSocket, with the state now in it (:mod:`app.mailboxes`)."""
+        sub = self.mailboxes.add(loop)
         sub.offer(self.state())
         return sub
 
     def unsubscribe(self, sub: Subscriber) -> None:
-        with self._io_lock:
-            self._subscribers.discard(sub)
-
-    def _publish(self, state: dict[str, Any]) -> None:
-        with self._io_lock:
-            subs = list(self._subscribers)
-        for sub in subs:
-            sub.offer(state)
+        self.mailboxes.remove(sub)
 
     # -- persistence ------------------------------------------------------------------------------------
 
     def _record(self, record: dict[str, Any]) -> None:
-        self._pending.append(record)
-        self._dirty = self._acted = True
-        if not self._taught and (any(a is not None for a in record["tutor"].values()) or any(
-                learner.learn_in_autonomy for learner in self.world.learners.values())):
-            self._taught = True
+        self.pending.record(record, self.world)
 
     def collect(self) -> Batch:
-        """The batch of new records and, if anything changed, the state to save (for the store).
-
-        The world's mode, step count and simulation go with every batch after a change; its learners'
-        snapshots (the costly part: every agent) only after they may have learned, or every
-        :data:`SNAPSHOT_EVERY_S` while they only acted: a world in autonomy, or idle, does not re-write
-        learners that learned nothing twice a second.
+        """The batch of new records and, if anything changed, the state to save (for the store;
+        :mod:`app.batching` says what goes when).
 
         A world busy for more than :data:`COLLECT_WAIT_S` (a long replay, a big policy map) gives an
         empty batch: it is saved at the next flush, and the other worlds are not held up meanwhile.
         """
         if not self.lock.acquire(timeout=COLLECT_WAIT_S):
-            return Batch(self.world.id, self._seq, [])
+            return Batch(self.world.id, self.pending.seq, [])
         try:
-            batch = Batch(self.world.id, self._seq, self._pending)
-            self._seq += len(self._pending)
-            self._pending = []
-            if self._dirty:
-                w = self.world
-                # In the middle of a real-time period the decision is recorded but not yet counted.
-                batch.mode, batch.steps = w.mode, w.steps + (1 if self._part else 0)
-                batch.env = {**w.env_state(), "paused": self.paused}
-                self._dirty = False
-            now = time.monotonic()
-            if self._taught or (self._acted and now - self._saved_at >= SNAPSHOT_EVERY_S):
-                batch.snapshots = {n: learner.to_dict() for n, learner in self.world.learners.items()}
-                self._taught = self._acted = False
-                self._saved_at = now
+            return self.pending.batch(self.world, in_period=bool(self._part), paused=self.paused)
         finally:
             self.lock.release()
-        return batch
 
     def requeue(self, batch: Batch) -> None:
         """A batch the store could not write comes back, to go with the next one (nothing is lost)."""
         with self.lock:
-            self._pending = batch.records + self._pending
-            self._seq = batch.first_seq
-            if batch.env is not None:
-                self._dirty = True
-            if batch.snapshots is not None:
-                self._taught = True
+            self.pending.requeue(batch)
 
     def flush(self) -> None:
         """Write what is pending now (before reading the record)."""

@@ -10,7 +10,7 @@ from typing import Any
 
 from .owner import WorldOwner
 from .store import Batch, Store
-from .worlds import make_world
+from .kinds import make_world
 
 
 class TooManyWorlds(Exception):

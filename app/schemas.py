@@ -7,9 +7,12 @@ itself and refused with the same 422.
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, Optional
 
-from pydantic import AllowInfNan, BaseModel, ConfigDict, Field, StrictBool, StrictFloat, StrictInt, StringConstraints
+from pydantic import (AllowInfNan, BaseModel, ConfigDict, Field, StrictBool, StrictFloat, StrictInt, StringConstraints,
+                      create_model)
+
+from .kinds import KINDS, WORLDS
 
 #: Bounds on what one request may ask for.
 MAX_STEPS_PER_CALL = 1000
@@ -28,7 +31,7 @@ class Request(BaseModel):
 
 
 class CreateWorld(Request):
-    kind: Literal["mountain_car", "arena"]
+    kind: Literal[KINDS]  # type: ignore[valid-type]  (every kind of app.kinds)
     seed: Annotated[StrictInt, Field(ge=0, le=MAX_SEED)] | None = None
     realtime: StrictBool = False
 
@@ -67,16 +70,7 @@ class Error(BaseModel):
     detail: str
 
 
-class Point(BaseModel):
-    x: float
-    y: float
-
-
-class Pose(Point):
-    heading: float
-
-
-class WorldState(BaseModel):
+class CommonState(BaseModel):
     id: str
     kind: str
     seed: int
@@ -90,12 +84,40 @@ class WorldState(BaseModel):
     actions: dict[str, float | int | None] = Field(description="per learner, the action last applied")
     learners: list[str]
     agents: dict[str, int] = Field(description="per learner, how many Context agents live")
-    position: float | None = None
-    velocity: float | None = None
-    boxes: int | None = None
-    time_s: float | None = None
-    rover: Pose | None = None
-    box: Point | None = None
+    caption: str = Field("", description="a line on where the world is")
+    drawing: list[dict[str, Any]] = Field(
+        default_factory=list, description="what moves, as 2-D shapes over the kind's scenery (GET /api/kinds)")
+
+
+def _kind_fields() -> dict[str, Any]:
+    """Every kind's own fields (``World.fields``), each optional: a state has its own kind's only."""
+    fields: dict[str, Any] = {}
+    owner: dict[str, str] = {}
+    for kind, cls in WORLDS.items():
+        for name, tp in cls.fields.items():
+            if name in CommonState.model_fields or (name in fields and fields[name][0] != Optional[tp]):
+                raise TypeError(f"world kind {kind!r}: field {name!r} clashes with {owner.get(name, 'the common state')}")
+            fields[name] = (Optional[tp], Field(None, description=f"{cls.title} only"))
+            owner[name] = f"kind {kind!r}'s"
+    return fields
+
+
+#: A world's state: the common fields, and its kind's (``World.fields``).
+WorldState = create_model("WorldState", __base__=CommonState, **_kind_fields())
+
+
+class Kind(BaseModel):
+    """A kind of world as it declares itself (:meth:`app.worlds.World.describe`)."""
+
+    kind: str
+    title: str
+    signals: list[str]
+    rate: float = Field(description="decisions per second in real time, by default")
+    parts: int = Field(description="a real-time decision period is shown this many times")
+    policy_axes: list[str]
+    rest: dict[str, float | int] = Field(description="each learner's action with its control untouched")
+    controls: dict[str, dict[str, Any]] = Field(description="per learner, its control (type choice or amount)")
+    view: dict[str, Any] = Field(description="bounds (x0, y0, x1, y1), viewpoint and the fixed scenery's shapes")
 
 
 class Range(BaseModel):

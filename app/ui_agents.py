@@ -145,7 +145,7 @@ class AgentsPanel:
         self.x.options = signals
         self.y.options = signals
         kind = owner.world.kind
-        want = ("position", "velocity") if kind == "mountain_car" else ("green_angle", "green_distance")
+        want = owner.world.policy_axes
         x, y = (want if all(w in signals for w in want) else (signals[0], signals[-1]))
         self.x.value, self.y.value = x, y
         self._kind = kind

@@ -4,20 +4,32 @@ A world knows nothing of the web or of threads (its owner, :mod:`app.owner`, ser
 One step: the learners read the observations, each takes its tutor's action (or none: idle), and the
 actions they return drive the simulation. The step's record (observations, tutor actions, applied
 actions, feedback) is what the store keeps and what a replay feeds to fresh learners.
+
+**A kind of world is one module of** :mod:`app.kinds`: a subclass of :class:`World` that declares
+everything the rest of the server reads from it, and nothing else needs to know of it:
+
+- ``controls``: per learner, its action space as a control a person holds (:class:`Choice`: a few
+  actions, buttons and keys; :class:`Amount`: a number in a range, a pad, a stick axis and two keys),
+  with the *rest* value (the control untouched); the learners' names, their action spaces, the check of a
+  tutor's action and the drive page's controls all come from it;
+- ``signals`` (what its learners observe), ``rate`` (decisions per second in real time), ``PARTS`` (how
+  often a real-time period is shown), ``policy_axes`` (the two signals the policy map starts on);
+- ``fields``: the names and types of what its state adds to the common fields (the API's schema is built
+  from them);
+- ``view``: how it is drawn, as 2-D shapes in its own units (:func:`polygon`, :func:`line`,
+  :func:`circle`): the fixed scenery once, and :meth:`World.drawing` for what moves. The viser scene and
+  the drive page's canvas both draw these shapes, so a new kind is seen everywhere without code of its own.
 """
 
 from __future__ import annotations
 
 import math
 import secrets
-from collections.abc import Hashable, Mapping
-from typing import Any
+from collections.abc import Hashable, Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
 
-from alex import Alex
-from sim.arena import OBSERVATIONS, WHEELS, Arena
-from sim.experiments import mountain_car as mc_experiment
-from sim.experiments import rover as rover_experiment
-from sim.mountain_car import MountainCar
+from alex import Alex, Interval
 
 MODES = ("demonstration", "autonomy")
 
@@ -26,18 +38,174 @@ class WorldDone(Exception):
     """The episode is over (the car reached the goal): reset the world to go on."""
 
 
-class World:
-    """The common part of the two kinds; subclasses bind a simulation and name the learners."""
+# -- controls: a learner's action space as a person holds it -------------------------------------------------
 
-    kind = ""
-    MAX_MARKS = 2000
-    learner_names: tuple[str, ...] = ()
+
+def _is_number(value: Any) -> bool:
+    return not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
+
+
+@dataclass(frozen=True)
+class Choice:
+    """A learner that takes one of a few actions (the car's motor: -1, 0, 1).
+
+    ``labels`` name the actions on the drive page's buttons; ``keys`` are the keyboard keys
+    (``KeyboardEvent.key``, lower case; ``""``: none) and ``buttons`` the standard-mapping gamepad buttons
+    (``-1``: none) that hold each one; ``axis`` is a gamepad axis whose two directions pick the first and
+    the last action.
+    """
+
+    actions: tuple[int, ...]
+    labels: tuple[str, ...]
+    rest: int
+    keys: tuple[str, ...] = ()
+    buttons: tuple[int, ...] = ()
+    axis: int | None = None
+
+    def __post_init__(self) -> None:
+        if len(self.labels) != len(self.actions) or self.rest not in self.actions:
+            raise ValueError(f"a Choice needs a label per action and its rest among {self.actions}")
+        for name in ("keys", "buttons"):
+            if getattr(self, name) and len(getattr(self, name)) != len(self.actions):
+                raise ValueError(f"a Choice's {name} are one per action")
+
+    @property
+    def space(self) -> tuple[int, ...]:
+        """The learner's ``action_space``."""
+        return self.actions
+
+    def check(self, learner: str, action: Any) -> int:
+        """The action as the learner takes it, or ``ValueError`` naming what is wrong."""
+        if not _is_number(action) or action not in self.actions:
+            raise ValueError(f"action {action!r} for {learner} is not one of {list(self.actions)}")
+        return int(action)
+
+    def describe(self) -> dict[str, Any]:
+        return {"type": "choice", "actions": list(self.actions), "labels": list(self.labels), "rest": self.rest,
+                "keys": list(self.keys), "buttons": list(self.buttons), "axis": self.axis}
+
+
+@dataclass(frozen=True)
+class Amount:
+    """A learner that takes a number in ``[low, high]`` (a wheel's speed, a torque).
+
+    On the drive page: a pad (``vertical`` or not), the gamepad ``axis`` of the standard mapping and
+    ``keys`` = (low, high) holding the ends. A stick's axis and a pad are positive down and right;
+    ``invert`` makes up (or left) the high end, as a wheel's speed on a stick pushed forward.
+    Commands within ``tolerance`` are the same action to the learner (a person's hand is never twice
+    at the same place).
+    """
+
+    low: float
+    high: float
+    rest: float
+    label: str
+    unit: str = ""
+    keys: tuple[str, str] | tuple[()] = ()
+    axis: int | None = None
+    invert: bool = False
+    vertical: bool = True
+    tolerance: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not self.low <= self.rest <= self.high:
+            raise ValueError(f"an Amount's rest {self.rest} is outside [{self.low}, {self.high}]")
+
+    @property
+    def space(self) -> Interval:
+        return Interval(self.low, self.high)
+
+    def check(self, learner: str, action: Any) -> float:
+        if not _is_number(action) or not self.low <= action <= self.high:
+            raise ValueError(f"action {action!r} for {learner} is not a number in [{self.low:g}, {self.high:g}]")
+        return float(action)
+
+    def describe(self) -> dict[str, Any]:
+        return {"type": "amount", "low": self.low, "high": self.high, "rest": self.rest, "label": self.label,
+                "unit": self.unit, "keys": list(self.keys), "axis": self.axis, "invert": self.invert,
+                "vertical": self.vertical}
+
+
+Control = Choice | Amount
+
+
+# -- drawing: 2-D shapes in a world's own units, y up ---------------------------------------------------------
+
+Shape = dict[str, Any]
+
+
+def polygon(points: Iterable[tuple[float, float]], fill: str) -> Shape:
+    """A filled convex polygon; ``fill`` is ``#rrggbb``."""
+    return {"shape": "polygon", "points": [[float(x), float(y)] for x, y in points], "fill": fill}
+
+
+def line(points: Iterable[tuple[float, float]], stroke: str, width: float) -> Shape:
+    """A polyline ``width`` wide (in the world's units)."""
+    return {"shape": "line", "points": [[float(x), float(y)] for x, y in points], "stroke": stroke,
+            "width": float(width)}
+
+
+def circle(x: float, y: float, r: float, fill: str) -> Shape:
+    return {"shape": "circle", "x": float(x), "y": float(y), "r": float(r), "fill": fill}
+
+
+def rectangle(cx: float, cy: float, length: float, width: float, heading: float, fill: str) -> Shape:
+    """A ``length`` x ``width`` rectangle centred on ``(cx, cy)``, its length along ``heading``."""
+    c, s = math.cos(heading), math.sin(heading)
+    corners = ((length / 2, width / 2), (-length / 2, width / 2), (-length / 2, -width / 2), (length / 2, -width / 2))
+    return polygon(((cx + c * x - s * y, cy + s * x + c * y) for x, y in corners), fill)
+
+
+@dataclass(frozen=True)
+class View:
+    """How a kind is drawn: the drawing's ``bounds`` (x0, y0, x1, y1), the ``viewpoint`` it is seen
+    from (``"above"``, ``"side"``: a caption for the reader) and the shapes that never move."""
+
+    bounds: tuple[float, float, float, float]
+    viewpoint: str
+    scenery: tuple[Shape, ...] = field(default=())
+
+    def describe(self) -> dict[str, Any]:
+        return {"bounds": list(self.bounds), "viewpoint": self.viewpoint, "scenery": list(self.scenery)}
+
+
+# -- the world ----------------------------------------------------------------------------------------------
+
+
+class World:
+    """The common part of every kind (see the module docstring for what a kind declares)."""
+
+    kind: ClassVar[str] = ""
+    #: What a person calls it.
+    title: ClassVar[str] = ""
+    controls: ClassVar[dict[str, Control]] = {}
     #: The observations its learners see (a snapshot ranging over any other is refused).
-    signals: tuple[str, ...] = ()
+    signals: ClassVar[tuple[str, ...]] = ()
     #: Decisions per second when it runs in real time (the default; a server may set its own).
-    rate: float = 1.0
-    #: The tutor's input with the controls at rest (what a live tutor sends when touching nothing).
-    rest: dict[str, Hashable] = {}
+    rate: ClassVar[float] = 1.0
+    #: Parts a real-time decision period is cut into: the simulation is shown (and a live tutor's command
+    #: takes effect) at each part, the learners decide once per period.
+    PARTS: ClassVar[int] = 1
+    #: The two signals the policy map shows first.
+    policy_axes: ClassVar[tuple[str, str]] = ("", "")
+    #: What its state adds to the common fields: name -> type (the API's schema is built from these).
+    fields: ClassVar[dict[str, Any]] = {}
+    view: ClassVar[View] = View((0.0, 0.0, 1.0, 1.0), "above")
+    #: Derived from ``controls``: the learners' names, and the tutor's input with the controls at rest.
+    learner_names: ClassVar[tuple[str, ...]] = ()
+    rest: ClassVar[dict[str, Hashable]] = {}
+    MAX_MARKS = 2000
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        """A kind's declaration is checked when its module is read: a mistake in a new kind's file is
+        found at start-up, with its name, not at the first request that needs it."""
+        super().__init_subclass__(**kwargs)
+        cls.learner_names = tuple(cls.controls)
+        cls.rest = {n: c.rest for n, c in cls.controls.items()}
+        if not cls.kind or not cls.controls or not cls.signals or cls.rate <= 0 or cls.PARTS < 1:
+            raise TypeError(f"world kind {cls.__name__} must declare kind, controls, signals, a rate and PARTS")
+        if not set(cls.policy_axes) <= set(cls.signals) or len(set(cls.policy_axes)) != 2:
+            raise TypeError(f"{cls.kind}: policy_axes {cls.policy_axes} must be two of its signals {cls.signals}")
 
     def __init__(self, world_id: str, seed: int | None, realtime: bool) -> None:  # noqa: D107
         self.id = world_id
@@ -52,28 +220,28 @@ class World:
         #: Where the world was when a learner created a Context agent (the most recent :attr:`MAX_MARKS`).
         self.creations: list[tuple[float, float]] = []
 
-    # -- what subclasses provide ------------------------------------------------------------------------
+    # -- what a kind provides ---------------------------------------------------------------------------
 
     def make_learners(self) -> dict[str, Alex]:
-        raise NotImplementedError
-
-    def check_action(self, learner: str, action: Any) -> Hashable:
-        """The action as the learner takes it, or ``ValueError`` naming what is wrong."""
-        raise NotImplementedError
+        """One ALEX per control, on its action space (and tolerance), seeded apart; the library's
+        defaults otherwise (a kind may choose its own parameters)."""
+        return {n: Alex(seed=self.seed * len(self.controls) + i, action_space=c.space,
+                        action_tolerance=getattr(c, "tolerance", 0.0))
+                for i, (n, c) in enumerate(self.controls.items())}
 
     def advance(self, actions: Mapping[str, Hashable | None], parts: int = 1) -> None:
         """Drive the simulation ``1 / parts`` of a decision period with these actions (``None``: at rest)."""
         raise NotImplementedError
 
     def end_period(self) -> None:
-        """The decision period is over: the observations of the next decision."""
-        raise NotImplementedError
+        """The decision period is over: the observations of the next decision (nothing to do where one
+        ``advance`` is the whole period)."""
 
     def reset(self) -> None:
         raise NotImplementedError
 
     def where(self) -> tuple[float, float]:
-        """A 2-D place for marks: the car's position and height, the rover's (x, y)."""
+        """A 2-D place in the drawing's units, for marks and trails: the car on its hill, the rover."""
         raise NotImplementedError
 
     @property
@@ -81,7 +249,16 @@ class World:
         return False
 
     def extra_state(self) -> dict[str, Any]:
+        """The values of :attr:`fields` now."""
         raise NotImplementedError
+
+    def drawing(self) -> list[Shape]:
+        """What moves, drawn over :attr:`view`'s scenery."""
+        raise NotImplementedError
+
+    def caption(self) -> str:
+        """A line on where the world is (the UI and the drive page show it)."""
+        return ""
 
     def env_state(self) -> dict[str, Any]:
         """What is needed to put the simulation back where it was (persistence)."""
@@ -97,6 +274,17 @@ class World:
 
     # -- shared behaviour -------------------------------------------------------------------------------
 
+    @classmethod
+    def describe(cls) -> dict[str, Any]:
+        """The kind's declaration as JSON (``GET /api/kinds``: what the drive page builds itself from)."""
+        return {"kind": cls.kind, "title": cls.title, "signals": list(cls.signals), "rate": cls.rate,
+                "parts": cls.PARTS, "policy_axes": list(cls.policy_axes), "rest": dict(cls.rest),
+                "controls": {n: c.describe() for n, c in cls.controls.items()}, "view": cls.view.describe()}
+
+    def check_action(self, learner: str, action: Any) -> Hashable:
+        """The action as the learner takes it, or ``ValueError`` naming what is wrong."""
+        return self.controls[learner].check(learner, action)
+
     def check_tutor(self, tutor: Mapping[str, Any] | None) -> dict[str, Hashable | None]:
         """Per learner, the tutor's action (``None``: idle); ``ValueError`` names a bad learner or action."""
         out: dict[str, Hashable | None] = {n: None for n in self.learner_names}
@@ -108,10 +296,6 @@ class World:
         for name, action in tutor.items():
             out[name] = None if action is None else self.check_action(name, action)
         return out
-
-    #: Parts a real-time decision period is cut into: the simulation is shown (and a live tutor's command
-    #: takes effect) at each part, the learners decide once per period.
-    PARTS = 1
 
     def step(self, tutor: Mapping[str, Hashable | None]) -> dict[str, Any]:
         """One whole decision cycle with checked tutor actions; returns the step's record."""
@@ -153,138 +337,10 @@ class World:
             "done": self.done, "mode": self.mode, "observations": dict(self.observations),
             "actions": dict(self.actions), "learners": list(self.learner_names),
             "agents": {n: learner.agent_count for n, learner in self.learners.items()},
+            "caption": self.caption(), "drawing": self.drawing(),
             **self.extra_state(),
         }
 
     def meta(self) -> dict[str, Any]:
         """What identifies the world (persisted once, on creation)."""
         return {"id": self.id, "kind": self.kind, "seed": self.seed, "realtime": self.realtime}
-
-
-class MountainCarWorld(World):
-    """Paper 4.1: learner ``motor`` with actions -1, 0, 1 on ``position`` and ``velocity``."""
-
-    kind = "mountain_car"
-    learner_names = ("motor",)
-    signals = ("position", "velocity")
-    rate = 20.0  # the car's steps at a pace a person can watch and drive
-    rest = {"motor": 0}
-
-    def __init__(self, world_id: str, seed: int | None = None, realtime: bool = False) -> None:
-        self.env = MountainCar(max_steps=10**12)
-        super().__init__(world_id, seed, realtime)
-        self.reset()
-
-    def make_learners(self) -> dict[str, Alex]:
-        return {"motor": Alex(seed=self.seed, **mc_experiment.LEARNER_PARAMS)}
-
-    def check_action(self, learner: str, action: Any) -> Hashable:
-        if isinstance(action, bool) or not isinstance(action, (int, float)) or action not in MountainCar.actions:
-            raise ValueError(f"action {action!r} for {learner} is not one of {list(MountainCar.actions)}")
-        return int(action)
-
-    def advance(self, actions: Mapping[str, Hashable | None], parts: int = 1) -> None:
-        a = actions["motor"]
-        self.observations, *_ = self.env.step(0 if a is None else int(a))  # type: ignore[arg-type]
-
-    def end_period(self) -> None:
-        pass  # the car's update is one step: its observations are already there
-
-    def reset(self) -> None:
-        self.observations, _ = self.env.reset(seed=self.seed)
-        self.actions = {n: None for n in self.learner_names}
-
-    @property
-    def done(self) -> bool:
-        return self.env.done
-
-    def where(self) -> tuple[float, float]:
-        return self.env.position, MountainCar.height(self.env.position)
-
-    def extra_state(self) -> dict[str, Any]:
-        return {"position": self.env.position, "velocity": self.env.velocity}
-
-    def env_state(self) -> dict[str, Any]:
-        return {"position": self.env.position, "velocity": self.env.velocity, "episode_steps": self.env.steps,
-                "actions": dict(self.actions)}
-
-    def restore_env(self, state: Mapping[str, Any]) -> None:
-        self.env.reset(options={"position": state["position"], "velocity": state["velocity"]})
-        self.env.steps = int(state.get("episode_steps", 0))
-        self.observations = self.env.observation
-        self.actions = self.saved_actions(state)
-
-
-class ArenaWorld(World):
-    """Paper 4.2: learners ``left`` and ``right`` (wheel speeds in [-100, 100]) on the camera's signals."""
-
-    kind = "arena"
-    learner_names = WHEELS
-    signals = OBSERVATIONS
-    rate = 1.0 / Arena.STEP_S  # one decision per cycle of its camera (250 ms)
-    rest = {"left": 0.0, "right": 0.0}
-
-    def __init__(self, world_id: str, seed: int | None = None, realtime: bool = False) -> None:
-        self.env = Arena()
-        super().__init__(world_id, seed, realtime)
-        self.reset()
-
-    def make_learners(self) -> dict[str, Alex]:
-        return rover_experiment.make_learners(self.seed)
-
-    def check_action(self, learner: str, action: Any) -> Hashable:
-        if isinstance(action, bool) or not isinstance(action, (int, float)) or not math.isfinite(action) \
-                or not -100 <= action <= 100:
-            raise ValueError(f"wheel command {action!r} for {learner} is not a number in [-100, 100]")
-        return float(action)
-
-    #: Shown at 20 Hz in real time: 50 ms of physics per part, a decision every 250 ms.
-    PARTS = 5
-
-    def advance(self, actions: Mapping[str, Hashable | None], parts: int = 1) -> None:
-        command = tuple(0.0 if actions.get(w) is None else float(actions[w]) for w in WHEELS)  # type: ignore[arg-type]
-        self.env.drive(command, Arena.STEP_S / parts)
-
-    def end_period(self) -> None:
-        self.observations = self.env.end_period()
-
-    def reset(self) -> None:
-        self.observations, _ = self.env.reset(seed=self.seed)
-        self.actions = {n: None for n in self.learner_names}
-
-    def where(self) -> tuple[float, float]:
-        pose = self.env.pose
-        return pose.x, pose.y
-
-    def extra_state(self) -> dict[str, Any]:
-        pose = self.env.pose
-        bx, by = self.env.box_position
-        return {"boxes": self.env.boxes, "time_s": self.env.time_s,
-                "rover": {"x": pose.x, "y": pose.y, "heading": pose.heading}, "box": {"x": bx, "y": by}}
-
-    def env_state(self) -> dict[str, Any]:
-        pose = self.env.pose
-        return {"rover": [pose.x, pose.y, pose.heading], "box": list(self.env.box_position),
-                "boxes": self.env.boxes, "episode_steps": self.env.steps, "actions": dict(self.actions),
-                "observations": dict(self.observations)}
-
-    def restore_env(self, state: Mapping[str, Any]) -> None:
-        self.observations, _ = self.env.reset(seed=self.seed, options={"rover": state["rover"], "box": state["box"]})
-        self.env.boxes = int(state["boxes"])
-        self.env.steps = int(state["episode_steps"])
-        self.env.time_s = self.env.steps * Arena.STEP_S
-        if "observations" in state:  # what the camera showed last, not a new (differently noisy) look
-            self.observations = {k: float(v) for k, v in state["observations"].items()}
-        self.actions = self.saved_actions(state)
-
-
-#: Every kind of world, by name.
-WORLDS: dict[str, type[World]] = {cls.kind: cls for cls in (MountainCarWorld, ArenaWorld)}
-KINDS = tuple(WORLDS)
-
-
-def make_world(kind: str, world_id: str, seed: int | None = None, realtime: bool = False) -> World:
-    """A new world of ``kind`` (one of :data:`KINDS`)."""
-    if kind not in WORLDS:
-        raise ValueError(f"kind must be one of {list(KINDS)}, not {kind!r}")
-    return WORLDS[kind](world_id, seed, realtime)

@@ -507,5 +507,5 @@ def test_the_docs_group_the_routes_by_resource_and_say_what_each_does(tmp_path: 
             assert len(op.get("tags", [])) == 1, (method, path)
             assert op.get("description"), f"{method.upper()} {path} has no docstring"
             tags.setdefault(op["tags"][0], set()).add(path)
-    assert set(tags) == {"server", "worlds", "learners", "record"}
+    assert set(tags) == {"server", "kinds", "worlds", "learners", "record"}
     assert all("/learners/" in p for p in tags["learners"])

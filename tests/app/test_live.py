@@ -23,7 +23,7 @@ import websockets
 from fastapi.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
 
-import app.owner
+import app.tutoring
 
 from tests.net import wait_until
 
@@ -112,7 +112,7 @@ def test_the_live_tutor_teaches_a_real_time_world_until_it_goes_idle(client: Tes
         start = current_step(client, wid)
         hold(ws, {"tutor": {"motor": 1}}, 0.6)  # held for longer than IDLE_AFTER_S: it does not time out
         held = current_step(client, wid)
-        time.sleep(app.owner.IDLE_AFTER_S + 0.6)  # then the tutor's hands leave the controls
+        time.sleep(app.tutoring.IDLE_AFTER_S + 0.6)  # then the tutor's hands leave the controls
         end = current_step(client, wid)
 
     during = tutors_between(client, wid, start, held)
@@ -121,7 +121,7 @@ def test_the_live_tutor_teaches_a_real_time_world_until_it_goes_idle(client: Tes
     after = tutors_between(client, wid, held, end)
     # at most IDLE_AFTER_S of ticks still take the last input, then the tutor is idle
     still = after.index(None) if None in after else len(after)
-    assert still <= app.owner.IDLE_AFTER_S * RATE + 5, after
+    assert still <= app.tutoring.IDLE_AFTER_S * RATE + 5, after
     assert len(after) - still >= 10 and set(after[still:]) == {None}, after
 
 
@@ -178,7 +178,7 @@ def test_a_bad_message_leaves_the_live_input_alone(client: TestClient) -> None:
 
 
 def test_a_disconnect_makes_the_tutor_idle(client: TestClient, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(app.owner, "IDLE_AFTER_S", 60.0)  # so that only the disconnect can make it idle
+    monkeypatch.setattr(app.tutoring, "IDLE_AFTER_S", 60.0)  # so that only the disconnect can make it idle
     wid = create(client, "mountain_car", realtime=True)["id"]
     with live(client, wid) as ws:
         ws.send_json({"tutor": {"motor": 1}})
@@ -247,14 +247,14 @@ def test_a_full_world_drops_the_connection_that_read_least_recently(client: Test
     owner = client.app.state.registry.get(wid)
     with ExitStack() as idle:
         sockets = [idle.enter_context(live(client, wid)) for _ in range(owner.MAX_SUBSCRIBERS)]
-        assert _until(lambda: len(owner._subscribers) == owner.MAX_SUBSCRIBERS)
-        subs = sorted(owner._subscribers, key=lambda s: s.delivered_at)
+        assert _until(lambda: len(owner.mailboxes) == owner.MAX_SUBSCRIBERS)
+        subs = sorted(owner.mailboxes.members(), key=lambda s: s.delivered_at)
         for sub in subs[1:]:
             sub.delivered()  # every one but the first took a state since
         stalest = subs[0]
         with live(client, wid) as newcomer:
             assert newcomer.receive_json()["id"] == wid
-            assert stalest not in owner._subscribers and len(owner._subscribers) == owner.MAX_SUBSCRIBERS
+            assert stalest not in owner.mailboxes and len(owner.mailboxes) == owner.MAX_SUBSCRIBERS
             assert _until(lambda: any(_closed_with(ws) == 1013 for ws in sockets))
 
 

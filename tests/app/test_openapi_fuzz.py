@@ -37,13 +37,14 @@ from app.main import Settings, create_app
 CHECKS = [not_a_server_error, response_schema_conformance, status_code_conformance]
 #: A pool world is replaced by a fresh one past this many steps (a replay feeds every recorded step again).
 RECYCLE_AFTER_STEPS = 3000
-KINDS = ("mountain_car", "arena")
+KINDS = ("mountain_car", "arena", "pendulum")
 TEACH = {"mountain_car": lambda state: {"motor": -1 if state["velocity"] < 0 else 1},
-         "arena": lambda state: {"left": 60.0, "right": 30.0}}
+         "arena": lambda state: {"left": 60.0, "right": 30.0},
+         "pendulum": lambda state: {"torque": 2.0 if state["angular_velocity"] >= 0 else -2.0}}
 
 _DIR = Path(tempfile.mkdtemp(prefix="alex-fuzz-"))
 atexit.register(shutil.rmtree, _DIR, ignore_errors=True)
-APP = create_app(Settings(db=str(_DIR / "fuzz.db"), token=None, ui=False, default_worlds=False, max_worlds=4))
+APP = create_app(Settings(db=str(_DIR / "fuzz.db"), token=None, ui=False, default_worlds=False, max_worlds=5))
 
 # Loading the document starts the application's lifespan (schemathesis keeps it running across requests and
 # ends it after each test; the next request starts it again, and the worlds come back from the database).
@@ -74,7 +75,7 @@ def _new_world(client: Any, kind: str) -> str:
 # The worlds the cases are retargeted at (replaced when a case deletes one).
 with _client() as _c:
     POOL: dict[str, str] = {kind: _new_world(_c, kind) for kind in KINDS}
-assert POOL == {"mountain_car": "mountain-car-1", "arena": "arena-2"}
+assert POOL == {"mountain_car": "mountain-car-1", "arena": "arena-2", "pendulum": "pendulum-3"}
 
 
 def _worlds(client: Any) -> list[dict[str, Any]]:
@@ -105,7 +106,7 @@ def _retarget(case: schemathesis.Case, client: Any) -> None:
     if "world_id" not in params:
         return
     h = zlib.crc32(repr((case.operation.label, params, case.query, case.body)).encode())
-    choice = _pick(h, 0, 5)  # 0: as generated, 1-2: the Mountain Car, 3-4: the arena
+    choice = _pick(h, 0, 1 + 2 * len(KINDS))  # 0: as generated, 1-2: the Mountain Car, 3-4: the arena, ...
     if choice == 0:
         return
     kind = KINDS[(choice - 1) // 2]
@@ -128,8 +129,8 @@ def _retarget(case: schemathesis.Case, client: Any) -> None:
         case.body["tutor"] = {learners[i % len(learners)]: v for i, v in enumerate(values[:len(learners)])}
     if label.startswith("PUT") and label.endswith("/snapshot") and name in learners and _pick(h, 12, 3) != 0:
         variant = _pick(h, 16, 4)
-        if variant == 1:  # a learner of the other kind: another action space
-            other = POOL[KINDS[1 - KINDS.index(kind)]]
+        if variant == 1:  # a learner of another kind: another action space
+            other = POOL[KINDS[(KINDS.index(kind) + 1) % len(KINDS)]]
             other_name = client.get(f"/api/worlds/{other}").json()["learners"][0]
             case.body = client.get(f"/api/worlds/{other}/learners/{other_name}/snapshot").json()
         else:

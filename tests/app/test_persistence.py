@@ -354,9 +354,9 @@ def test_learners_that_only_act_are_not_rewritten_at_every_flush(tmp_path: Path,
     after it may have learned, or every SNAPSHOT_EVERY_S while it only acts; a clean stop writes it all."""
     from alex import Alex
 
-    import app.owner
+    import app.batching
 
-    monkeypatch.setattr(app.owner, "SNAPSHOT_EVERY_S", 1000.0)
+    monkeypatch.setattr(app.batching, "SNAPSHOT_EVERY_S", 1000.0)
     written: list[int] = []
     to_dict = Alex.to_dict
     monkeypatch.setattr(Alex, "to_dict", lambda self: written.append(1) or to_dict(self))

@@ -74,7 +74,8 @@ def test_what_was_taught_survives_a_kill(tmp_path: Path) -> None:
         procs.append(proc)
         with httpx.Client(base_url=url, timeout=10.0) as client:
             defaults = client.get("/api/worlds").json()
-            assert sorted((w["kind"], w["realtime"]) for w in defaults) == [("arena", True), ("mountain_car", True)]
+            assert [(w["id"], w["realtime"]) for w in defaults] == [
+                ("mountain-car-1", True), ("arena-2", True), ("pendulum-3", True)]
             r = client.post("/api/worlds", json={"kind": "mountain_car", "seed": 0})
             assert r.status_code == 201, r.text
             state = r.json()

@@ -189,7 +189,7 @@ application = app.main.create_app(app.main.Settings(db={str(tmp_path / 't.db')!r
 assert "viser" not in sys.modules, "create_app imported viser"
 with TestClient(application) as client:
     assert client.get("/api/health").json() == {{"status": "ok"}}
-    assert len(client.get("/api/worlds").json()) == 2  # the default worlds
+    assert len(client.get("/api/worlds").json()) == 3  # the default worlds
 assert "viser" not in sys.modules, "the lifespan without the UI imported viser"
 """
     env = {k: v for k, v in os.environ.items() if k not in ("ALEX_TOKEN", "ALEX_DB")}

@@ -29,13 +29,21 @@ def test_lists_the_worlds_and_selects_the_arena(ui):
     assert 'allow="gamepad"' in ui.drive.content and "world=arena-2" in ui.drive.content
 
 
+def centre(ui, node: str) -> tuple[float, float]:
+    """Where a polygon of the scene is: its vertices' mean, in the world's own units."""
+    vertices = ui._drawer.handles[node].vertices
+    (x0, y0), k = ui._drawer.origin, ui._drawer.scale
+    return float(vertices[:, 0].mean()) / k + x0, float(vertices[:, 1].mean()) / k + y0
+
+
 def test_the_scene_follows_the_world(ui):
     owner = ui.registry.get("arena-2")
     assert wait_for(lambda: ui._kind == "arena")
     owner.step(8, {"left": 100.0, "right": 100.0})
     x, y = owner.state()["rover"]["x"], owner.state()["rover"]["y"]
-    assert wait_for(lambda: abs(ui.rover.position[1] - y) < 1e-6 and abs(ui.rover.position[0] - x) < 1e-6)
-    assert wait_for(lambda: ui.marks is not None)  # the agents created by that demonstration are marked
+    rover = "/world/moving/2"  # the arena's drawing: field of view, box, rover, ...
+    assert wait_for(lambda: max(abs(a - b) for a, b in zip(centre(ui, rover), (x, y))) < 1e-5)
+    assert wait_for(lambda: "/world/created" in ui._drawer.handles)  # the agents created by that demonstration
 
 
 def test_the_controls_go_through_the_owner(ui):
@@ -53,7 +61,24 @@ def test_switching_to_the_car(ui):
     assert wait_for(lambda: ui._kind == "mountain_car" and "position" in ui.figures.content)
     ui.registry.get("mountain-car-1").step(5, {"motor": 1})
     p = ui.registry.get("mountain-car-1").state()["position"]
-    assert wait_for(lambda: abs(ui.car.position[0] - p) < 1e-9)
+    # The car's body sits on the track over its position (nudged along the slope's normal, so not exactly).
+    assert wait_for(lambda: abs(centre(ui, "/world/moving/0")[0] - p) < 0.05)
+    assert "/world/moving/0" in ui._drawer.handles and ui._drawer.viewpoint == "side"
+
+
+def test_the_pendulum_is_drawn_from_its_own_declaration():
+    """The third kind has no code of its own in the UI: its scene comes from its module alone."""
+    registry = Registry(store=None)
+    owner = registry.create("pendulum", seed=0, realtime=False)
+    ui = TeachingUI(registry, "127.0.0.1", free_port(), api_port=8000)
+    try:
+        assert wait_for(lambda: ui._kind == "pendulum" and "from upright" in ui.figures.content)
+        owner.step(3, {"torque": 2.0})
+        bob = owner.world.where()
+        assert wait_for(lambda: max(abs(a - b) for a, b in zip(centre(ui, "/world/moving/1"), bob)) < 1e-3)
+        assert "pendulum-1" in ui.drive.content
+    finally:
+        ui.stop()
 
 
 def taught_car(ui, steps: int):

@@ -9,6 +9,7 @@ from __future__ import annotations
 import httpx
 import pytest
 
+from tests.browser.test_viser_ui import ARTIFACTS
 from tests.net import running_server, wait_until
 
 
@@ -82,7 +83,9 @@ def test_the_keyboard_is_a_fallback(server, browser):
 
 def test_the_car_page_and_the_autonomy_toggle(server, browser):
     page = open_page(browser, f"{server}/static/drive.html?world=mountain-car-1")
-    assert page.locator("#car-controls").is_visible() and not page.locator("#arena-controls").is_visible()
+    # The controls are the kind's declared ones: the motor's three buttons, no pad.
+    assert page.locator("#controls button.action").all_inner_texts() == ["← left", "neutral", "right →"]
+    assert page.locator("#controls .pad").count() == 0
     page.keyboard.down("ArrowLeft")
     assert page.evaluate("window.drive.current()") == {"source": "keyboard", "tutor": {"motor": -1}}
     page.keyboard.up("ArrowLeft")
@@ -92,3 +95,43 @@ def test_the_car_page_and_the_autonomy_toggle(server, browser):
     page.click("#autonomy")
     assert wait_until(lambda: httpx.get(f"{server}/api/worlds/mountain-car-1").json()["mode"] == "demonstration")
     page.close()
+
+
+def drawn_pixels(page) -> int:
+    """How many pixels of the page's world view are not blank."""
+    return page.evaluate("""() => { const c = document.getElementById('view');
+        const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+        let n = 0; for (let i = 3; i < d.length; i += 4) if (d[i] > 0) n++; return n; }""")
+
+
+def test_the_pendulum_page_is_built_from_its_declaration(server, browser):
+    """The third kind has no code of its own in the page: a horizontal pad (left is counter-clockwise,
+    positive), the arrow keys, and its drawing, all from ``GET /api/kinds`` and its state."""
+    world = httpx.post(f"{server}/api/worlds", json={"kind": "pendulum", "seed": 0, "realtime": True}).json()["id"]
+    page = open_page(browser, f"{server}/static/drive.html?world={world}")
+    assert page.locator("#controls .pad").count() == 1 and page.locator("#pad-torque.horizontal").count() == 1
+    assert drawn_pixels(page) > 1000 and "from upright" in page.locator("#caption").inner_text()
+    pad = page.locator("#pad-torque").bounding_box()
+    cx, cy = pad["x"] + pad["width"] / 2, pad["y"] + pad["height"] / 2
+    page.mouse.move(cx, cy)
+    page.mouse.down()
+    page.mouse.move(pad["x"] + 5, cy, steps=5)  # all the way left
+    assert page.evaluate("window.drive.current()") == {"source": "pads", "tutor": {"torque": 2}}
+    assert wait_until(lambda: last_tutor(server, world) == {"torque": 2.0})
+    page.mouse.up()
+    page.keyboard.down("ArrowRight")
+    assert page.evaluate("window.drive.current()") == {"source": "keyboard", "tutor": {"torque": -2}}
+    page.keyboard.up("ArrowRight")
+    angle = httpx.get(f"{server}/api/worlds/{world}").json()["angle"]
+    page.wait_for_function(f"Math.abs(window.drive.state().angle - {angle}) > 1e-6", timeout=5000)  # it moves
+    page.close()
+    assert httpx.delete(f"{server}/api/worlds/{world}").status_code == 204
+
+
+def test_every_view_is_drawn(server, browser):
+    for world in ("arena-2", "mountain-car-1"):
+        page = open_page(browser, f"{server}/static/drive.html?world={world}")
+        assert drawn_pixels(page) > 1000
+        ARTIFACTS.mkdir(exist_ok=True)
+        page.screenshot(path=str(ARTIFACTS / f"drive-{world}.png"), full_page=True)
+        page.close()
