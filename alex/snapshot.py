@@ -137,6 +137,8 @@ def check(params: Parameters, state: LearnerState) -> None:
         raise ValueError("agents: a tiebreak is not a number in [0, 1)")
     if n and (store.selections[:n].min() < 0 or store.created_at[:n].min() < 0):
         raise ValueError("agents: selections and created_at must be non-negative")
+    if state.clamped_scale.ndim != 1:
+        raise ValueError("clamped_scale: must be a list of numbers (or nulls), one per signal")
     if state.clamped_scale.size not in (0, len(sig.names)) or np.isinf(state.clamped_scale).any():
         raise ValueError(f"clamped_scale: {state.clamped_scale.size} widths for {len(sig.names)} signals")
     if state.previous_id is not None and state.previous_id not in store.row_of:

@@ -1,9 +1,9 @@
 """The FastAPI application and the ``alex-server`` command.
 
 ``create_app()`` builds the application and starts nothing; its lifespan opens the database, brings
-back every saved world (or, on a fresh database, creates a real-time Mountain Car and a real-time
-arena), starts the worlds' real-time loops, the store's flusher and the viser UI, and stops them all
-on shutdown.
+back every saved world (or, on a fresh database, creates the real-time worlds of :data:`DEFAULT_KINDS`),
+starts the clock that steps the real-time worlds (:mod:`app.clock`), the store's flusher and the viser UI,
+and stops them all on shutdown.
 """
 
 from __future__ import annotations

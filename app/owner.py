@@ -21,7 +21,7 @@ from typing import Any
 from alex import Alex
 
 from .batching import Pending
-from .clock import RealTimeLoop
+from .clock import Clock
 from .limits import check_snapshot_size
 from .mailboxes import GONE, Mailboxes, Subscriber
 from .store import Batch, Store
@@ -58,7 +58,8 @@ def usable_learner(world: World, name: str, snapshot: Mapping[str, Any]) -> Alex
 class WorldOwner:
     """The single owner of one world (see the module docstring)."""
 
-    def __init__(self, world: World, store: Store | None, next_seq: int = 0, rate: float | None = None) -> None:
+    def __init__(self, world: World, store: Store | None, next_seq: int = 0, rate: float | None = None,
+                 clock: Clock | None = None) -> None:
         self.world = world
         self.store = store
         self.lock = threading.RLock()
@@ -67,15 +68,24 @@ class WorldOwner:
         self.tutor = LiveTutor(world.rest)
         self.mailboxes = Mailboxes()
         self.pending = Pending(world.id, next_seq)
-        self.clock = RealTimeLoop(f"world-{world.id}", self.tick, lambda: 1.0 / (self.rate * self.world.PARTS))
+        #: What steps it in real time (its registry's, shared by every world; or one of its own).
+        self.clock = clock if clock is not None else Clock()
+        self._own_clock = clock is None
         self.ticks = 0
         self._part = 0
+        self._running = False
 
     # -- reading ----------------------------------------------------------------------------------------
 
     def state(self) -> dict[str, Any]:
         with self.lock:
             return {**self.world.state(), "paused": self.paused, "rate": self.rate}
+
+    def live_state(self) -> dict[str, Any]:
+        """The state with the world's drawing (what moves: :meth:`app.worlds.World.drawing`), as live
+        connections and the UI show it; the REST answers leave it out (it was most of their bytes)."""
+        with self.lock:
+            return {**self.state(), "drawing": self.world.drawing()}
 
     def learner(self, name: str) -> Alex:
         """The named learner (``KeyError`` if the world has none of that name); use under :attr:`lock`."""
@@ -92,7 +102,9 @@ class WorldOwner:
             change()
             self.pending.mark(saves=saves, teaches=teaches)
             state = self.state()
-        self.mailboxes.publish(state)
+            live = {**state, "drawing": self.world.drawing()} if self.mailboxes else None
+        if live is not None:
+            self.mailboxes.publish(live)
         return state
 
     def step(self, steps: int, tutor: Mapping[str, Any] | None) -> dict[str, Any]:
@@ -107,6 +119,7 @@ class WorldOwner:
                 if self.world.done:
                     break
                 self._record(self.world.step(checked))
+                self.clock.give_way()  # scripted steps after the real-time worlds' ticks
 
         return self._command(run, saves=False)  # each record marks what it changed
 
@@ -204,17 +217,24 @@ class WorldOwner:
 
     # -- the real-time loop -----------------------------------------------------------------------------
 
-    def tick(self) -> None:
-        """One real-time part of a decision period (nothing while paused or done).
+    def tick(self, wait: bool = True) -> bool:
+        """One real-time part of a decision period (nothing while paused or done); ``False`` if the world
+        was busy and ``wait`` was not asked (the clock does not wait: it comes back). The clock's ticks
+        (``wait=False``) stop with :meth:`stop`.
 
         The learners decide at the first part of each period. A live tutor's command drives the
         simulation at every part, so it takes effect within one part (50 ms in the arena), and it is
         the tutor's action at the next decision.
         """
-        with self.lock:
+        if not self.lock.acquire(blocking=wait):
+            return False
+        try:
             w = self.world
+            if not wait and not self._running:
+                return True
+            self.ticks += 1  # the ticks it was given, paused and done ones too: the clock's service
             if self.paused or w.done:
-                return
+                return True
             if self._part == 0:
                 self._record(w.decide(w.check_tutor(self.live_tutor())))
             command = dict(w.actions)
@@ -226,11 +246,13 @@ class WorldOwner:
             if self._part == w.PARTS:
                 w.finish()
                 self._part = 0
-            self.ticks += 1
             # Built only for someone to see it: a world nobody watches does not pay for its state.
-            state = self.state() if self.mailboxes else None
+            state = self.live_state() if self.mailboxes else None
+        finally:
+            self.lock.release()
         if state is not None:
             self.mailboxes.publish(state)
+        return True
 
     def _end_partial_period(self) -> None:
         """Before a whole step by hand on a real-time world: close the period its loop had begun."""
@@ -239,17 +261,21 @@ class WorldOwner:
             self._part = 0
 
     def start(self) -> None:
-        """Step the world at :attr:`rate` in a thread of its own, if it is a real-time world."""
+        """Have the clock step the world at :attr:`rate` (``PARTS`` ticks a period), if it is a real-time world."""
         if self.world.realtime:
-            self.clock.start()
+            self._running = True
+            self.clock.add(self, lambda: self.tick(wait=False), lambda: 1.0 / (self.rate * self.world.PARTS))
 
     def stop(self) -> None:
         """Stop the loop; the live connections are told the world is gone (they close). The last flush
         then saves the learners whatever they did (a clean stop loses nothing)."""
         self.mailboxes.publish(GONE)
-        self.clock.stop()
-        with self.lock:
+        self.clock.remove(self)
+        with self.lock:  # a tick under way ends first; none starts after
+            self._running = False
             self.pending.closing()
+        if self._own_clock:
+            self.clock.stop()
 
     # -- live state -------------------------------------------------------------------------------------
 
@@ -259,7 +285,7 @@ class WorldOwner:
     def subscribe(self, loop: asyncio.AbstractEventLoop) -> Subscriber:
         """A mailbox for a new WebSocket, with the state now in it (:mod:`app.mailboxes`)."""
         sub = self.mailboxes.add(loop)
-        sub.offer(self.state())
+        sub.offer(self.live_state())
         return sub
 
     def unsubscribe(self, sub: Subscriber) -> None:

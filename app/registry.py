@@ -8,9 +8,10 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from .clock import Clock
+from .kinds import make_world
 from .owner import WorldOwner
 from .store import Batch, Store
-from .kinds import make_world
 
 
 class TooManyWorlds(Exception):
@@ -28,6 +29,8 @@ class Registry:
         self._lock = threading.Lock()
         self._numbers = itertools.count(1)
         self._listeners: list[Callable[[], None]] = []
+        #: Steps every real-time world (:mod:`app.clock`).
+        self.clock = Clock()
 
     # -- lookup -----------------------------------------------------------------------------------------
 
@@ -49,7 +52,7 @@ class Registry:
                 raise TooManyWorlds(f"the server runs at most {self.max_worlds} worlds; delete one first")
             world_id = self._new_id(kind)
             world = make_world(kind, world_id, seed, realtime)
-            owner = WorldOwner(world, self.store, rate=self.rates.get(kind))
+            owner = WorldOwner(world, self.store, rate=self.rates.get(kind), clock=self.clock)
             if self.store is not None:
                 self.store.add_world(world.meta(), world.mode, time.time())
             self._owners[world_id] = owner
@@ -75,7 +78,7 @@ class Registry:
         saved = self.store.load()
         for s in saved:
             world = make_world(s.kind, s.id, s.seed, s.realtime)
-            owner = WorldOwner(world, self.store, next_seq=s.next_seq, rate=self.rates.get(s.kind))
+            owner = WorldOwner(world, self.store, next_seq=s.next_seq, rate=self.rates.get(s.kind), clock=self.clock)
             owner.restore(s.mode, s.steps, s.env, s.snapshots)
             with self._lock:
                 self._owners[s.id] = owner
@@ -100,6 +103,7 @@ class Registry:
     def stop(self) -> None:
         for owner in self.owners():
             owner.stop()
+        self.clock.stop()
 
     # -- listeners (the UI) -----------------------------------------------------------------------------
 

@@ -85,8 +85,9 @@ class CommonState(BaseModel):
     learners: list[str]
     agents: dict[str, int] = Field(description="per learner, how many Context agents live")
     caption: str = Field("", description="a line on where the world is")
-    drawing: list[dict[str, Any]] = Field(
-        default_factory=list, description="what moves, as 2-D shapes over the kind's scenery (GET /api/kinds)")
+    drawing: list[dict[str, Any]] | None = Field(
+        None, description="live states only (WebSocket): what moves, as 2-D shapes over the kind's scenery "
+                          "(GET /api/kinds)")
 
 
 def _kind_fields() -> dict[str, Any]:
@@ -160,6 +161,16 @@ class DemonstrationPage(BaseModel):
 
 Snapshot = dict[str, Any]
 Health = dict[Literal["status"], Literal["ok"]]
+
+
+class ClockState(BaseModel):
+    """``GET /api/clock``: how the real-time worlds are kept on time."""
+
+    threads: int
+    late_ms: dict[Literal["p50", "p99", "max"], float] = Field(description="recent ticks, after their due time")
+    retried: int = Field(description="ticks that found their world busy, tried again a moment later")
+    dropped: int = Field(description="ticks given up: the world more than a period behind")
+    ticks: dict[str, int] = Field(description="per real-time world, the ticks it was given since it started")
 
 
 class Failing(BaseModel):

@@ -172,7 +172,7 @@ class TeachingUI:
             if owner is None:
                 continue
             try:
-                state = owner.state()
+                state = owner.live_state()
                 moment = (state["id"], state["step"], state.get("time_s"))
                 if moment != last_step or self._kind != state["kind"]:
                     with self._lock:

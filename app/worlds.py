@@ -337,8 +337,7 @@ class World:
             "done": self.done, "mode": self.mode, "observations": dict(self.observations),
             "actions": dict(self.actions), "learners": list(self.learner_names),
             "agents": {n: learner.agent_count for n, learner in self.learners.items()},
-            "caption": self.caption(), "drawing": self.drawing(),
-            **self.extra_state(),
+            "caption": self.caption(), **self.extra_state(),
         }
 
     def meta(self) -> dict[str, Any]:

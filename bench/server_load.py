@@ -16,8 +16,10 @@ nobody (ALEX acts on its own, as a taught world left in autonomy); ``--max-world
 that reaches the goal stops (it is done) until reset: a thread resets the taught cars when it finds them
 done (it looks every 0.1 s, so each episode of about 6 s loses at most two ticks of the rate).
 
-Prints per real-time world the ticks achieved against the expected rate x seconds (from its ``step`` before
-and after) and whether within the tolerance (``--tolerance``, 10% by default; the taught worlds summarised
+Prints per real-time world the decision periods the clock gave it against the expected rate x seconds
+(``GET /api/clock``'s ticks before and after, over the kind's parts per period; a car waiting at the goal
+for the resetter is still ticked, so this is the server's pace, not the resetter's) and whether within
+the tolerance (``--tolerance``, 10% by default; the taught worlds summarised
 as how many are within it, and the worst ratio); the REST latency p50/p95/p99/max and requests per
 second; the states received per WebSocket client per second (min/mean) and the loops' jitter as the
 WebSocket tutors see it (how late each state came after the one before, beyond the usual gap between
@@ -228,7 +230,7 @@ async def run(url: str, seconds: float, clients_per_world: int, rest_tutors: int
               tolerance: float = TOLERANCE) -> int:
     errors = Errors()
     with httpx.Client(base_url=url, timeout=30.0) as client:
-        worlds = {w["kind"]: w for w in client.get("/api/worlds").json() if w["realtime"]}
+        worlds = {w["kind"]: w for w in client.get("/api/worlds").json() if w["realtime"] and w["kind"] in LIVE_INPUT}
         if sorted(worlds) != ["arena", "mountain_car"]:
             raise SystemExit(f"expected the default real-time Mountain Car and arena, found {sorted(worlds)}")
         extra = add_taught(client, taught, errors)
@@ -255,10 +257,14 @@ async def run(url: str, seconds: float, clients_per_world: int, rest_tutors: int
     try:
         await asyncio.wait_for(asyncio.gather(*(connected.acquire() for _ in live)), timeout=20)
         async with httpx.AsyncClient(base_url=url, timeout=10.0) as aclient:
-            async def steps() -> dict[str, int]:
-                listed = {w["id"]: w["step"] for w in (await aclient.get("/api/worlds")).json()}
-                return {**{kind: listed[w["id"]] for kind, w in worlds.items()},
-                        **{w["id"]: listed[w["id"]] for w in extra}}
+            parts = {k["kind"]: k["parts"] for k in (await aclient.get("/api/kinds")).json()}
+
+            async def steps() -> dict[str, float]:
+                """Per world, the decision periods the clock gave it (its ticks over its parts): a car at
+                the goal still has its ticks (it waits for the resetter), so the ratio is the server's."""
+                ticks = (await aclient.get("/api/clock")).json()["ticks"]
+                of = lambda w: ticks[w["id"]] / parts[w["kind"]]  # noqa: E731
+                return {**{kind: of(w) for kind, w in worlds.items()}, **{w["id"]: of(w) for w in extra}}
 
             before, t0 = await steps(), time.monotonic()
             start.set()
@@ -267,6 +273,7 @@ async def run(url: str, seconds: float, clients_per_world: int, rest_tutors: int
             stop.set()
             rest_stop.set()
             after, elapsed = await steps(), time.monotonic() - t0
+            clock = (await aclient.get("/api/clock")).json()
     finally:
         stop.set()
         rest_start.set()
@@ -279,12 +286,12 @@ async def run(url: str, seconds: float, clients_per_world: int, rest_tutors: int
     print(f"{seconds:.0f} s: {len(live)} WebSocket tutors at {LIVE_HZ:.0f} Hz, {rest_tutors} REST tutors "
           f"(measured over {elapsed:.2f} s)")
     within_label = f"within {tolerance:.0%}"
-    print(f"{'world':>14} {'rate Hz':>8} {'ticks':>6} {'expected':>9} {'ratio':>6} {within_label:>10}")
+    print(f"{'world':>14} {'rate Hz':>8} {'periods':>8} {'expected':>9} {'ratio':>6} {within_label:>10}")
     for kind, w in worlds.items():
         ticks, expected = after[kind] - before[kind], w["rate"] * elapsed
         within = abs(ticks / expected - 1.0) <= tolerance
         ok &= within
-        print(f"{w['id']:>14} {w['rate']:>8.1f} {ticks:>6} {expected:>9.1f} {ticks / expected:>6.3f} "
+        print(f"{w['id']:>14} {w['rate']:>8.1f} {ticks:>8.0f} {expected:>9.1f} {ticks / expected:>6.3f} "
               f"{'yes' if within else 'NO':>10}")
     if extra:
         ratios = np.array([(after[w["id"]] - before[w["id"]]) / (w["rate"] * elapsed) for w in extra])
@@ -312,6 +319,9 @@ async def run(url: str, seconds: float, clients_per_world: int, rest_tutors: int
         p50, p99 = np.percentile(late * 1e3, [50, 99])
         print(f"WebSocket {w['id']}: states per client per second min {per_s.min():.2f} mean {per_s.mean():.2f} "
               f"(ticks {w['rate']:.0f}/s); jitter ms p50 {p50:.1f} p99 {p99:.1f} max {late.max() * 1e3:.1f}")
+    print(f"clock: {clock['threads']} threads; recent ticks late after their due time, ms p50 "
+          f"{clock['late_ms']['p50']:.1f} p99 {clock['late_ms']['p99']:.1f} max {clock['late_ms']['max']:.1f}; "
+          f"{clock['retried']} ticks found their world busy (retried), {clock['dropped']} dropped")
     print(f"errors: {errors.count}" + "".join(f"\n  {e}" for e in errors.first))
     return 0 if ok and errors.count == 0 else 1
 
@@ -326,7 +336,7 @@ def main() -> int:
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="alex-load-") as tmp:
         proc, url = start_server(Path(tmp) / "alex.db", Path(tmp) / "server.log",
-                                 max_worlds=max(16, 2 + args.rest + args.taught))
+                                 max_worlds=max(16, 3 + args.rest + args.taught))
         try:
             code = asyncio.run(asyncio.wait_for(run(url, args.seconds, args.clients, args.rest, args.taught,
                                                     args.tolerance), timeout=args.seconds + 300))

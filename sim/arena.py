@@ -240,11 +240,15 @@ class Arena:
         v_l, v_r = left / 100 * self.MAX_WHEEL_SPEED * CM, right / 100 * self.MAX_WHEEL_SPEED * CM
         forward, turn = (v_l + v_r) / 2, (v_r - v_l) / (self.WHEEL_TRACK * CM)
         collected = 0
+        # Every call into pymunk's C library lets the interpreter's lock go (cffi), and in a busy server
+        # each costs a wait to get it back: the kinematic control body keeps its angular velocity (no
+        # force or impulse acts on it), so it is set once, only the heading is read at each substep.
+        control, rover, space, dt = self._control, self._rover, self._space, self._dt
+        control.angular_velocity = turn
         for _ in range(substeps):
-            heading = self._rover.angle
-            self._control.velocity = (forward * math.cos(heading), forward * math.sin(heading))
-            self._control.angular_velocity = turn
-            self._space.step(self._dt)
+            heading = rover.angle
+            control.velocity = (forward * math.cos(heading), forward * math.sin(heading))
+            space.step(dt)
             if self._box_in_blue():
                 collected += 1
                 self._place_box(*self._spawn_point())

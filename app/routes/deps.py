@@ -6,6 +6,7 @@ from __future__ import annotations
 from typing import Annotated, Any
 
 from fastapi import Depends, HTTPException, Request
+from fastapi.responses import JSONResponse
 
 from .. import schemas as s
 from ..owner import WorldOwner
@@ -25,6 +26,13 @@ READ_ERRORS = {k: ERRORS[k] for k in (404, 422)}
 #: A world's state has the fields of its kind only (the other kind's are left out, not null), as the WebSocket
 #: pushes it.
 STATE: dict[str, Any] = {"response_model": s.WorldState, "response_model_exclude_unset": True}
+
+
+def as_json(content: Any) -> JSONResponse:
+    """A world's state (or a list of them) sent as it is built, for the routes a tutor calls in a loop:
+    ``World.state()`` already has exactly the schema's fields (``tests/app/test_openapi_fuzz.py`` checks
+    every answer against it), and validating it again cost 14 of the 19 ms of listing 100 worlds."""
+    return JSONResponse(content)
 
 
 def registry(request: Request) -> Registry:
@@ -64,8 +72,15 @@ def writable(request: Request) -> None:
         raise HTTPException(503, detail=f"{why}: nothing was changed; try again once it can")
 
 
-#: The dependencies of every route that changes something: the token, and a database that can keep it.
-MUTATING = [Depends(require_token), Depends(writable)]
+def clock_first(reg: Reg) -> None:
+    """A scripted change waits while the real-time worlds are late (at most :data:`app.clock.GIVE_WAY_S`):
+    closed-loop REST tutors would otherwise take every cycle the interpreter has from the worlds' loops."""
+    reg.clock.give_way()
+
+
+#: The dependencies of every route that changes something: the token, a database that can keep it, and
+#: the real-time worlds served first.
+MUTATING = [Depends(require_token), Depends(writable), Depends(clock_first)]
 
 
 def refused(e: Exception) -> HTTPException:

@@ -21,3 +21,13 @@ def health(reg: Reg) -> Any:
     if why is not None:
         return JSONResponse(status_code=503, content={"status": "failing", "detail": why})
     return {"status": "ok"}
+
+
+@router.get("/clock", response_model=s.ClockState)
+def clock(reg: Reg) -> dict[str, Any]:
+    """How the real-time worlds are kept on time: the ticks each was given since it started (paused and
+    done ones too), how late the recent ticks ran after their due time, and the ticks that found their
+    world busy (tried again a moment later) or were dropped (more than a period behind)."""
+    c = reg.clock
+    return {"threads": c.threads, "late_ms": c.lateness(), "retried": c.retried, "dropped": c.dropped,
+            "ticks": {o.world.id: o.ticks for o in reg.owners() if o.world.realtime}}

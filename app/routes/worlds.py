@@ -10,14 +10,14 @@ from fastapi import APIRouter, Response
 from .. import schemas as s
 from ..registry import TooManyWorlds
 from ..worlds import WorldDone
-from .deps import ERRORS, MUTATING, READ_ERRORS, STATE, Reg, World, refused
+from .deps import ERRORS, MUTATING, READ_ERRORS, STATE, Reg, World, as_json, refused
 
 router = APIRouter(tags=["worlds"])
 
 
 @router.post("/worlds", status_code=201, **STATE, responses=ERRORS, dependencies=MUTATING)
 def create_world(body: s.CreateWorld, reg: Reg) -> dict[str, Any]:
-    """A new world of a kind, with fresh learners; ``realtime`` worlds run on their own loop."""
+    """A new world of a kind, with fresh learners; ``realtime`` worlds are stepped by the server's clock."""
     try:
         owner = reg.create(body.kind, body.seed, body.realtime)
     except (ValueError, TooManyWorlds) as e:
@@ -26,23 +26,23 @@ def create_world(body: s.CreateWorld, reg: Reg) -> dict[str, Any]:
 
 
 @router.get("/worlds", response_model=list[s.WorldState], response_model_exclude_unset=True)
-def list_worlds(reg: Reg) -> list[dict[str, Any]]:
+def list_worlds(reg: Reg) -> Any:
     """Every world's state, oldest first."""
-    return [o.state() for o in reg.owners()]
+    return as_json([o.state() for o in reg.owners()])
 
 
 @router.get("/worlds/{world_id}", **STATE, responses=READ_ERRORS)
-def get_world(owner: World) -> dict[str, Any]:
+def get_world(owner: World) -> Any:
     """The world's state now."""
-    return owner.state()
+    return as_json(owner.state())
 
 
 @router.post("/worlds/{world_id}/step", **STATE, responses=ERRORS, dependencies=MUTATING)
-def step_world(owner: World, body: s.StepRequest | None = None) -> dict[str, Any]:
+def step_world(owner: World, body: s.StepRequest | None = None) -> Any:
     """Advance the world ``steps`` decisions; a tutor action given is a demonstration or a correction."""
     body = body or s.StepRequest()
     try:
-        return owner.step(body.steps, body.tutor)
+        return as_json(owner.step(body.steps, body.tutor))
     except (ValueError, WorldDone) as e:
         raise refused(e) from None
 

@@ -39,6 +39,14 @@ def serve(tmp_path: Path, **settings: Any) -> Iterator[TestClient]:
         yield client
 
 
+def pushed(ws: Any) -> dict[str, Any]:
+    """The next state a live connection receives, less its drawing (which only live states carry), to
+    compare with a REST answer."""
+    state = ws.receive_json()
+    assert isinstance(state.pop("drawing"), list), state
+    return state
+
+
 def create(client: TestClient, kind: str, seed: int | None = 0, headers: dict[str, str] | None = None,
            **body: Any) -> dict[str, Any]:
     """A new world's state (asserting the 201)."""

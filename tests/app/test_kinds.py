@@ -36,7 +36,8 @@ def test_a_kinds_learners_are_its_declared_controls(kind: str) -> None:
         assert world.check_tutor({name: control.rest})[name] == control.rest
     assert set(world.policy_axes) <= set(world.signals) == set(world.observations)
     state = world.state()
-    assert set(world.fields) <= set(state) and state["drawing"] and isinstance(state["caption"], str)
+    assert set(world.fields) <= set(state) and isinstance(state["caption"], str) and "drawing" not in state
+    assert world.drawing() and {d["shape"] for d in world.drawing()} <= {"polygon", "line", "circle"}
 
 
 def test_the_api_lists_every_kind_and_its_state_has_the_kinds_fields(tmp_path: Path) -> None:
@@ -51,6 +52,11 @@ def test_the_api_lists_every_kind_and_its_state_has_the_kinds_fields(tmp_path: P
         # The schema has each kind's fields; the other kinds' are left out, not null.
         fields = client.get("/openapi.json").json()["components"]["schemas"]["WorldState"]["properties"]
         assert {"angle", "position", "rover", "drawing"} <= set(fields)
+        # The drawing goes to live connections only (it was most of a REST answer's bytes).
+        assert "drawing" not in client.get(f"/api/worlds/{state['id']}").json()
+        with client.websocket_connect(f"/api/worlds/{state['id']}/live") as ws:
+            shapes = ws.receive_json()["drawing"]
+        assert [d["shape"] for d in shapes] == ["line", "circle", "circle"]  # the rod, the bob, the pivot
         r = client.post("/api/worlds", json={"kind": "cartpole"})
         assert r.status_code == 422 and "pendulum" in r.json()["detail"]
 

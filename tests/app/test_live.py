@@ -27,7 +27,7 @@ import app.tutoring
 
 from tests.net import wait_until
 
-from .support import create, make_app, record, serve, step
+from .support import create, make_app, pushed, record, serve, step
 
 #: tests.net's poller, with 10 s for what waits on a flush or a redraw
 _until = partial(wait_until, timeout=10.0)
@@ -83,18 +83,22 @@ def test_an_unknown_world_closes_with_4404(client: TestClient) -> None:
 
 
 def test_the_state_is_pushed_on_connect_and_after_each_step(client: TestClient) -> None:
+    """The pushed state is the REST one with the world's drawing (live connections draw the world)."""
     wid = create(client, "mountain_car")["id"]
     with live(client, wid) as ws:
-        assert ws.receive_json() == client.get(f"/api/worlds/{wid}").json()
+        assert [d["shape"] for d in ws.receive_json()["drawing"]] == ["polygon", "circle", "circle"]  # body, wheels
+
+    with live(client, wid) as ws:
+        assert pushed(ws) == client.get(f"/api/worlds/{wid}").json()
         after = step(client, wid, {"motor": 1})
-        assert ws.receive_json() == after and after["step"] == 1
+        assert pushed(ws) == after and after["step"] == 1
         after = step(client, wid, steps=3)
-        assert ws.receive_json() == after and after["step"] == 4
+        assert pushed(ws) == after and after["step"] == 4
         after = client.post(f"/api/worlds/{wid}/reset").json()
-        assert ws.receive_json() == after and after["position"] == -0.5
+        assert pushed(ws) == after and after["position"] == -0.5
     # a connection that comes later gets the state now
     with live(client, wid) as ws:
-        assert ws.receive_json() == client.get(f"/api/worlds/{wid}").json()
+        assert pushed(ws) == client.get(f"/api/worlds/{wid}").json()
 
 
 def test_a_real_time_world_pushes_every_tick(client: TestClient) -> None:
@@ -162,7 +166,7 @@ def test_a_bad_message_is_answered_and_the_connection_stays(client: TestClient) 
         assert set(answer) == {"error"} and "motor" in answer["error"], answer
         # still open, still pushing
         after = step(client, wid, {"motor": -1})
-        assert ws.receive_json() == after
+        assert pushed(ws) == after
 
 
 def test_a_bad_message_leaves_the_live_input_alone(client: TestClient) -> None:

@@ -277,6 +277,8 @@ BROKEN_SNAPSHOTS = {
 ODD_SNAPSHOTS = {
     "tiebreak": lambda s: s["agents"][0].__setitem__("tiebreak", None),
     "clamped_scale": lambda s: s.__setitem__("clamped_scale", [1.0, 2.0, 3.0]),
+    # found by the fuzzer: accepted, then every flush failed to write the learner (to_dict on a 2-D array)
+    "clamped_scale nested": lambda s: s.__setitem__("clamped_scale", [[1.0], [2.0]]),
     "previous_id": lambda s: s.__setitem__("previous_id", s["next_id"] + 5),
     "action space": lambda s: s.__setitem__("actions", s["actions"] + [7]),
     "selections": lambda s: s["agents"][0].__setitem__("selections", -3),
@@ -286,7 +288,7 @@ ODD_SNAPSHOTS = {
 @pytest.mark.parametrize("part", sorted(ODD_SNAPSHOTS))
 def test_a_snapshot_whose_parts_do_not_fit_is_refused(fresh: tuple[Any, str, dict[str, Any]], part: str) -> None:
     r = put_with(fresh, change=ODD_SNAPSHOTS[part])
-    assert r.status_code == 422 and part in r.json()["detail"], r.text
+    assert r.status_code == 422 and part.split()[0] in r.json()["detail"], r.text
     assert unchanged(fresh)
 
 

@@ -18,7 +18,7 @@ from starlette.websockets import WebSocketDisconnect
 
 from app.main import Settings, create_app
 
-from .support import JSON, create, everything, serve, step, teach_mountain_car
+from .support import JSON, create, everything, pushed, serve, step, teach_mountain_car
 
 ROOT = Path(__file__).resolve().parents[2]
 TOKEN = "s3cret"
@@ -120,11 +120,11 @@ def test_the_live_socket_with_the_token(guarded: tuple[TestClient, str]) -> None
     client, wid = guarded
     state = client.get(f"/api/worlds/{wid}").json()
     with client.websocket_connect(f"/api/worlds/{wid}/live?token={TOKEN}") as ws:
-        assert ws.receive_json() == state
+        assert pushed(ws) == state
         ws.send_json({"tutor": {"motor": 9}})
         assert "motor" in ws.receive_json()["error"]
     with client.websocket_connect(f"/api/worlds/{wid}/live", headers=AUTH) as ws:
-        assert ws.receive_json() == state
+        assert pushed(ws) == state
 
 
 def test_a_token_in_the_query_is_only_for_the_socket(guarded: tuple[TestClient, str]) -> None:
