@@ -3,9 +3,9 @@
 Every decision's record waits here until the next flush; the world's mode, step count and simulation go
 with every batch after a change; its learners' snapshots (the costly part: every agent) only after they
 may have learned (a tutor acted, a learner was replaced or replayed, a learner that learns in autonomy
-acted), or every :data:`SNAPSHOT_EVERY_S` while they only acted: a world in autonomy, or idle, does not
-re-write learners that learned nothing twice a second. A batch the store could not write comes back
-(:meth:`Pending.requeue`) and goes with the next one: nothing is lost.
+acted), or every :data:`SNAPSHOT_EVERY_S` (per :data:`SNAPSHOT_AGENTS` agents) while they only acted: a
+world in autonomy, or idle, does not re-write learners that learned nothing twice a second. A batch the
+store could not write comes back (:meth:`Pending.requeue`) and goes with the next one: nothing is lost.
 
 A :class:`Pending` is used under its world's lock: it has no lock of its own.
 """
@@ -21,6 +21,10 @@ from .worlds import World
 #: A learner that only acted (nothing taught: its agents' counters, its step count and its memory of
 #: stalls moved) is saved this often; one that was taught, at the next flush.
 SNAPSHOT_EVERY_S = 10.0
+#: ... and that much less often per this many Context agents its world's learners hold: writing a
+#: snapshot costs its size (two 10k-agent learners: 0.64 s of ``to_dict`` and 0.75 s of JSON, which held
+#: up every other world each time), and what an acting learner would lose to a crash is only counters.
+SNAPSHOT_AGENTS = 1000
 
 
 class Pending:
@@ -61,7 +65,9 @@ class Pending:
             batch.env = {**world.env_state(), "paused": paused}
             self.dirty = False
         now = time.monotonic()
-        if self.taught or (self.acted and now - self.saved_at >= SNAPSHOT_EVERY_S):
+        agents = sum(learner.agent_count for learner in world.learners.values())
+        every = SNAPSHOT_EVERY_S * max(1.0, agents / SNAPSHOT_AGENTS)
+        if self.taught or (self.acted and now - self.saved_at >= every):
             batch.snapshots = {n: learner.to_dict() for n, learner in world.learners.items()}
             self.taught = self.acted = False
             self.saved_at = now

@@ -16,6 +16,10 @@ nobody (ALEX acts on its own, as a taught world left in autonomy); ``--max-world
 that reaches the goal stops (it is done) until reset: a thread resets the taught cars when it finds them
 done (it looks every 0.1 s, so each episode of about 6 s loses at most two ticks of the rate).
 
+``--big AGENTS`` adds one more real-time arena whose two learners hold that many Context agents each (a
+taught learner's agents copied to random places of its domains), in autonomy: whether a world that big
+keeps its rate, and lets the others keep theirs.
+
 Prints per real-time world the decision periods the clock gave it against the expected rate x seconds
 (``GET /api/clock``'s ticks before and after, over the kind's parts per period; a car waiting at the goal
 for the resetter is still ticked, so this is the server's pace, not the resetter's) and whether within
@@ -209,6 +213,46 @@ def add_taught(client: httpx.Client, n: int, errors: Errors) -> list[dict]:
     return out
 
 
+def big_snapshot(taught: dict, agents: int, seed: int) -> dict:
+    """A taught arena learner's snapshot grown to ``agents`` Context agents: each a copy of a taught one
+    at a random place of the observed domains, with a random action of its table (what a long, varied
+    teaching leaves; it costs a decision what as many agents learned would)."""
+    rng = np.random.default_rng(seed)
+    snap = json.loads(json.dumps(taught))
+    names, low, high = snap["signals"]["names"], snap["signals"]["low"], snap["signals"]["high"]
+    template = snap["agents"][0]
+    rows = []
+    for i in range(agents):
+        row = json.loads(json.dumps(template))
+        row.update(id=i + 1, action=int(rng.integers(len(snap["actions"]))), selections=0, created_at=0,
+                   tiebreak=float(rng.random()), confidence=0.5)
+        for name, lo, hi in zip(names, low, high):
+            width = (hi - lo) * 0.05
+            centre = float(rng.uniform(lo, hi))
+            row["ranges"][name][:2] = [centre - width / 2, centre + width / 2]
+            row["origin"][name] = centre
+        rows.append(row)
+    snap.update(agents=rows, next_id=agents + 1, created_count=agents, destroyed_count=0, previous_id=None)
+    snap.pop("stalls", None)
+    return snap
+
+
+def add_big(client: httpx.Client, agents: int, errors: Errors) -> dict | None:
+    """A real-time arena whose two learners hold ``agents`` Context agents each, in autonomy."""
+    taught = taught_snapshots()["arena"]
+    r = client.post("/api/worlds", json={"kind": "arena", "seed": 999, "realtime": True})
+    if r.status_code != 201:
+        errors.add(f"create big arena: {r.status_code} {r.text[:200]}")
+        return None
+    wid = r.json()["id"]
+    for i, (name, snap) in enumerate(taught.items()):
+        r = client.put(f"/api/worlds/{wid}/learners/{name}/snapshot", json=big_snapshot(snap, agents, i), timeout=120)
+        if r.status_code != 200:
+            errors.add(f"big {wid}/{name}: {r.status_code} {r.text[:200]}")
+    client.put(f"/api/worlds/{wid}/mode", json={"mode": "autonomy"})
+    return client.get(f"/api/worlds/{wid}").json()
+
+
 def resetter(url: str, worlds: list[dict], stop: threading.Event, resets: list[int], errors: Errors) -> None:
     """Reset the taught cars that reached the goal, until ``stop``."""
     cars = {w["id"] for w in worlds if w["kind"] == "mountain_car"}
@@ -227,7 +271,7 @@ def resetter(url: str, worlds: list[dict], stop: threading.Event, resets: list[i
 
 
 async def run(url: str, seconds: float, clients_per_world: int, rest_tutors: int, taught: int = 0,
-              tolerance: float = TOLERANCE) -> int:
+              tolerance: float = TOLERANCE, big: int = 0) -> int:
     errors = Errors()
     with httpx.Client(base_url=url, timeout=30.0) as client:
         worlds = {w["kind"]: w for w in client.get("/api/worlds").json() if w["realtime"] and w["kind"] in LIVE_INPUT}
@@ -237,6 +281,10 @@ async def run(url: str, seconds: float, clients_per_world: int, rest_tutors: int
         if extra:
             agents = extra[0]["agents"]
             print(f"{len(extra)} taught real-time worlds added (an arena's learners hold {agents})")
+        heavy = add_big(client, big, errors) if big else None
+        if heavy is not None:
+            print(f"and {heavy['id']}, an arena whose learners hold {heavy['agents']}")
+            extra.append(heavy)
 
     start, stop = asyncio.Event(), asyncio.Event()
     live = [(kind, w["id"]) for kind, w in worlds.items() for _ in range(clients_per_world)]
@@ -297,6 +345,8 @@ async def run(url: str, seconds: float, clients_per_world: int, rest_tutors: int
         ratios = np.array([(after[w["id"]] - before[w["id"]]) / (w["rate"] * elapsed) for w in extra])
         inside = int((np.abs(ratios - 1.0) <= tolerance).sum())
         ok &= inside == len(extra)
+        if heavy is not None:
+            print(f"the big world {heavy['id']}: {ratios[-1]:.3f} of its rate")
         print(f"taught worlds: {inside}/{len(extra)} {within_label}; tick ratio min {ratios.min():.3f} "
               f"median {np.median(ratios):.3f} max {ratios.max():.3f} ({resets[0]} resets of cars at the goal)")
         for kind in ("arena", "mountain_car"):
@@ -333,13 +383,15 @@ def main() -> int:
     parser.add_argument("--rest", type=int, default=5, help="REST scripted tutors (default 5)")
     parser.add_argument("--taught", type=int, default=0, help="taught real-time worlds added (default 0)")
     parser.add_argument("--tolerance", type=float, default=TOLERANCE, help="allowed tick ratio error (default 0.1)")
+    parser.add_argument("--big", type=int, default=0, metavar="AGENTS",
+                        help="add a real-time arena whose two learners hold AGENTS Context agents each (e.g. 10000)")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="alex-load-") as tmp:
         proc, url = start_server(Path(tmp) / "alex.db", Path(tmp) / "server.log",
-                                 max_worlds=max(16, 3 + args.rest + args.taught))
+                                 max_worlds=max(16, 4 + args.rest + args.taught))
         try:
             code = asyncio.run(asyncio.wait_for(run(url, args.seconds, args.clients, args.rest, args.taught,
-                                                    args.tolerance), timeout=args.seconds + 300))
+                                                    args.tolerance, args.big), timeout=args.seconds + 600))
         finally:
             stop_server(proc)
         if proc.returncode not in (0, -15):

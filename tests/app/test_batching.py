@@ -1,0 +1,44 @@
+"""What waits to be saved: a learner that was taught goes with the next batch; one that only acted, every
+``SNAPSHOT_EVERY_S``, and less often the more agents it holds (writing it costs its size)."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+
+from alex import Alex
+from app.batching import SNAPSHOT_AGENTS, SNAPSHOT_EVERY_S, Pending
+from app.kinds import make_world
+
+
+def acted(pending: Pending, world, seconds_ago: float) -> None:
+    pending.record(world.step(world.check_tutor(None)), world)  # the learner acts: nothing taught
+    pending.saved_at = time.monotonic() - seconds_ago
+
+
+def test_a_taught_learner_goes_with_the_next_batch() -> None:
+    world = make_world("mountain_car", "w", seed=0)
+    pending = Pending("w")
+    pending.record(world.step(world.check_tutor({"motor": 1})), world)
+    batch = pending.batch(world, in_period=False, paused=False)
+    assert batch.snapshots is not None and len(batch.records) == 1 and batch.env is not None
+
+
+def test_an_acting_learner_is_saved_every_so_often_and_less_often_the_bigger_it_is(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    world = make_world("mountain_car", "w", seed=0)
+    pending = Pending("w")
+    acted(pending, world, SNAPSHOT_EVERY_S / 2)
+    assert pending.batch(world, in_period=False, paused=False).snapshots is None
+    acted(pending, world, SNAPSHOT_EVERY_S + 1)
+    assert pending.batch(world, in_period=False, paused=False).snapshots is not None
+    # A learner of 5 x SNAPSHOT_AGENTS agents: every 5 x SNAPSHOT_EVERY_S.
+    monkeypatch.setattr(Alex, "agent_count", property(lambda self: 5 * SNAPSHOT_AGENTS))
+    acted(pending, world, SNAPSHOT_EVERY_S + 1)
+    assert pending.batch(world, in_period=False, paused=False).snapshots is None
+    acted(pending, world, 5 * SNAPSHOT_EVERY_S + 1)
+    assert pending.batch(world, in_period=False, paused=False).snapshots is not None
+    # Taught, it goes at once whatever its size.
+    pending.record(world.step(world.check_tutor({"motor": -1})), world)
+    assert pending.batch(world, in_period=False, paused=False).snapshots is not None
