@@ -129,7 +129,7 @@ def test_the_pendulum_page_is_built_from_its_declaration(server, browser):
 
 
 def test_every_view_is_drawn(server, browser):
-    for world in ("arena-2", "mountain-car-1"):
+    for world in ("arena-2", "mountain-car-1", "pendulum-3"):
         page = open_page(browser, f"{server}/static/drive.html?world={world}")
         assert drawn_pixels(page) > 1000
         ARTIFACTS.mkdir(exist_ok=True)
