@@ -14,10 +14,10 @@ A world whose lock is held by a long command (a replay, a request of 1000 steps)
 tick is skipped, and it is looked at again a period later, so one busy world never holds up the others.
 A world that falls more than a period behind starts again from now instead of rushing to catch up.
 
-**Priority.** Scripted work (a REST tutor's steps) gives way to the clock: while the clock is late by
-more than :data:`LATE_S`, :meth:`Clock.give_way` lets such a request wait, a moment at a time (at most
-:data:`GIVE_WAY_S` per step), so that closed-loop scripted tutors, which would take every cycle the
-interpreter has, cannot make the real-time worlds miss their rate.
+**Priority.** Scripted work (a REST tutor's changes) gives way to the clock: while the clock is late by
+more than :data:`LATE_S`, :meth:`Clock.give_way` lets such a request wait before it starts, a moment at a
+time (at most :data:`GIVE_WAY_S`, and holding no world's lock), so that closed-loop scripted tutors,
+which would take every cycle the interpreter has, cannot make the real-time worlds miss their rate.
 """
 
 from __future__ import annotations

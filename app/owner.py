@@ -119,7 +119,6 @@ class WorldOwner:
                 if self.world.done:
                     break
                 self._record(self.world.step(checked))
-                self.clock.give_way()  # scripted steps after the real-time worlds' ticks
 
         return self._command(run, saves=False)  # each record marks what it changed
 
