@@ -188,8 +188,10 @@ def main(argv: list[str] | None = None) -> int:
 
     import uvicorn
 
-    print(f"ALEX server on http://{args.host}:{args.port} (API docs at /docs)"
-          + ("" if args.no_ui else f", UI on http://{args.host}:{args.viser_port}"), file=sys.stderr, flush=True)
+    base = f"http://{args.host}:{args.port}"
+    print(f"ALEX server on {base} (API docs at {base}/docs, drive page at {base}/static/drive.html)"
+          + ("" if args.no_ui else f"; teaching UI on http://{args.host}:{args.viser_port}"), file=sys.stderr,
+          flush=True)
     uvicorn.run(app, host=args.host, port=args.port, log_level="warning", ws_max_size=1 << 20)
     return 0
 

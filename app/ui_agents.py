@@ -130,6 +130,10 @@ class AgentsPanel:
         self.learner.value = names[0]
         self._kind = None
         self._actions = {}
+        # The scene was reset for the new world (app.ui_scene): the old rectangles are gone with it, and
+        # removing them again made viser warn once per agent.
+        self._rectangles = {}
+        self._lit = set()
         self._forget()
 
     def update(self, owner: WorldOwner) -> None:

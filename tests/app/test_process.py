@@ -72,6 +72,9 @@ def test_what_was_taught_survives_a_kill(tmp_path: Path) -> None:
     try:
         proc, url = start_server(db, log)
         procs.append(proc)
+        # What a newcomer reads first: where the API, its docs and the drive page are.
+        assert f"ALEX server on {url} (API docs at {url}/docs, drive page at {url}/static/drive.html)" in \
+            log.read_text(errors="replace")
         with httpx.Client(base_url=url, timeout=10.0) as client:
             defaults = client.get("/api/worlds").json()
             assert [(w["id"], w["realtime"]) for w in defaults] == [

@@ -119,3 +119,17 @@ def test_the_inspector_marks_the_agent_acting_with_the_tutor_idle(ui):
     assert wait_for(lambda: f"| {acting} |" in panel.table.content and "**acts**" in panel.table.content)
     row = next(r for r in panel.table.content.splitlines() if r.startswith(f"| {acting} |"))
     assert "**acts**" in row
+
+
+def test_switching_worlds_removes_nothing_twice(ui, recwarn):
+    """The policy map's rectangles went with the scene's reset and were removed again after it: viser
+    warned once per agent (390 of 399 lines of a server's log)."""
+    taught_car(ui, 40)
+    ui.registry.get("arena-2").step(20, {"left": 80.0, "right": 40.0})
+    panel = ui.agents_panel
+    assert wait_for(lambda: ui._kind == "mountain_car" and len(panel._rectangles) > 0)
+    for world, kind in (("arena-2", "arena"), ("mountain-car-1", "mountain_car"), ("arena-2", "arena")):
+        ui.selector.value = world
+        assert wait_for(lambda kind=kind: ui._kind == kind and len(panel._rectangles) > 0)
+    removed_twice = [w for w in recwarn if "already removed" in str(w.message)]
+    assert not removed_twice, removed_twice[:3]
