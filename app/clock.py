@@ -73,7 +73,6 @@ class Clock:
         #: How late the last tick ran (seconds); what :meth:`give_way` reads.
         self.late = 0.0
         self._lateness: collections.deque[float] = collections.deque(maxlen=LATENESS_KEPT)
-        self.ticks = 0
         #: Ticks that found their world busy (tried again) and ticks given up (more than a period behind).
         self.retried = 0
         self.dropped = 0
@@ -148,10 +147,9 @@ class Clock:
         while (entry := self._next()) is not None:
             now = time.monotonic()
             period = entry.period()
+            late = None
             if entry.tick():
-                self.late = now - entry.due  # (a busy world is not the clock being late)
-                self._lateness.append(self.late)
-                self.ticks += 1
+                late = self.late = now - entry.due  # (a busy world is not the clock being late)
                 entry.due += period
                 entry.at = entry.due  # behind, but within a period: due again at once
             else:
@@ -161,6 +159,8 @@ class Clock:
                 self.dropped += int((now - entry.due) / period)
                 entry.due = entry.at = max(entry.at, now)
             entry.seq = next(self._seq)
-            with self._cond:
+            with self._cond:  # (the lateness too: lateness() reads it under this lock, while others tick)
+                if late is not None:
+                    self._lateness.append(late)
                 if not entry.cancelled:
                     heapq.heappush(self._heap, entry)

@@ -81,11 +81,12 @@ class WorldOwner:
         with self.lock:
             return {**self.world.state(), "paused": self.paused, "rate": self.rate}
 
-    def live_state(self) -> dict[str, Any]:
-        """The state with the world's drawing (what moves: :meth:`app.worlds.World.drawing`), as live
-        connections and the UI show it; the REST answers leave it out (it was most of their bytes)."""
+    def live_state(self, state: dict[str, Any] | None = None) -> dict[str, Any]:
+        """The state (``state``, just built, or now) with the world's drawing (what moves:
+        :meth:`app.worlds.World.drawing`), as live connections and the UI show it; the REST answers
+        leave it out (it was most of their bytes)."""
         with self.lock:
-            return {**self.state(), "drawing": self.world.drawing()}
+            return {**(state if state is not None else self.state()), "drawing": self.world.drawing()}
 
     def learner(self, name: str) -> Alex:
         """The named learner (``KeyError`` if the world has none of that name); use under :attr:`lock`."""
@@ -102,7 +103,7 @@ class WorldOwner:
             change()
             self.pending.mark(saves=saves, teaches=teaches)
             state = self.state()
-            live = {**state, "drawing": self.world.drawing()} if self.mailboxes else None
+            live = self.live_state(state) if self.mailboxes else None
         if live is not None:
             self.mailboxes.publish(live)
         return state
