@@ -1,6 +1,6 @@
 """Pub/sub of one world's state: a mailbox per live connection, holding only the newest state.
 
-A world publishes from its own threads (its loop, a request's thread); each WebSocket reads on the
+A world publishes from other threads (the clock's, a request's); each WebSocket reads on the
 server's event loop. A mailbox of one keeps a slow reader from slowing anything: it misses states, it
 never queues them. Past :attr:`Mailboxes.LIMIT` connections, the one that has gone longest without
 taking a state is dropped to make room: clients that connect and never read can fill a world, but never

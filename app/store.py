@@ -46,7 +46,7 @@ CREATE TABLE IF NOT EXISTS steps (
 @dataclass
 class Batch:
     """What one world hands to a flush: its new records, its mode, step count and simulation if they
-    changed, and its learners' snapshots if they may have learned (:meth:`app.owner.WorldOwner.collect`)."""
+    changed, and its learners' snapshots if they may have learned (:mod:`app.batching`)."""
 
     world_id: str
     first_seq: int
