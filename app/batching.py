@@ -54,7 +54,7 @@ class Pending:
                 learner.learn_in_autonomy for learner in world.learners.values())):
             self.taught = True
 
-    def batch(self, world: World, *, in_period: bool, paused: bool) -> Batch:
+    def batch(self, world: World, *, in_period: bool, paused: bool, episode: int = 0) -> Batch:
         """The records and, if anything changed, the state to save (``in_period``: a real-time period
         has begun, its decision recorded but not yet counted)."""
         batch = Batch(self.world_id, self.seq, self.records)
@@ -62,7 +62,7 @@ class Pending:
         self.records = []
         if self.dirty:
             batch.mode, batch.steps = world.mode, world.steps + (1 if in_period else 0)
-            batch.env = {**world.env_state(), "paused": paused}
+            batch.env = {**world.env_state(), "paused": paused, "episode": episode}
             self.dirty = False
         now = time.monotonic()
         agents = sum(learner.agent_count for learner in world.learners.values())

@@ -74,12 +74,16 @@ class WorldOwner:
         self.ticks = 0
         self._part = 0
         self._running = False
+        #: The episode the next record belongs to (:meth:`end_episode`), and whether it has one yet.
+        self.episode = 0
+        self._episode_used = False
 
     # -- reading ----------------------------------------------------------------------------------------
 
     def state(self) -> dict[str, Any]:
         with self.lock:
-            return {**self.world.state(), "paused": self.paused, "rate": self.rate}
+            return {**self.world.state(), "paused": self.paused, "rate": self.rate,
+                    "tutor": self.tutor.who(), "waiting": self.waiting, "episode": self.episode}
 
     def live_state(self, state: dict[str, Any] | None = None) -> dict[str, Any]:
         """The state (``state``, just built, or now) with the world's drawing (what moves:
@@ -137,6 +141,7 @@ class WorldOwner:
             # would be recorded under the same step number.
             self._end_partial_period()
             self.world.reset()
+            self.end_episode()
 
         return self._command(run)
 
@@ -160,8 +165,65 @@ class WorldOwner:
             return list(self.world.creations)
 
     def set_paused(self, paused: bool) -> dict[str, Any]:
-        """Pause or resume a real-time world."""
-        return self._command(lambda: setattr(self, "paused", bool(paused)))
+        """Pause or resume a real-time world; a pause ends the episode."""
+
+        def run() -> None:
+            if paused and not self.paused:
+                self.end_episode()
+            self.paused = bool(paused)
+
+        return self._command(run)
+
+    # -- episodes ---------------------------------------------------------------------------------------
+
+    def end_episode(self) -> None:
+        """The records from now on belong to a new episode (a reset or a pause ends one; LeRobot's
+        recording loop: a stretch of teaching to keep or to discard as a whole). Under :attr:`lock`."""
+        if self._episode_used:
+            self.episode += 1
+            self._episode_used = False
+            self.pending.mark()
+
+    def episodes(self) -> list[dict[str, Any]]:
+        """The world's recorded episodes (:meth:`app.store.Store.episodes`), the current one marked;
+        boxes (or whatever the kind tallies) are counted from its first to its last record."""
+        if self.store is None:
+            return []
+        self.flush()
+        with self.lock:
+            current, rate = self.episode, self.rate
+        out = []
+        for e in self.store.episodes(self.world.id):
+            first, last = e.pop("tally_first"), e.pop("tally_last")
+            out.append({**e, "current": e["episode"] == current,
+                        "seconds": round(e["steps"] / rate, 3) if self.world.realtime else None,
+                        "tally": {k: last[k] - first.get(k, 0) for k in last}})
+        return out
+
+    def discard(self, episode: int) -> dict[str, Any]:
+        """Remove an episode from the record and rebuild every learner from the rest (a replay);
+        ``KeyError`` if the record has no such episode (nothing changes)."""
+        if self.store is None:
+            raise KeyError(f"world {self.world.id} keeps no record (the server runs without a database)")
+        with self.store.flushing(), self.lock:
+            self.flush()  # the episode's records still pending go first, to be removed with the rest
+            if not self.store.discard(self.world.id, episode):
+                raise KeyError(f"world {self.world.id} has no episode {episode}")
+            if episode == self.episode:  # what comes next is not the discarded episode's
+                self.end_episode()
+        return self.replay()
+
+    def forget(self, name: str | None = None) -> dict[str, Any]:
+        """Fresh learners (all, or ``name``) in place of the world's: everything learned is gone, the
+        record stays (a replay brings it back)."""
+
+        def run() -> None:
+            names = list(self.world.learner_names) if name is None else [name]
+            for n in names:
+                self.world.learners[n] = self.world.learners[n].clone()
+            self.world.creations.clear()
+
+        return self._command(run, teaches=True)
 
     def replace_learner(self, name: str, snapshot: Mapping[str, Any]) -> dict[str, Any]:
         """Put a learner rebuilt from ``snapshot`` in place of ``name`` (``ValueError``: nothing changes)."""
@@ -197,23 +259,37 @@ class WorldOwner:
             return self._command(catch_up, teaches=True)
 
     @staticmethod
-    def _learn(learners: dict[str, Alex], records: Iterable[dict[str, Any]]) -> int:
-        """Every record as a decision cycle of each learner; returns how many records were read."""
-        n = 0
+    def _learn(learners: dict[str, Alex], records: Iterable[dict[str, Any]], after: int = 0) -> int:
+        """Every record as a decision cycle of each learner; returns the ``seq`` after the last read."""
         for record in records:
             obs, tutor = record["observations"], record["tutor"]
             for name, learner in learners.items():
                 learner.step(obs, tutor.get(name))
-            n += 1
-        return n
+            after = record["seq"] + 1
+        return after
 
-    def live_input(self, tutor: Mapping[str, Any] | None) -> None:
-        """The live tutor's controls now (a WebSocket message or a UI event): checked, then kept."""
-        self.tutor.give(self.world.check_tutor(tutor) if tutor is not None else None)
+    def live_input(self, tutor: Mapping[str, Any] | None, who: str = "api", source: str | None = None) -> bool:
+        """What connection ``who`` holds now (``None``: nothing): checked (``ValueError``), then kept if
+        ``who`` is the world's tutor; ``False`` if another connection tutors (:mod:`app.tutoring`)."""
+        return self.tutor.give(self.world.check_tutor(tutor) if tutor is not None else None, who, source)
+
+    def take_controls(self, who: str) -> None:
+        """Connection ``who`` tutors from now on, whoever did before."""
+        self.tutor.take(who)
+
+    def leave_controls(self, who: str) -> None:
+        """Connection ``who`` is gone: if it tutored, the controls are free (and the tutor idle)."""
+        self.tutor.leave(who)
 
     def live_tutor(self) -> dict[str, Hashable | None] | None:
-        """The tutor's action for a real-time tick from the live input and the mode (``None``: idle)."""
-        return self.tutor.action(self.world.mode)
+        """The tutor's action for a real-time tick (``None``: hands off, an idle tutor)."""
+        return self.tutor.action()
+
+    @property
+    def waiting(self) -> bool:
+        """A real-time world in demonstration with nobody holding a control waits for its tutor: hands off
+        is no demonstration, and ALEX does not drive where it is being shown what to do."""
+        return self.world.realtime and self.world.mode == "demonstration" and self.tutor.latest() is None
 
     # -- the real-time loop -----------------------------------------------------------------------------
 
@@ -235,17 +311,19 @@ class WorldOwner:
             self.ticks += 1  # the ticks it was given, paused and done ones too: the clock's service
             if self.paused or w.done:
                 return True
-            if self._part == 0:
-                self._record(w.decide(w.check_tutor(self.live_tutor())))
-            command = dict(w.actions)
             live = self.live_tutor()
-            if live is not None:
-                command.update({k: v for k, v in live.items() if v is not None})
-            w.advance(command, w.PARTS)
-            self._part += 1
-            if self._part == w.PARTS:
-                w.finish()
-                self._part = 0
+            # In demonstration with nobody at the controls, the world waits for its tutor (:attr:`waiting`).
+            if not (self._part == 0 and live is None and w.mode == "demonstration"):
+                if self._part == 0:
+                    self._record(w.decide(w.check_tutor(live)))
+                command = dict(w.actions)
+                if live is not None:
+                    command.update({k: v for k, v in live.items() if v is not None})
+                w.advance(command, w.PARTS)
+                self._part += 1
+                if self._part == w.PARTS:
+                    w.finish()
+                    self._part = 0
             # Built only for someone to see it: a world nobody watches does not pay for its state.
             state = self.live_state() if self.mailboxes else None
         finally:
@@ -294,6 +372,8 @@ class WorldOwner:
     # -- persistence ------------------------------------------------------------------------------------
 
     def _record(self, record: dict[str, Any]) -> None:
+        record["episode"] = self.episode
+        self._episode_used = True
         self.pending.record(record, self.world)
 
     def collect(self) -> Batch:
@@ -306,7 +386,8 @@ class WorldOwner:
         if not self.lock.acquire(timeout=COLLECT_WAIT_S):
             return Batch(self.world.id, self.pending.seq, [])
         try:
-            return self.pending.batch(self.world, in_period=bool(self._part), paused=self.paused)
+            return self.pending.batch(self.world, in_period=bool(self._part), paused=self.paused,
+                                      episode=self.episode)
         finally:
             self.lock.release()
 
@@ -331,4 +412,7 @@ class WorldOwner:
                 w.learners[name] = Alex.from_dict(snap)
         if env is not None:
             self.paused = bool(env.get("paused", False))
+            # The episode under way goes on after a restart (a database from before episodes: all one).
+            self.episode = int(env.get("episode", 0))
+            self._episode_used = True
             w.restore_env(env)

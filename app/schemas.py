@@ -57,10 +57,18 @@ class ReplayRequest(Request):
     learner: Name | None = None
 
 
+class ForgetRequest(Request):
+    learner: Name | None = None
+
+
 class LiveMessage(Request):
-    """What a live tutor sends over the WebSocket."""
+    """What a live tutor sends over the WebSocket: what its person holds now (``null``: nothing; a
+    learner left out or ``null``: its control not held), what with, and whether to take the controls
+    over from the page tutoring."""
 
     tutor: TutorInput | None = None
+    source: Annotated[str, StringConstraints(min_length=1, max_length=32)] | None = None
+    take: StrictBool = False
 
 
 # -- responses ----------------------------------------------------------------------------------------------
@@ -68,6 +76,12 @@ class LiveMessage(Request):
 
 class Error(BaseModel):
     detail: str
+
+
+class Tutoring(BaseModel):
+    by: str = Field(description="the connection tutoring (each live connection is told its own name)")
+    source: str | None = Field(description="what it drives with, as the page says: keyboard, pads, gamepad")
+    holding: bool = Field(description="a control is held now (else hands off, for a few seconds)")
 
 
 class CommonState(BaseModel):
@@ -85,6 +99,10 @@ class CommonState(BaseModel):
     learners: list[str]
     agents: dict[str, int] = Field(description="per learner, how many Context agents live")
     caption: str = Field("", description="a line on where the world is")
+    tutor: Tutoring | None = Field(None, description="the live connection holding the controls, if any")
+    waiting: bool = Field(False, description="real time, in demonstration, with no control held: the world "
+                                             "waits for its tutor")
+    episode: int = Field(0, description="the episode the next recorded step belongs to")
     drawing: list[dict[str, Any]] | None = Field(
         None, description="live states only (WebSocket): what moves, as 2-D shapes over the kind's scenery "
                           "(GET /api/kinds)")
@@ -150,6 +168,23 @@ class DemonstrationStep(BaseModel):
     tutor: dict[str, float | int | None]
     applied: dict[str, float | int | None]
     feedback: dict[str, str]
+    episode: int = 0
+    mode: str | None = Field(None, description="the world's mode at this step (null: recorded before modes were)")
+    tally: dict[str, int] = Field(default_factory=dict)
+
+
+class Episode(BaseModel):
+    """A stretch of the record between two resets or pauses."""
+
+    episode: int
+    current: bool = Field(description="the episode being recorded now")
+    steps: int = Field(description="recorded decisions")
+    seconds: float | None = Field(description="its length in real time (null for a world stepped by hand)")
+    first_step: int
+    last_step: int
+    demonstrated: int = Field(description="decisions a tutor gave in demonstration mode")
+    corrected: int = Field(description="decisions a tutor corrected in autonomy")
+    tally: dict[str, int] = Field(description="what the kind counts over the episode, such as boxes")
 
 
 class DemonstrationPage(BaseModel):

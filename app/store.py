@@ -4,6 +4,11 @@ The database runs in WAL mode. Writes are batched: a background thread flushes e
 :data:`FLUSH_S` seconds, one transaction per batch (the new step records of every world, and the
 snapshots of the learners that learned since the last batch), so a ``kill -9`` loses at most the last
 batch. Each world's steps are numbered (``seq``) from 0 for its life.
+
+Each step also carries, in columns of its own (so that a world's episodes are summed by the database, not
+by reading every record), its episode (:meth:`app.owner.WorldOwner.end_episode`), whether a tutor acted
+and the mode it was taken in. A database from before these columns gets them at opening, filled from the
+records.
 """
 
 from __future__ import annotations
@@ -41,6 +46,18 @@ CREATE TABLE IF NOT EXISTS steps (
     record TEXT NOT NULL, PRIMARY KEY (world_id, seq)
 );
 """
+#: Columns of ``steps`` added since the first schema, with what fills them in an older database.
+STEP_COLUMNS = {
+    "episode": ("INTEGER NOT NULL DEFAULT 0", "COALESCE(json_extract(record, '$.episode'), 0)"),
+    "tutored": ("INTEGER NOT NULL DEFAULT 0",
+                "EXISTS (SELECT 1 FROM json_each(record, '$.tutor') WHERE json_each.type != 'null')"),
+    "mode": ("TEXT", "json_extract(record, '$.mode')"),
+}
+
+
+def tutored(record: dict[str, Any]) -> bool:
+    """Whether a tutor acted in this step (for any learner)."""
+    return any(a is not None for a in record["tutor"].values())
 
 
 @dataclass
@@ -86,12 +103,21 @@ class Store:
             self._db.execute("PRAGMA synchronous=NORMAL")
             self._db.execute("PRAGMA foreign_keys=ON")
             self._db.executescript(SCHEMA)
+            self._add_columns()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         #: Why the last write failed (``None``: it went through), and when writing was last tried.
         self._failure: str | None = None
         self._tried = 0.0
         self._probe()
+
+    def _add_columns(self) -> None:
+        have = {row[1] for row in self._db.execute("PRAGMA table_info(steps)")}
+        for name, (decl, fill) in STEP_COLUMNS.items():
+            if name not in have:
+                self._db.execute(f"ALTER TABLE steps ADD COLUMN {name} {decl}")
+                self._db.execute(f"UPDATE steps SET {name} = {fill}")
+        self._db.execute("CREATE INDEX IF NOT EXISTS steps_episode ON steps (world_id, episode)")
 
     # -- health -----------------------------------------------------------------------------------------
 
@@ -190,8 +216,11 @@ class Store:
                 for b in batches:
                     if db.execute("SELECT 1 FROM worlds WHERE id = ?", (b.world_id,)).fetchone() is None:
                         continue  # deleted meanwhile
-                    db.executemany("INSERT OR REPLACE INTO steps (world_id, seq, record) VALUES (?, ?, ?)",
-                                   [(b.world_id, b.first_seq + i, json.dumps(r)) for i, r in enumerate(b.records)])
+                    db.executemany(
+                        "INSERT OR REPLACE INTO steps (world_id, seq, record, episode, tutored, mode) "
+                        "VALUES (?, ?, ?, ?, ?, ?)",
+                        [(b.world_id, b.first_seq + i, json.dumps(r), r.get("episode", 0), tutored(r), r.get("mode"))
+                         for i, r in enumerate(b.records)])
                     if b.env is not None:
                         db.execute("UPDATE worlds SET mode = ?, steps = ?, env = ? WHERE id = ?",
                                    (b.mode, b.steps, json.dumps(b.env), b.world_id))
@@ -245,8 +274,35 @@ class Store:
                                     (world_id, limit, offset)).fetchall()
         return [{"seq": seq, **json.loads(r)} for seq, r in rows]
 
+    def episodes(self, world_id: str) -> list[dict[str, Any]]:
+        """A world's episodes, in order: number, steps recorded, the first and last step, how many were
+        demonstrated and corrected (a tutor acted in demonstration, in autonomy), and the first and last
+        record's tally (what the kind counts, such as boxes)."""
+        with self._lock:
+            rows = self._db.execute(
+                # A record from before modes were kept counts as demonstrated.
+                "SELECT episode, COUNT(*), MIN(seq), MAX(seq), TOTAL(tutored AND COALESCE(mode, 'demonstration') = "
+                "'demonstration'), TOTAL(tutored AND mode = 'autonomy') FROM steps "
+                "WHERE world_id = ? GROUP BY episode ORDER BY episode", (world_id,)).fetchall()
+            out = []
+            for episode, n, first, last, demonstrated, corrected in rows:
+                ends = dict(self._db.execute("SELECT seq, record FROM steps WHERE world_id = ? AND seq IN (?, ?)",
+                                             (world_id, first, last)).fetchall())
+                a, b = json.loads(ends[first]), json.loads(ends[last])
+                out.append({"episode": episode, "steps": n, "first_step": a["step"], "last_step": b["step"],
+                            "demonstrated": int(demonstrated), "corrected": int(corrected),
+                            "tally_first": a.get("tally", {}), "tally_last": b.get("tally", {})})
+        return out
+
+    def discard(self, world_id: str, episode: int) -> int:
+        """Remove an episode's steps from the record; returns how many there were (0: no such episode)."""
+        with self._writing():
+            return self._db.execute("DELETE FROM steps WHERE world_id = ? AND episode = ?",
+                                    (world_id, episode)).rowcount
+
     def records(self, world_id: str, chunk: int = 2000, after: int = 0) -> Iterator[dict[str, Any]]:
-        """Every recorded step of a world, in order (``after``: leaving out the first so many)."""
+        """Every recorded step of a world, in order, each with its ``seq`` (``after``: from that ``seq`` on;
+        an episode discarded leaves a gap in the numbers)."""
         last = after - 1
         while True:
             with self._lock:
@@ -254,6 +310,6 @@ class Store:
                                         "LIMIT ?", (world_id, last, chunk)).fetchall()
             if not rows:
                 return
-            for _, r in rows:
-                yield json.loads(r)
+            for seq, r in rows:
+                yield {"seq": seq, **json.loads(r)}
             last = rows[-1][0]

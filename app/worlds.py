@@ -260,6 +260,11 @@ class World:
         """A line on where the world is (the UI and the drive page show it)."""
         return ""
 
+    def tally(self) -> dict[str, int]:
+        """What the kind counts as done (the arena's boxes), kept with every record: an episode's tally
+        is its last record's less its first's."""
+        return {}
+
     def env_state(self) -> dict[str, Any]:
         """What is needed to put the simulation back where it was (persistence)."""
         raise NotImplementedError
@@ -325,8 +330,8 @@ class World:
         if created:
             self.creations.append(self.where())
             del self.creations[: -self.MAX_MARKS]
-        record = {"step": self.steps, "observations": obs, "tutor": dict(tutor), "applied": applied,
-                  "feedback": feedback}
+        record = {"step": self.steps, "mode": self.mode, "observations": obs, "tutor": dict(tutor),
+                  "applied": applied, "feedback": feedback, "tally": self.tally()}
         self.actions = applied
         return record
 

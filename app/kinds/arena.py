@@ -100,6 +100,9 @@ class ArenaWorld(World):
             line((at(0, 0), at(0.12, 0)), "#dc1e1e", 0.012),
         ]
 
+    def tally(self) -> dict[str, int]:
+        return {"boxes": self.env.boxes}
+
     def caption(self) -> str:
         return f"boxes {self.env.boxes}, time {self.env.time_s:.1f} s"
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import itertools
 
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from pydantic import ValidationError
@@ -13,6 +14,9 @@ from ..owner import GONE
 from ..security import websocket_token_ok
 
 router = APIRouter(tags=["live"])
+#: Each live connection's name, told to it in its first state (``"you"``): a page knows from the state's
+#: ``tutor.by`` whether it is the one tutoring.
+_names = itertools.count(1)
 
 
 def what_is_wrong(e: ValidationError) -> str:
@@ -29,7 +33,11 @@ async def close_quietly(ws: WebSocket, code: int, reason: str) -> None:
 
 @router.websocket("/worlds/{world_id}/live")
 async def live(ws: WebSocket, world_id: str) -> None:
-    """Pushes the state at every tick; takes ``{"tutor": {learner: value | null}}`` as the live tutor input."""
+    """Pushes the state at every tick; takes ``{"tutor": {learner: value | null} | null, "source"?, "take"?}``:
+    what the page's person holds now (:mod:`app.tutoring`). The first state has ``"you"``: the connection's
+    name (a page tutors when the state's ``tutor.by`` is its name). An
+    input not used, because another connection tutors, is answered ``{"ignored": ...}`` (at most once a
+    second)."""
     # Refusals are closes after the handshake: a close before it is an HTTP 403 to the client, which never
     # sees the code (a browser only learns that the connection failed).
     if not websocket_token_ok(ws):
@@ -43,16 +51,20 @@ async def live(ws: WebSocket, world_id: str) -> None:
         await ws.close(code=4404, reason=f"no world {world_id!r}")
         return
     await ws.accept()
+    me = f"page-{next(_names)}"
     # In a thread: the first state needs the world's lock, which a long operation may hold.
     sub = await asyncio.to_thread(owner.subscribe, asyncio.get_running_loop())
+    told = 0.0
 
     async def push() -> None:
+        first = True
         while True:
             state = await sub.queue.get()
             if state is GONE:
                 await ws.close(code=4404, reason=f"world {world_id!r} was deleted")
                 return
-            await ws.send_json(state)
+            await ws.send_json({**state, "you": me} if first else state)
+            first = False
             sub.delivered()
 
     sender = asyncio.create_task(push())
@@ -73,12 +85,22 @@ async def live(ws: WebSocket, world_id: str) -> None:
                 await ws.close(code=1003, reason="messages must be JSON text")
                 break
             try:
-                owner.live_input(s.LiveMessage.model_validate_json(text).tutor)
+                msg = s.LiveMessage.model_validate_json(text)
+                if msg.take:
+                    owner.take_controls(me)
+                used = owner.live_input(msg.tutor, me, msg.source)
             except (ValidationError, ValueError) as e:
                 await ws.send_json({"error": what_is_wrong(e) if isinstance(e, ValidationError) else str(e)})
+                continue
+            now = asyncio.get_running_loop().time()
+            if not used and msg.tutor is not None and now - told >= 1.0:
+                told = now
+                holder = owner.tutor.who() or {}
+                await ws.send_json({"ignored": f"{holder.get('by', 'another page')} is tutoring this world; "
+                                               'send {"take": true} to take over'})
     except (WebSocketDisconnect, RuntimeError):
         pass
     finally:
         sender.cancel()
         owner.unsubscribe(sub)
-        owner.live_input(None)  # a tutor whose connection drops is idle
+        owner.leave_controls(me)  # a tutor whose connection drops is idle, and the controls free

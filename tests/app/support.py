@@ -40,10 +40,11 @@ def serve(tmp_path: Path, **settings: Any) -> Iterator[TestClient]:
 
 
 def pushed(ws: Any) -> dict[str, Any]:
-    """The next state a live connection receives, less its drawing (which only live states carry), to
-    compare with a REST answer."""
+    """The next state a live connection receives, less its drawing (which only live states carry) and,
+    in the first, the connection's name, to compare with a REST answer."""
     state = ws.receive_json()
     assert isinstance(state.pop("drawing"), list), state
+    state.pop("you", None)  # the first state names the connection
     return state
 
 

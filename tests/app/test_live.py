@@ -103,52 +103,133 @@ def test_the_state_is_pushed_on_connect_and_after_each_step(client: TestClient) 
 
 def test_a_real_time_world_pushes_every_tick(client: TestClient) -> None:
     wid = create(client, "mountain_car", realtime=True)["id"]
+    client.put(f"/api/worlds/{wid}/mode", json={"mode": "autonomy"})  # it runs without a tutor
     with live(client, wid) as ws:
         steps = [ws.receive_json()["step"] for _ in range(10)]
     assert steps == sorted(steps) and steps[-1] > steps[0]
 
 
-def test_the_live_tutor_teaches_a_real_time_world_until_it_goes_idle(client: TestClient) -> None:
+def test_the_live_tutor_teaches_while_it_holds_a_control_then_the_world_waits(client: TestClient) -> None:
+    """In demonstration, hands off is no demonstration: the world stops, it is neither taught "at rest"
+    nor driven by ALEX, and its state says it waits."""
     wid = create(client, "mountain_car", realtime=True)["id"]
     with live(client, wid) as ws:
-        ws.send_json({"tutor": {"motor": 1}})
+        time.sleep(0.3)
+        idle = client.get(f"/api/worlds/{wid}").json()
+        assert idle["waiting"] and idle["step"] == 0 and idle["tutor"] is None  # nobody came yet
+        ws.send_json({"tutor": {"motor": 1}, "source": "keyboard"})
         sync(ws)
         start = current_step(client, wid)
         hold(ws, {"tutor": {"motor": 1}}, 0.6)  # held for longer than IDLE_AFTER_S: it does not time out
         held = current_step(client, wid)
-        time.sleep(app.tutoring.IDLE_AFTER_S + 0.6)  # then the tutor's hands leave the controls
+        ws.send_json({"tutor": None})  # the hands leave the controls
+        sync(ws)
+        time.sleep(0.4)
+        let_go = client.get(f"/api/worlds/{wid}").json()
+        time.sleep(0.4)
         end = current_step(client, wid)
 
     during = tutors_between(client, wid, start, held)
     assert len(during) >= 5 and set(during) == {1}
     assert all(s["applied"]["motor"] == 1 for s in record(client, wid) if start <= s["step"] < held)
-    after = tutors_between(client, wid, held, end)
-    # at most IDLE_AFTER_S of ticks still take the last input, then the tutor is idle
+    assert let_go["waiting"] and let_go["step"] == end, (let_go, end)  # stopped, and stays stopped
+    assert let_go["tutor"]["by"].startswith("page-") and not let_go["tutor"]["holding"]
+    assert set(tutors_between(client, wid, held, end)) <= {1}  # nothing idle was recorded
+
+
+def test_a_silent_page_is_hands_off_after_IDLE_AFTER_S(client: TestClient) -> None:
+    """A page that stops sending (its tab hidden, its network gone) does not hold a control for ever."""
+    wid = create(client, "mountain_car", realtime=True)["id"]
+    client.put(f"/api/worlds/{wid}/mode", json={"mode": "autonomy"})
+    with live(client, wid) as ws:
+        ws.send_json({"tutor": {"motor": 1}})
+        sync(ws)
+        start = current_step(client, wid)
+        time.sleep(app.tutoring.IDLE_AFTER_S + 0.6)
+        end = current_step(client, wid)
+    after = tutors_between(client, wid, start, end)
     still = after.index(None) if None in after else len(after)
     assert still <= app.tutoring.IDLE_AFTER_S * RATE + 5, after
     assert len(after) - still >= 10 and set(after[still:]) == {None}, after
 
 
-def test_a_tutor_at_rest_is_idle_in_autonomy_and_the_action_0_in_demonstration(client: TestClient) -> None:
+def test_a_held_control_at_rest_is_an_action_and_hands_off_is_idle(client: TestClient) -> None:
+    """The car's *neutral* held is taught in autonomy too (a correction); only hands off lets ALEX act."""
     wid = create(client, "mountain_car", realtime=True)["id"]
-    assert client.put(f"/api/worlds/{wid}/mode", json={"mode": "autonomy"}).status_code == 200
     with live(client, wid) as ws:
         phases = {}
-        for mode, message in (("autonomy", {"motor": 0}), ("autonomy", {"motor": -1}),
-                              ("demonstration", {"motor": 0}), ("demonstration", {"motor": None})):
+        for mode, message in (("autonomy", {"motor": 0}), ("autonomy", {"motor": -1}), ("autonomy", None),
+                              ("autonomy", {"motor": None}), ("demonstration", {"motor": 0})):
             assert client.put(f"/api/worlds/{wid}/mode", json={"mode": mode}).status_code == 200
             ws.send_json({"tutor": message})
             sync(ws)
             first = current_step(client, wid)
             hold(ws, {"tutor": message}, 0.3)
-            phases[mode, message["motor"]] = (first, current_step(client, wid))
-    expected = {("autonomy", 0): None,  # at rest: idle, the learner acts
-                ("autonomy", -1): -1,  # a correction
-                ("demonstration", 0): 0,  # at rest, and that is what the tutor shows
-                ("demonstration", None): 0}  # a control left alone is at rest
+            phases[mode, json.dumps(message)] = (first, current_step(client, wid))
+    expected = {("autonomy", '{"motor": 0}'): 0,  # neutral held: a correction
+                ("autonomy", '{"motor": -1}'): -1,
+                ("autonomy", "null"): None,  # hands off: idle, the learner acts
+                ("autonomy", '{"motor": null}'): None,  # no control held is hands off
+                ("demonstration", '{"motor": 0}'): 0}  # neutral shown
     for phase, (first, end) in phases.items():
         tutors = tutors_between(client, wid, first, end)
         assert len(tutors) >= 5 and set(tutors) == {expected[phase]}, (phase, tutors)
+
+
+def test_one_tutor_per_world_the_other_page_is_told_and_can_take_over(client: TestClient) -> None:
+    wid = create(client, "mountain_car", realtime=True)["id"]
+    with live(client, wid) as first, live(client, wid) as second:
+        me, other = first.receive_json()["you"], second.receive_json()["you"]
+        assert me != other
+        first.send_json({"tutor": {"motor": 1}, "source": "keyboard"})
+        sync(first)
+        # The second page's opposite keys are not used, and it is told so.
+        second.send_json({"tutor": {"motor": -1}})
+        while "ignored" not in (answer := second.receive_json()):
+            pass
+        assert me in answer["ignored"] and "take" in answer["ignored"]
+        start = current_step(client, wid)
+        for _ in range(4):
+            first.send_json({"tutor": {"motor": 1}})
+            second.send_json({"tutor": {"motor": -1}})
+            time.sleep(0.1)
+        held = current_step(client, wid)
+        state = client.get(f"/api/worlds/{wid}").json()
+        assert state["tutor"] == {"by": me, "source": "keyboard", "holding": True}
+        # Taking over: from now on the second page tutors, the first is not used.
+        second.send_json({"tutor": {"motor": -1}, "take": True, "source": "pads"})
+        sync(second)
+        taken = current_step(client, wid)
+        for _ in range(4):
+            first.send_json({"tutor": {"motor": 1}})
+            second.send_json({"tutor": {"motor": -1}})
+            time.sleep(0.1)
+        end = current_step(client, wid)
+        assert client.get(f"/api/worlds/{wid}").json()["tutor"]["by"] == other
+    assert set(tutors_between(client, wid, start, held)) == {1}
+    assert set(tutors_between(client, wid, taken, end)) == {-1}
+    assert client.get(f"/api/worlds/{wid}").json()["tutor"] is None  # both gone: the controls are free
+
+
+def test_the_controls_are_free_after_the_tutor_lets_go_for_a_while(client: TestClient,
+                                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(app.tutoring, "RELEASE_AFTER_S", 0.8)
+    wid = create(client, "mountain_car", realtime=True)["id"]
+    with live(client, wid) as first, live(client, wid) as second:
+        first.send_json({"tutor": {"motor": 1}})
+        sync(first)
+        first.send_json({"tutor": None})
+        sync(first)
+        assert client.get(f"/api/worlds/{wid}").json()["tutor"] is not None  # hands off, but still its tutor
+        second.send_json({"tutor": {"motor": -1}})
+        while "ignored" not in second.receive_json():
+            pass
+        time.sleep(0.9)
+        assert client.get(f"/api/worlds/{wid}").json()["tutor"] is None
+        second.send_json({"tutor": {"motor": -1}})
+        sync(second)
+        assert _until(lambda: client.get(f"/api/worlds/{wid}").json()["tutor"] is not None)
+        assert client.get(f"/api/worlds/{wid}").json()["tutor"]["holding"]
 
 
 def test_a_bad_message_is_answered_and_the_connection_stays(client: TestClient) -> None:
@@ -184,6 +265,7 @@ def test_a_bad_message_leaves_the_live_input_alone(client: TestClient) -> None:
 def test_a_disconnect_makes_the_tutor_idle(client: TestClient, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(app.tutoring, "IDLE_AFTER_S", 60.0)  # so that only the disconnect can make it idle
     wid = create(client, "mountain_car", realtime=True)["id"]
+    client.put(f"/api/worlds/{wid}/mode", json={"mode": "autonomy"})  # idle: the learner acts, and is recorded
     with live(client, wid) as ws:
         ws.send_json({"tutor": {"motor": 1}})
         sync(ws)
@@ -197,6 +279,7 @@ def test_a_disconnect_makes_the_tutor_idle(client: TestClient, monkeypatch: pyte
     assert len(during) >= 5 and set(during) == {1}, during
     after = tutors_between(client, wid, gone, end)
     assert len(after) >= 10 and set(after) == {None}, after
+    assert client.get(f"/api/worlds/{wid}").json()["tutor"] is None
 
 
 def test_a_real_client_sees_why_it_was_closed(tmp_path: Path) -> None:

@@ -289,6 +289,7 @@ def test_resets_of_a_running_real_time_world_keep_one_step_per_record(tmp_path: 
     not counted: 100 resets, 74 records sharing a step number."""
     with serve(tmp_path, rates={"arena": 200.0, "mountain_car": 20.0}) as client:
         arena = create(client, "arena", realtime=True)["id"]
+        client.put(f"/api/worlds/{arena}/mode", json={"mode": "autonomy"})  # it runs with nobody at the controls
         for _ in range(60):
             assert client.post(f"/api/worlds/{arena}/reset", json={}).status_code == 200
             time.sleep(0.003)
