@@ -100,6 +100,8 @@ class CommonState(BaseModel):
     agents: dict[str, int] = Field(description="per learner, how many Context agents live")
     caption: str = Field("", description="a line on where the world is")
     tutor: Tutoring | None = Field(None, description="the live connection holding the controls, if any")
+    unsure: list[str] = Field(default_factory=list, description="learners whose last decision found no valid or "
+                                                                "validable agent: ALEX asks the tutor")
     waiting: bool = Field(False, description="real time, in demonstration, with no control held: the world "
                                              "waits for its tutor")
     episode: int = Field(0, description="the episode the next recorded step belongs to")
@@ -137,6 +139,8 @@ class Kind(BaseModel):
     rest: dict[str, float | int] = Field(description="each learner's action with its control untouched")
     controls: dict[str, dict[str, Any]] = Field(description="per learner, its control (type choice or amount)")
     view: dict[str, Any] = Field(description="bounds (x0, y0, x1, y1), viewpoint and the fixed scenery's shapes")
+    arcade: list[str] | None = Field(None, description="a differential drive's (left, right) learners: the drive "
+                                                       "page's arcade mode mixes forward and turn into them")
 
 
 class Range(BaseModel):

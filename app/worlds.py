@@ -188,6 +188,10 @@ class World:
     PARTS: ClassVar[int] = 1
     #: The two signals the policy map shows first.
     policy_axes: ClassVar[tuple[str, str]] = ("", "")
+    #: A differential drive's (left, right) learners, two amounts: the drive page then offers an arcade
+    #: mode (one stick or the arrow keys: forward and turn, mixed into the two wheels) besides one control
+    #: per wheel.
+    arcade: ClassVar[tuple[str, str] | None] = None
     #: What its state adds to the common fields: name -> type (the API's schema is built from these).
     fields: ClassVar[dict[str, Any]] = {}
     view: ClassVar[View] = View((0.0, 0.0, 1.0, 1.0), "above")
@@ -206,6 +210,9 @@ class World:
             raise TypeError(f"world kind {cls.__name__} must declare kind, controls, signals, a rate and PARTS")
         if not set(cls.policy_axes) <= set(cls.signals) or len(set(cls.policy_axes)) != 2:
             raise TypeError(f"{cls.kind}: policy_axes {cls.policy_axes} must be two of its signals {cls.signals}")
+        if cls.arcade is not None and (len(set(cls.arcade)) != 2 or not all(
+                isinstance(cls.controls.get(n), Amount) for n in cls.arcade)):
+            raise TypeError(f"{cls.kind}: arcade {cls.arcade} must name two of its amount controls")
 
     def __init__(self, world_id: str, seed: int | None, realtime: bool) -> None:  # noqa: D107
         self.id = world_id
@@ -284,7 +291,8 @@ class World:
         """The kind's declaration as JSON (``GET /api/kinds``: what the drive page builds itself from)."""
         return {"kind": cls.kind, "title": cls.title, "signals": list(cls.signals), "rate": cls.rate,
                 "parts": cls.PARTS, "policy_axes": list(cls.policy_axes), "rest": dict(cls.rest),
-                "controls": {n: c.describe() for n, c in cls.controls.items()}, "view": cls.view.describe()}
+                "controls": {n: c.describe() for n, c in cls.controls.items()}, "view": cls.view.describe(),
+                "arcade": list(cls.arcade) if cls.arcade else None}
 
     def check_action(self, learner: str, action: Any) -> Hashable:
         """The action as the learner takes it, or ``ValueError`` naming what is wrong."""
@@ -342,8 +350,19 @@ class World:
             "done": self.done, "mode": self.mode, "observations": dict(self.observations),
             "actions": dict(self.actions), "learners": list(self.learner_names),
             "agents": {n: learner.agent_count for n, learner in self.learners.items()},
-            "caption": self.caption(), **self.extra_state(),
+            "unsure": self.unsure(), "caption": self.caption(), **self.extra_state(),
         }
+
+    def unsure(self) -> list[str]:
+        """The learners whose last decision found no valid or validable agent: ALEX did not know what to do
+        there (it guessed, or nothing was taught yet) and asks the tutor to show it (the paper's
+        collaboration with the tutor)."""
+        out = []
+        for name, learner in self.learners.items():
+            d = learner.last_decision
+            if d is not None and (d.source in ("guess", "none") or (d.source == "tutor" and not d.validable)):
+                out.append(name)
+        return out
 
     def meta(self) -> dict[str, Any]:
         """What identifies the world (persisted once, on creation)."""

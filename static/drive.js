@@ -1,33 +1,49 @@
-// The drive page: a live tutor's controls, streamed to the world's WebSocket at a fixed rate, and the
-// world drawn from its kind's declaration.
+// The drive page: a live tutor's controls, streamed to the world's WebSocket, and the world drawn from
+// its kind's declaration.
 //
 // Everything kind-specific comes from GET /api/kinds: each learner's control (an "amount", a number in
 // [low, high], becomes a pad, a gamepad axis and two keys; a "choice", a few actions, becomes buttons,
-// keys, gamepad buttons and an axis), its rest value, and the view (bounds, fixed scenery) over which the
-// state's "drawing" is drawn. A new kind of world needs nothing here.
+// keys, gamepad buttons and an axis), its rest value, the view (bounds, fixed scenery) over which the
+// state's "drawing" is drawn, and for a differential drive ("arcade": its left and right learners) an
+// arcade mode: one stick, one pad or the arrow keys give forward and turn, mixed into the two wheels.
+// A new kind of world needs nothing here.
 //
-// The stream is the heartbeat: the server counts 0.5 s of silence as an idle tutor, so the page sends
-// the controls (at rest too) SEND_HZ times a second while connected. Inputs, by priority: the pads and
-// buttons (Pointer Events, one pointer each, captured; pads spring back to rest), a gamepad (the standard
-// mapping), the keyboard.
+// Intent, not presence: the page sends what is *held* (a pad pressed, a key down, a stick out of its
+// deadzone, a button), a control held at rest included (Space holds every control at rest: a stop);
+// nothing held is sent as `null`, an idle tutor. It sends SEND_HZ times a second while connected: the
+// server counts 0.5 s of silence as hands off. Keys ramp while held (from RAMP_START to full in RAMP_S),
+// Shift halves them. The first page holding a control tutors the world; the others are told, and can
+// take over.
 "use strict";
 
 const SEND_HZ = 30;
 const DEADZONE = 0.15;
+const RAMP_START = 0.25;   // a tap moves a little...
+const RAMP_S = 0.8;        // ... a key held reaches full speed in this time
+const TURN = 0.6;          // arcade: a full turn's share of a wheel's range (aiming needs a slow turn)
+const STOP_KEY = " ";
+const STOP_BUTTON = 1;     // the standard mapping's right face button (B, circle): every control at rest
 const params = new URLSearchParams(location.search);
 const token = params.get("token");
+const embedded = params.get("embedded") === "1";
 
 const $ = (id) => document.getElementById(id);
 let kinds = {};            // kind -> its declaration
 let built = null;          // the kind whose controls are on the page
 let pads = {};             // learner -> { value, pointer, control }
+let stick = null;          // the arcade pad: { x, y, pointer }
 let held = {};             // learner -> the action of a button held down
-const keys = new Set();
+const keys = new Map();    // key -> when it went down (ms)
+let shift = false;
 let lastState = null;
 let ws = null;
 let worldId = null;
+let me = null;             // this connection's name, as the server calls it
 let sent = 0;
 let lastSent = null;
+let ignored = null;        // the server's last word that this page's input is not used
+let takeOver = false;
+let driveMode = localStorage.getItem("alex-drive-mode") || "tank";
 
 // -- REST ------------------------------------------------------------------------------------------------
 
@@ -46,6 +62,7 @@ function quantum(c) { return (c.high - c.low) / 200; }
 
 // A stick or pad position in [-1, 1] as the control's value: 0 is rest, 1 the high end, -1 the low end.
 function amountOf(c, v) {
+  v = Math.max(-1, Math.min(1, v));
   const raw = v >= 0 ? c.rest + v * (c.high - c.rest) : c.rest + v * (c.rest - c.low);
   const q = quantum(c);
   return Math.round(raw / q) * q === 0 ? 0 : Number((Math.round(raw / q) * q).toFixed(6));
@@ -55,7 +72,23 @@ function positionOf(c, value) {
   return value >= c.rest ? (value - c.rest) / ((c.high - c.rest) || 1) : -(c.rest - value) / ((c.rest - c.low) || 1);
 }
 
-// -- inputs ----------------------------------------------------------------------------------------------
+// Arcade: forward and turn in [-1, 1] as the two wheels' positions (turning right: the left wheel faster).
+function mix(forward, turn) {
+  let l = forward + TURN * turn;
+  let r = forward - TURN * turn;
+  const m = Math.max(1, Math.abs(l), Math.abs(r));
+  return [l / m, r / m];
+}
+
+function arcadeOn(kind) { return !!kind.arcade && driveMode === "arcade"; }
+
+function wheels(kind, forward, turn) {
+  const [l, r] = mix(forward, turn);
+  const [ln, rn] = kind.arcade;
+  return { [ln]: amountOf(kind.controls[ln], l), [rn]: amountOf(kind.controls[rn], r) };
+}
+
+// -- inputs: each gives the actions of the controls it holds (null: it holds none) --------------------------
 
 function deadzone(v) { return Math.abs(v) < DEADZONE ? 0 : v; }
 
@@ -65,50 +98,70 @@ function gamepad() {
   return null;
 }
 
-function restInput(kind) { return { ...kind.rest }; }
-
-// Each source gives the learners' actions it moves away from rest (null: it touches nothing).
 function fromPointers(kind) {
-  let any = false;
-  const tutor = restInput(kind);
-  for (const [name, pad] of Object.entries(pads)) if (pad.pointer !== null) { tutor[name] = pad.value; any = true; }
-  for (const [name, action] of Object.entries(held)) { tutor[name] = action; any = true; }
-  return any ? tutor : null;
+  const tutor = {};
+  if (stick && stick.pointer !== null) Object.assign(tutor, wheels(kind, stick.y, stick.x));
+  for (const [name, pad] of Object.entries(pads)) if (pad.pointer !== null) tutor[name] = pad.value;
+  for (const [name, action] of Object.entries(held)) tutor[name] = action;
+  return Object.keys(tutor).length ? tutor : null;
 }
 
 function fromGamepad(kind) {
   const g = gamepad();
   if (!g) return null;
   const pressed = (i) => i >= 0 && g.buttons && g.buttons[i] && g.buttons[i].pressed;
-  let any = false;
-  const tutor = restInput(kind);
+  if (pressed(STOP_BUTTON)) return { ...kind.rest };
+  const tutor = {};
+  if (arcadeOn(kind)) {  // the left stick: up is forward, right turns right
+    const forward = -deadzone(g.axes[1] || 0);
+    const turn = deadzone(g.axes[0] || 0);
+    if (forward || turn) Object.assign(tutor, wheels(kind, forward, turn));
+  }
   for (const [name, c] of Object.entries(kind.controls)) {
+    if (name in tutor) continue;
     const axis = c.axis === null || c.axis === undefined ? 0 : deadzone(g.axes[c.axis] || 0);
     if (c.type === "amount") {
-      if (axis !== 0) { tutor[name] = amountOf(c, c.invert ? -axis : axis); any = true; }
+      if (!arcadeOn(kind) && axis !== 0) tutor[name] = amountOf(c, c.invert ? -axis : axis);
     } else {
       const b = (c.buttons || []).findIndex(pressed);
-      if (b >= 0) { tutor[name] = c.actions[b]; any = true; }
-      else if (c.axis !== null && axis !== 0) { tutor[name] = axis < 0 ? c.actions[0] : c.actions[c.actions.length - 1]; any = true; }
+      if (b >= 0) tutor[name] = c.actions[b];
+      else if (c.axis !== null && axis !== 0) tutor[name] = axis < 0 ? c.actions[0] : c.actions[c.actions.length - 1];
     }
   }
-  return any ? tutor : null;
+  return Object.keys(tutor).length ? tutor : null;
+}
+
+// How far a key held since `t0` has ramped (Shift: half).
+function ramp(t0, now) { return Math.min(1, RAMP_START + (now - t0) / 1000 / RAMP_S) * (shift ? 0.5 : 1); }
+
+function axisOf(low, high, now) {
+  const a = keys.has(high) ? ramp(keys.get(high), now) : 0;
+  const b = keys.has(low) ? ramp(keys.get(low), now) : 0;
+  return a - b;
 }
 
 function fromKeyboard(kind) {
-  let any = false;
-  const tutor = restInput(kind);
-  for (const [name, c] of Object.entries(kind.controls)) {
-    if (c.type === "amount") {
-      if (c.keys.length !== 2) continue;
-      const v = (keys.has(c.keys[1]) ? 1 : 0) - (keys.has(c.keys[0]) ? 1 : 0);
-      if (v !== 0) { tutor[name] = v > 0 ? c.high : c.low; any = true; }
-    } else {
-      const i = c.keys.findIndex((k) => k && keys.has(k));
-      if (i >= 0) { tutor[name] = c.actions[i]; any = true; }
+  if (keys.has(STOP_KEY)) return { ...kind.rest };
+  const now = performance.now();
+  const tutor = {};
+  if (arcadeOn(kind)) {
+    const forward = axisOf("arrowdown", "arrowup", now);
+    const turn = axisOf("arrowleft", "arrowright", now);
+    if (["arrowup", "arrowdown", "arrowleft", "arrowright"].some((k) => keys.has(k))) {
+      Object.assign(tutor, wheels(kind, forward, turn));
     }
   }
-  return any ? tutor : null;
+  for (const [name, c] of Object.entries(kind.controls)) {
+    if (name in tutor) continue;
+    if (c.type === "amount") {
+      if (c.keys.length !== 2 || !(keys.has(c.keys[0]) || keys.has(c.keys[1]))) continue;
+      tutor[name] = amountOf(c, axisOf(c.keys[0], c.keys[1], now));
+    } else {
+      const i = c.keys.findIndex((k) => k && keys.has(k));
+      if (i >= 0) tutor[name] = c.actions[i];
+    }
+  }
+  return Object.keys(tutor).length ? tutor : null;
 }
 
 function currentInput() {
@@ -116,9 +169,12 @@ function currentInput() {
   if (!kind) return { source: "none", tutor: null };
   for (const [source, read] of [["pads", fromPointers], ["gamepad", fromGamepad], ["keyboard", fromKeyboard]]) {
     const tutor = read(kind);
-    if (tutor) return { source: source === "pads" && Object.keys(held).length ? "buttons" : source, tutor };
+    if (tutor) {
+      const label = source === "pads" && Object.keys(held).length ? "buttons" : source;
+      return { source: arcadeOn(kind) && label !== "buttons" ? `${label}, arcade` : label, tutor };
+    }
   }
-  return { source: "none", tutor: restInput(kind) };
+  return { source: "none", tutor: null };
 }
 
 // -- the controls, built from the kind's declaration --------------------------------------------------------
@@ -145,6 +201,27 @@ function padValue(name, e) {
   return amountOf(pad.control, v);
 }
 
+// One pointer holds a control from pointerdown to pointerup: captured, so a drag may leave the pad.
+function capture(el, onDown, onMove, onUp) {
+  let pointer = null;
+  el.addEventListener("pointerdown", (e) => {
+    if (pointer !== null) return;
+    pointer = e.pointerId;
+    el.setPointerCapture(e.pointerId);
+    el.classList.add("active");
+    onDown(e);
+    e.preventDefault();
+  });
+  el.addEventListener("pointermove", (e) => { if (e.pointerId === pointer) onMove(e); });
+  const release = (e) => {
+    if (e.pointerId !== pointer) return;
+    pointer = null;
+    el.classList.remove("active");
+    onUp(e);
+  };
+  for (const type of ["pointerup", "pointercancel", "lostpointercapture"]) el.addEventListener(type, release);
+}
+
 function addPad(box, name, c) {
   const el = document.createElement("div");
   el.className = `pad ${c.vertical ? "vertical" : "horizontal"}`;
@@ -155,24 +232,35 @@ function addPad(box, name, c) {
     + `<div class="label">${c.label}${c.unit ? ` (${c.unit})` : ""} <output>${c.rest}</output></div>`;
   box.appendChild(el);
   pads[name] = { value: c.rest, pointer: null, control: c };
-  el.addEventListener("pointerdown", (e) => {
-    if (pads[name].pointer !== null) return;
-    pads[name].pointer = e.pointerId;
-    el.setPointerCapture(e.pointerId);
-    el.classList.add("active");
-    setPad(name, padValue(name, e));
-    e.preventDefault();
-  });
-  el.addEventListener("pointermove", (e) => { if (e.pointerId === pads[name].pointer) setPad(name, padValue(name, e)); });
-  const release = (e) => {
-    if (e.pointerId !== pads[name].pointer) return;
-    pads[name].pointer = null;
-    el.classList.remove("active");
-    setPad(name, c.rest);  // spring back to rest
+  capture(el, (e) => { pads[name].pointer = e.pointerId; setPad(name, padValue(name, e)); },
+    (e) => setPad(name, padValue(name, e)),
+    () => { pads[name].pointer = null; setPad(name, c.rest); });  // springs back to rest
+}
+
+function addStick(box, kind) {
+  const el = document.createElement("div");
+  el.className = "pad stick";
+  el.id = "pad-arcade";
+  el.setAttribute("touch-action", "none");
+  el.innerHTML = `<div class="track"></div><div class="track across"></div><div class="knob"></div>`
+    + `<div class="label">forward / turn <output>–</output></div>`;
+  box.appendChild(el);
+  stick = { x: 0, y: 0, pointer: null };
+  const place = (e) => {
+    const rect = el.getBoundingClientRect();
+    const reach = rect.width / 2 - 32;
+    stick.x = Math.max(-1, Math.min(1, (e.clientX - rect.left - rect.width / 2) / reach));
+    stick.y = Math.max(-1, Math.min(1, -(e.clientY - rect.top - rect.height / 2) / reach));
+    el.querySelector(".knob").style.transform = `translate(${stick.x * reach}px, ${-stick.y * reach}px)`;
+    const w = wheels(kind, stick.y, stick.x);
+    el.querySelector("output").textContent = kind.arcade.map((n) => w[n]).join(" / ");
   };
-  el.addEventListener("pointerup", release);
-  el.addEventListener("pointercancel", release);
-  el.addEventListener("lostpointercapture", release);
+  capture(el, (e) => { stick.pointer = e.pointerId; place(e); }, place, () => {
+    stick.pointer = null;
+    stick.x = stick.y = 0;
+    el.querySelector(".knob").style.transform = "";
+    el.querySelector("output").textContent = "–";
+  });
 }
 
 function addButtons(box, name, c) {
@@ -185,27 +273,35 @@ function addButtons(box, name, c) {
     b.dataset.learner = name;
     b.dataset.action = String(action);
     b.textContent = c.labels[i];
-    b.addEventListener("pointerdown", (e) => { held[name] = action; b.setPointerCapture(e.pointerId); b.classList.add("pressed"); });
-    const up = () => { delete held[name]; b.classList.remove("pressed"); };
-    b.addEventListener("pointerup", up);
-    b.addEventListener("pointercancel", up);
-    b.addEventListener("lostpointercapture", up);
+    capture(b, () => { held[name] = action; b.classList.add("pressed"); }, () => {},
+      () => { delete held[name]; b.classList.remove("pressed"); });
     group.appendChild(b);
   });
   box.appendChild(group);
 }
 
-function keyName(k) { return { arrowleft: "←", arrowright: "→", arrowup: "↑", arrowdown: "↓" }[k] || k.toUpperCase(); }
+function keyName(k) {
+  return { arrowleft: "←", arrowright: "→", arrowup: "↑", arrowdown: "↓", " ": "Space" }[k] || k.toUpperCase();
+}
 
 function buildControls(kind) {
   const box = $("controls");
   box.innerHTML = "";
   box.dataset.kind = kind.kind;
+  box.dataset.drive = arcadeOn(kind) ? "arcade" : "tank";
   pads = {};
   held = {};
+  stick = null;
+  $("drive-mode").hidden = !kind.arcade;
+  $("drive-mode").textContent = arcadeOn(kind) ? "mode: arcade (one stick)" : "mode: one control per wheel";
   const help = [];
+  if (arcadeOn(kind)) {
+    addStick(box, kind);
+    help.push("↑ ↓ forward and back, ← → turn");
+  }
   for (const [name, c] of Object.entries(kind.controls)) {
     if (c.type === "amount") {
+      if (arcadeOn(kind) && kind.arcade.includes(name)) continue;
       addPad(box, name, c);
       if (c.keys.length === 2) help.push(`${c.label}: ${keyName(c.keys[1])} / ${keyName(c.keys[0])}`);
     } else {
@@ -214,19 +310,28 @@ function buildControls(kind) {
       if (k.length) help.push(`${name}: ${k.join(", ")}`);
     }
   }
-  $("help").textContent = `Pads: drag with mouse, finger or pen (several at once); they spring back when released. `
-    + `Gamepad: the standard mapping. Keyboard: ${help.join("; ")}.`;
-  built = kind.kind;
+  $("help").textContent = `Hold a control to teach; let go and the tutor is idle. Pads: press and drag with `
+    + `mouse, finger or pen (a pad pressed at its centre holds it at rest). Keyboard: ${help.join("; ")}; `
+    + `keys ramp up while held, Shift for half speed, Space holds everything at rest (stop). Gamepad: the `
+    + `standard mapping${kind.arcade ? ", left stick in arcade mode, both sticks per wheel" : ""}; B holds `
+    + `everything at rest.`;
+  built = `${kind.kind}/${box.dataset.drive}`;
 }
 
-const boundKeys = () => new Set(Object.values(kinds).flatMap((k) => Object.values(k.controls).flatMap((c) => c.keys)));
+const boundKeys = () => new Set([STOP_KEY, "arrowup", "arrowdown", "arrowleft", "arrowright",
+  ...Object.values(kinds).flatMap((k) => Object.values(k.controls).flatMap((c) => c.keys))]);
 
 window.addEventListener("keydown", (e) => {
+  shift = e.shiftKey;
   const k = e.key.toLowerCase();
-  if (boundKeys().has(k)) { keys.add(k); e.preventDefault(); }
+  if (e.target && e.target.tagName === "SELECT") return;
+  if (boundKeys().has(k)) {
+    if (!keys.has(k)) keys.set(k, performance.now());
+    e.preventDefault();
+  }
 });
-window.addEventListener("keyup", (e) => keys.delete(e.key.toLowerCase()));
-window.addEventListener("blur", () => keys.clear());
+window.addEventListener("keyup", (e) => { shift = e.shiftKey; keys.delete(e.key.toLowerCase()); });
+window.addEventListener("blur", () => { keys.clear(); shift = false; });
 
 // -- the view ----------------------------------------------------------------------------------------------
 
@@ -253,7 +358,7 @@ function draw(state) {
   const [x0, y0, x1, y1] = kind.view.bounds;
   const ratio = window.devicePixelRatio || 1;
   const width = canvas.clientWidth || 320;
-  const height = Math.min(width * (y1 - y0) / (x1 - x0), window.innerHeight * 0.55);
+  const height = Math.min(width * (y1 - y0) / (x1 - x0), window.innerHeight * (window.innerWidth >= 900 ? 0.8 : 0.5));
   if (canvas.width !== Math.round(width * ratio) || canvas.height !== Math.round(height * ratio)) {
     canvas.width = Math.round(width * ratio);
     canvas.height = Math.round(height * ratio);
@@ -270,12 +375,44 @@ function draw(state) {
   $("caption").textContent = `${kind.title}, seen from ${kind.view.viewpoint}: ${state.caption || ""}`;
 }
 
+// -- who tutors, and what the world does --------------------------------------------------------------------
+
+function showTutoring(state) {
+  const t = state.tutor;
+  const badge = $("tutor");
+  const mine = t && t.by === me;
+  badge.dataset.state = !t ? "free" : mine ? "you" : "other";
+  badge.textContent = !t ? "nobody is tutoring: hold a control to teach"
+    : mine ? `you are tutoring (${t.source || "input"})${t.holding ? "" : ", hands off"}`
+      : `${t.by} is tutoring (${t.source || "input"}): your input is not used`;
+  $("take").hidden = !t || mine;
+  const banner = [];
+  if (state.waiting) banner.push("Waiting for you: hold a control to demonstrate, or switch autonomy on.");
+  if (state.mode === "autonomy" && (state.unsure || []).length) {
+    banner.push(`ALEX does not know what to do here (${state.unsure.join(", ")}): show it.`);
+  }
+  // Shown or not, it keeps its place: the controls must not move under a finger when it comes and goes.
+  $("banner").textContent = banner.join(" ") || "–";
+  $("banner").dataset.shown = String(banner.length > 0);
+  $("banner").dataset.unsure = String(state.mode === "autonomy" && (state.unsure || []).length > 0);
+  const recording = !state.paused && !state.done && !state.waiting;
+  $("rec").dataset.on = String(recording);
+  $("rec").textContent = recording ? `● recording episode ${state.episode}` : `episode ${state.episode}`;
+}
+
+function showFocus() {
+  const ready = document.hasFocus();
+  $("keys").dataset.ready = String(ready);
+  $("keys").textContent = ready ? "keyboard: ready" : "keyboard: click this page to drive with keys";
+}
+
 // -- the connection --------------------------------------------------------------------------------------
 
 function connect(id) {
   if (ws) { ws.onclose = null; ws.close(); }
   worldId = id;
   lastState = null;
+  me = null;
   const url = `${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/api/worlds/${encodeURIComponent(id)}/live`
     + (token ? `?token=${encodeURIComponent(token)}` : "");
   ws = new WebSocket(url);
@@ -285,6 +422,8 @@ function connect(id) {
   ws.onmessage = (e) => {
     const msg = JSON.parse(e.data);
     if (msg.error) { $("state").textContent = `refused: ${msg.error}`; return; }
+    if (msg.ignored) { ignored = msg.ignored; return; }
+    if (msg.you) me = msg.you;
     showState(msg);
   };
   ws.onclose = () => {
@@ -297,7 +436,8 @@ function connect(id) {
 function showState(state) {
   if (!state.kind) return;  // a message that is not a world's state (the world gone)
   lastState = state;
-  if (built !== state.kind && kinds[state.kind]) buildControls(kinds[state.kind]);
+  const kind = kinds[state.kind];
+  if (kind && built !== `${state.kind}/${arcadeOn(kind) ? "arcade" : "tank"}`) buildControls(kind);
   $("mode").textContent = `mode: ${state.mode}${state.paused ? " (paused)" : ""}`;
   $("mode").dataset.mode = state.mode;
   $("autonomy").textContent = `autonomy: ${state.mode === "autonomy" ? "on" : "off"}`;
@@ -305,14 +445,19 @@ function showState(state) {
   $("pause").textContent = state.paused ? "resume" : "pause";
   $("state").textContent = `step ${state.step}: ${state.caption}${state.done ? " (done)" : ""}, `
     + `agents ${JSON.stringify(state.agents)}; applied ${JSON.stringify(state.actions)}`;
+  showTutoring(state);
   draw(state);
 }
 
 function send() {
   const input = currentInput();
   $("input").textContent = `input: ${input.source}`;
-  if (!ws || ws.readyState !== WebSocket.OPEN || input.tutor === null) return;
-  ws.send(JSON.stringify({ tutor: input.tutor }));
+  showFocus();
+  if (!ws || ws.readyState !== WebSocket.OPEN || !lastState) return;
+  const message = { tutor: input.tutor };
+  if (input.tutor) message.source = input.source;
+  if (takeOver) { message.take = true; takeOver = false; }
+  ws.send(JSON.stringify(message));
   sent += 1;
   lastSent = input.tutor;
   $("sending").textContent = JSON.stringify(input.tutor);
@@ -329,9 +474,18 @@ $("autonomy").addEventListener("click", () => command(() => api(`/api/worlds/${w
 $("pause").addEventListener("click", () => command(() => api(`/api/worlds/${worldId}/paused`, "PUT",
   { paused: !(lastState && lastState.paused) })));
 $("reset").addEventListener("click", () => command(() => api(`/api/worlds/${worldId}/reset`, "POST", {})));
+$("take").addEventListener("click", () => { takeOver = true; ignored = null; });
+$("drive-mode").addEventListener("click", () => {
+  driveMode = driveMode === "arcade" ? "tank" : "arcade";
+  localStorage.setItem("alex-drive-mode", driveMode);
+  if (lastState && kinds[lastState.kind]) buildControls(kinds[lastState.kind]);
+});
+// Buttons never keep the keyboard's focus from the drive keys (Space would click them).
+for (const b of document.querySelectorAll("button")) b.addEventListener("keydown", (e) => { if (e.key === " ") e.preventDefault(); });
 window.addEventListener("resize", () => { if (lastState) draw(lastState); });
 
 async function start() {
+  if (embedded) document.body.classList.add("embedded");
   kinds = Object.fromEntries((await api("/api/kinds")).map((k) => [k.kind, k]));
   const worlds = await api("/api/worlds");
   const select = $("world");
@@ -356,5 +510,7 @@ window.drive = {
   state: () => lastState,
   sent: () => sent,
   lastSent: () => lastSent,
+  me: () => me,
+  ignored: () => ignored,
   connected: () => !!ws && ws.readyState === WebSocket.OPEN,
 };

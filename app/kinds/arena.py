@@ -44,6 +44,7 @@ class ArenaWorld(World):
     #: Shown at 20 Hz in real time: 50 ms of physics per part, a decision every 250 ms.
     PARTS = 5
     policy_axes = ("green_angle", "green_distance")
+    arcade = ("left", "right")
     fields = {"boxes": int, "time_s": float, "rover": Pose, "box": Point}
     view = View(bounds=(-0.05, -0.05, S + 0.05, S + 0.05), viewpoint="above", scenery=(
         polygon(((0, 0), (S, 0), (S, S), (0, S)), "#eeeee8"),

@@ -41,15 +41,22 @@ def test_dragging_a_pad_drives_the_rover_and_it_springs_back(server, browser):
     cx, cy = pad["x"] + pad["width"] / 2, pad["y"] + pad["height"] / 2
     page.mouse.move(cx, cy)
     page.mouse.down()
+    # Pressed at its centre, the pad holds its wheel at rest: an action, not hands off.
+    assert page.evaluate("window.drive.current()") == {"source": "pads", "tutor": {"left": 0}}
     page.mouse.move(cx, pad["y"] + 10, steps=5)  # all the way up: left wheel full ahead
-    assert page.evaluate("window.drive.current()") == {"source": "pads", "tutor": {"left": 100, "right": 0}}
+    # Only what is held is sent; the server takes the other wheel at rest.
+    assert page.evaluate("window.drive.current()") == {"source": "pads", "tutor": {"left": 100}}
     assert wait_until(lambda: last_tutor(server, "arena-2") == {"left": 100.0, "right": 0.0})
+    assert page.locator("#tutor").inner_text().startswith("you are tutoring (pads)")
     page.wait_for_timeout(1000)
     page.mouse.up()
     after = httpx.get(f"{server}/api/worlds/arena-2").json()["rover"]
     assert (after["x"], after["y"], after["heading"]) != (before["x"], before["y"], before["heading"])
-    assert page.evaluate("window.drive.current()") == {"source": "none", "tutor": {"left": 0, "right": 0}}
+    assert page.evaluate("window.drive.current()") == {"source": "none", "tutor": None}
     assert page.locator("#pad-left output").inner_text() == "0"
+    # Hands off in demonstration: the world waits, and says so.
+    page.wait_for_function("window.drive.state().waiting", timeout=5000)
+    assert "Waiting for you" in page.locator("#banner").inner_text()
     page.close()
 
 
@@ -65,19 +72,65 @@ def test_a_gamepad_drives_with_both_sticks_and_a_deadzone(server, browser):
     assert page.evaluate("window.drive.current()") == {"source": "gamepad", "tutor": {"left": 100, "right": 100}}
     assert wait_until(lambda: last_tutor(server, "arena-2") == {"left": 100.0, "right": 100.0})
     page.evaluate("window.__axes.splice(0, 4, 0, -0.1, 0, 0.5)")  # left stick in the deadzone, right stick back
-    assert page.evaluate("window.drive.current()") == {"source": "gamepad", "tutor": {"left": 0, "right": -50}}
+    assert page.evaluate("window.drive.current()") == {"source": "gamepad", "tutor": {"right": -50}}
     assert page.locator("#input").inner_text() == "input: gamepad"
+    page.evaluate("window.__axes.splice(0, 4, 0, 0, 0, 0.1)")  # both in the deadzone: hands off
+    assert page.evaluate("window.drive.current()") == {"source": "none", "tutor": None}
+    # Arcade mode: the left stick alone, up forward and right turning right (the left wheel faster).
+    page.click("#drive-mode")
+    assert page.locator("#pad-arcade").count() == 1 and page.locator("#pad-left").count() == 0
+    page.evaluate("window.__axes.splice(0, 4, 0.5, -1, 0, 0)")
+    assert page.evaluate("window.drive.current()") == {"source": "gamepad, arcade", "tutor": {"left": 100, "right": 54}}
+    page.click("#drive-mode")  # back to a stick per wheel (the choice is kept in the browser)
     page.close()
 
 
-def test_the_keyboard_is_a_fallback(server, browser):
+def test_keys_ramp_while_held_shift_halves_and_space_stops(server, browser):
     page = open_page(browser, f"{server}/static/drive.html?world=arena-2")
     page.keyboard.down("w")
     page.keyboard.down("k")
+    first = page.evaluate("window.drive.current()")
+    assert first["source"] == "keyboard" and 25 <= first["tutor"]["left"] <= 35 and first["tutor"]["right"] <= -25
+    page.wait_for_timeout(900)
     assert page.evaluate("window.drive.current()") == {"source": "keyboard", "tutor": {"left": 100, "right": -100}}
+    page.keyboard.down("Shift")
+    assert page.evaluate("window.drive.current()")["tutor"] == {"left": 50, "right": -50}
+    page.keyboard.up("Shift")
     page.keyboard.up("w")
     page.keyboard.up("k")
-    assert page.evaluate("window.drive.current()")["source"] == "none"
+    assert page.evaluate("window.drive.current()") == {"source": "none", "tutor": None}
+    page.keyboard.down(" ")  # stop: every control held at rest
+    assert page.evaluate("window.drive.current()") == {"source": "keyboard", "tutor": {"left": 0, "right": 0}}
+    page.keyboard.up(" ")
+    page.close()
+
+
+def test_arcade_keys_mix_forward_and_turn_into_the_wheels(server, browser):
+    page = open_page(browser, f"{server}/static/drive.html?world=arena-2")
+    page.click("#drive-mode")
+    assert page.locator("#controls").get_attribute("data-drive") == "arcade"
+    page.keyboard.down("ArrowRight")  # a slow turn on the spot at first (it ramps from 0.6 x 25%)
+    turn = page.evaluate("window.drive.current()")
+    assert turn["source"] == "keyboard, arcade" and 15 <= turn["tutor"]["left"] <= 22
+    assert turn["tutor"]["right"] == -turn["tutor"]["left"]
+    page.keyboard.up("ArrowRight")
+    page.keyboard.down("ArrowUp")
+    page.wait_for_timeout(900)
+    assert page.evaluate("window.drive.current()")["tutor"] == {"left": 100, "right": 100}
+    page.keyboard.down("ArrowLeft")  # forward and a little left
+    tutor = page.evaluate("window.drive.current()")["tutor"]
+    assert tutor["right"] == 100 and 70 <= tutor["left"] < 100
+    page.keyboard.up("ArrowLeft")
+    page.keyboard.up("ArrowUp")
+    # The arcade pad: one drag drives both wheels.
+    pad = page.locator("#pad-arcade").bounding_box()
+    cx, cy = pad["x"] + pad["width"] / 2, pad["y"] + pad["height"] / 2
+    page.mouse.move(cx, cy)
+    page.mouse.down()
+    page.mouse.move(cx, pad["y"] + 5, steps=5)
+    assert page.evaluate("window.drive.current()") == {"source": "pads, arcade", "tutor": {"left": 100, "right": 100}}
+    page.mouse.up()
+    page.click("#drive-mode")
     page.close()
 
 
@@ -89,6 +142,9 @@ def test_the_car_page_and_the_autonomy_toggle(server, browser):
     page.keyboard.down("ArrowLeft")
     assert page.evaluate("window.drive.current()") == {"source": "keyboard", "tutor": {"motor": -1}}
     page.keyboard.up("ArrowLeft")
+    page.keyboard.down("ArrowDown")  # neutral, held: an action
+    assert page.evaluate("window.drive.current()") == {"source": "keyboard", "tutor": {"motor": 0}}
+    page.keyboard.up("ArrowDown")
     page.click("#autonomy")
     assert wait_until(lambda: httpx.get(f"{server}/api/worlds/mountain-car-1").json()["mode"] == "autonomy")
     page.wait_for_function("window.drive.state().mode === 'autonomy'", timeout=5000)
@@ -120,10 +176,11 @@ def test_the_pendulum_page_is_built_from_its_declaration(server, browser):
     assert wait_until(lambda: last_tutor(server, world) == {"torque": 2.0})
     page.mouse.up()
     page.keyboard.down("ArrowRight")
+    page.wait_for_timeout(900)  # a key ramps to full
     assert page.evaluate("window.drive.current()") == {"source": "keyboard", "tutor": {"torque": -2}}
-    page.keyboard.up("ArrowRight")
     angle = httpx.get(f"{server}/api/worlds/{world}").json()["angle"]
     page.wait_for_function(f"Math.abs(window.drive.state().angle - {angle}) > 1e-6", timeout=5000)  # it moves
+    page.keyboard.up("ArrowRight")
     page.close()
     assert httpx.delete(f"{server}/api/worlds/{world}").status_code == 204
 
