@@ -22,6 +22,7 @@ from alex import Alex
 
 from .batching import Pending
 from .clock import Clock
+from .history import History
 from .limits import check_snapshot_size
 from .mailboxes import GONE, Mailboxes, Subscriber
 from .store import Batch, Store
@@ -77,6 +78,8 @@ class WorldOwner:
         #: The episode the next record belongs to (:meth:`end_episode`), and whether it has one yet.
         self.episode = 0
         self._episode_used = False
+        #: Minute by minute, what was taught and done (the UI's charts; :mod:`app.history`).
+        self.history = History()
 
     # -- reading ----------------------------------------------------------------------------------------
 
@@ -91,6 +94,11 @@ class WorldOwner:
         leave it out (it was most of their bytes)."""
         with self.lock:
             return {**(state if state is not None else self.state()), "drawing": self.world.drawing()}
+
+    def history_rows(self) -> list[dict[str, Any]]:
+        """The world's minutes (:mod:`app.history`), copied."""
+        with self.lock:
+            return [dict(r) for r in self.history.rows()]
 
     def learner(self, name: str) -> Alex:
         """The named learner (``KeyError`` if the world has none of that name); use under :attr:`lock`."""
@@ -141,6 +149,7 @@ class WorldOwner:
             # would be recorded under the same step number.
             self._end_partial_period()
             self.world.reset()
+            self.history.reset()
             self.end_episode()
 
         return self._command(run)
@@ -375,6 +384,7 @@ class WorldOwner:
         record["episode"] = self.episode
         self._episode_used = True
         self.pending.record(record, self.world)
+        self.history.add(record, self.world.rate, {n: a.agent_count for n, a in self.world.learners.items()})
 
     def collect(self) -> Batch:
         """The batch of new records and, if anything changed, the state to save (for the store;

@@ -133,6 +133,7 @@ class Kind(BaseModel):
     kind: str
     title: str
     signals: list[str]
+    units: dict[str, str] = Field(default_factory=dict, description="the signals' units, where they have one")
     rate: float = Field(description="decisions per second in real time, by default")
     parts: int = Field(description="a real-time decision period is shown this many times")
     policy_axes: list[str]

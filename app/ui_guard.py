@@ -58,6 +58,7 @@ class UIGuard:
         self.allowed = {normal_origin(o) for o in own_origins(host, port) | own_origins(host, api_port) | set(origins)}
         #: Client ids of the connections accepted (the others' messages are dropped).
         self.accepted: set[int] = set()
+        self.refused: set[int] = set()
         self._ws = getattr(server, "_websock_server", None)
         live = getattr(self._ws, "_live_connections", None)
         dispatch = getattr(self._ws, "_handle_incoming_message", None)
@@ -69,24 +70,37 @@ class UIGuard:
         self._ws._handle_incoming_message = self._only_accepted(dispatch)
 
     async def _check(self, client: Any) -> None:
-        """viser calls it on its event loop when a connection opens, before any message flows."""
-        connection = self._ws._live_connections.get(client.client_id)
+        """viser calls it on its event loop when a connection opens."""
+        await self._decide(client.client_id)
+
+    async def _decide(self, client_id: int) -> bool:
+        """Whether the connection is let in, decided once: at its opening, or at its first message if
+        that came first (a message dropped then was the client's first camera message, after which
+        viser builds its panel: a tab that never got one)."""
+        if client_id in self.accepted:
+            return True
+        if client_id in self.refused:
+            return False
+        connection = self._ws._live_connections.get(client_id)
         request = getattr(connection, "request", None)
         if request is None:
-            return  # never accepted: its messages are dropped
+            return False  # never accepted: its messages are dropped
         why = refusal(request.headers.get("Host", ""), request.headers.get("Origin"), request.path,
                       loopback=self.loopback, allowed=self.allowed, token=self.token)
         if why is None:
-            self.accepted.add(client.client_id)
-            return
+            self.accepted.add(client_id)
+            return True
+        self.refused.add(client_id)
         await connection.close(*why)
+        return False
 
     async def _gone(self, client: Any) -> None:
         self.accepted.discard(client.client_id)
+        self.refused.discard(client.client_id)
 
     def _only_accepted(self, dispatch: Callable[..., Awaitable[None]]) -> Callable[..., Awaitable[None]]:
         async def handle(client_id: int, message: Any) -> None:
-            if client_id in self.accepted:
+            if await self._decide(client_id):
                 await dispatch(client_id, message)
 
         return handle

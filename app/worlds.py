@@ -181,6 +181,8 @@ class World:
     controls: ClassVar[dict[str, Control]] = {}
     #: The observations its learners see (a snapshot ranging over any other is refused).
     signals: ClassVar[tuple[str, ...]] = ()
+    #: Their units, for the UI's axes (a signal left out has none).
+    units: ClassVar[dict[str, str]] = {}
     #: Decisions per second when it runs in real time (the default; a server may set its own).
     rate: ClassVar[float] = 1.0
     #: Parts a real-time decision period is cut into: the simulation is shown (and a live tutor's command
@@ -289,7 +291,8 @@ class World:
     @classmethod
     def describe(cls) -> dict[str, Any]:
         """The kind's declaration as JSON (``GET /api/kinds``: what the drive page builds itself from)."""
-        return {"kind": cls.kind, "title": cls.title, "signals": list(cls.signals), "rate": cls.rate,
+        return {"kind": cls.kind, "title": cls.title, "signals": list(cls.signals), "units": dict(cls.units),
+                "rate": cls.rate,
                 "parts": cls.PARTS, "policy_axes": list(cls.policy_axes), "rest": dict(cls.rest),
                 "controls": {n: c.describe() for n, c in cls.controls.items()}, "view": cls.view.describe(),
                 "arcade": list(cls.arcade) if cls.arcade else None}

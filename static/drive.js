@@ -43,7 +43,15 @@ let sent = 0;
 let lastSent = null;
 let ignored = null;        // the server's last word that this page's input is not used
 let takeOver = false;
-let driveMode = localStorage.getItem("alex-drive-mode") || "tank";
+// Kept in the browser where it may (a third-party frame, as in the viser panel, may be refused storage).
+function stored(key, value = undefined) {
+  try {
+    if (value === undefined) return localStorage.getItem(key);
+    localStorage.setItem(key, value);
+  } catch (err) { /* not kept: the page works the same */ }
+  return value;
+}
+let driveMode = stored("alex-drive-mode") || "tank";
 
 // -- REST ------------------------------------------------------------------------------------------------
 
@@ -477,7 +485,7 @@ $("reset").addEventListener("click", () => command(() => api(`/api/worlds/${worl
 $("take").addEventListener("click", () => { takeOver = true; ignored = null; });
 $("drive-mode").addEventListener("click", () => {
   driveMode = driveMode === "arcade" ? "tank" : "arcade";
-  localStorage.setItem("alex-drive-mode", driveMode);
+  stored("alex-drive-mode", driveMode);
   if (lastState && kinds[lastState.kind]) buildControls(kinds[lastState.kind]);
 });
 // Buttons never keep the keyboard's focus from the drive keys (Space would click them).

@@ -40,6 +40,7 @@ class ArenaWorld(World):
     title = "Rover arena"
     controls = {"left": _wheel("left", ("s", "w"), 1), "right": _wheel("right", ("k", "i"), 3)}
     signals = OBSERVATIONS
+    units = {"green_distance": "camera px", "blue_distance": "camera px", "green_angle": "rad", "blue_angle": "rad"}
     rate = 1.0 / Arena.STEP_S  # one decision per cycle of its camera (250 ms)
     #: Shown at 20 Hz in real time: 50 ms of physics per part, a decision every 250 ms.
     PARTS = 5

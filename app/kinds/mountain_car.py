@@ -23,6 +23,7 @@ class MountainCarWorld(World):
     controls = {"motor": Choice(actions=MountainCar.actions, labels=("← left", "neutral", "right →"), rest=0,
                                 keys=("arrowleft", "arrowdown", "arrowright"), buttons=(14, 13, 15), axis=0)}
     signals = ("position", "velocity")
+    units = {"position": "m", "velocity": "m per step"}
     rate = 20.0  # the car's steps at a pace a person can watch and drive
     policy_axes = ("position", "velocity")
     fields = {"position": float, "velocity": float}

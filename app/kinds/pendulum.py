@@ -29,6 +29,7 @@ class PendulumWorld(World):
     controls = {"torque": Amount(-2.0, 2.0, 0.0, "torque, + counter-clockwise", unit="N m",
                                  keys=("arrowright", "arrowleft"), axis=0, invert=True, vertical=False, tolerance=0.4)}
     signals = ("cos_theta", "sin_theta", "angular_velocity")
+    units = {"angular_velocity": "rad/s"}
     rate = 20.0  # 1 / PendulumEnv.dt
     policy_axes = ("sin_theta", "angular_velocity")
     fields = {"angle": float, "angular_velocity": float, "upright": bool}

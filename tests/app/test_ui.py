@@ -1,4 +1,8 @@
-"""The viser UI goes through the worlds' owners: its controls change the world, its scene follows it."""
+"""The viser UI goes through the worlds' owners: its controls change the world, its scene follows it.
+
+Each browser tab has a :class:`app.ui_tab.Tab` of its own; here tabs are opened on the server's own
+handles (there is no browser: ``tests/browser/test_viser_ui.py`` has the real tabs).
+"""
 
 from __future__ import annotations
 
@@ -13,37 +17,43 @@ from tests.net import wait_until as wait_for  # noqa: E402
 
 
 @pytest.fixture
-def ui():
+def server():
     registry = Registry(store=None)
     registry.create("mountain_car", seed=0)
     registry.create("arena", seed=0)
-    ui = TeachingUI(registry, "127.0.0.1", free_port(), api_port=8000)
-    yield ui
-    ui.stop()
+    server = TeachingUI(registry, "127.0.0.1", free_port(), api_port=8000)
+    yield server
+    server.stop()
+
+
+@pytest.fixture
+def ui(server):
+    """One tab."""
+    return server.open_tab(server.server.gui, server.server.scene)
 
 
 def test_lists_the_worlds_and_selects_the_arena(ui):
     assert "mountain-car-1" in ui.world_list.content and "arena-2" in ui.world_list.content
     assert ui.selector.value == "arena-2"
-    assert wait_for(lambda: ui._kind == "arena" and "arena-2" in ui.figures.content)
+    assert wait_for(lambda: ui.kind == "arena" and "arena-2" in ui.figures.content)
     assert 'allow="gamepad"' in ui.drive.content and "world=arena-2" in ui.drive.content
 
 
 def centre(ui, node: str) -> tuple[float, float]:
     """Where a polygon of the scene is: its vertices' mean, in the world's own units."""
-    vertices = ui._drawer.handles[node].vertices
-    (x0, y0), k = ui._drawer.origin, ui._drawer.scale
+    vertices = ui.drawer.handles[node].vertices
+    (x0, y0), k = ui.drawer.origin, ui.drawer.scale
     return float(vertices[:, 0].mean()) / k + x0, float(vertices[:, 1].mean()) / k + y0
 
 
 def test_the_scene_follows_the_world(ui):
     owner = ui.registry.get("arena-2")
-    assert wait_for(lambda: ui._kind == "arena")
+    assert wait_for(lambda: ui.kind == "arena")
     owner.step(8, {"left": 100.0, "right": 100.0})
     x, y = owner.state()["rover"]["x"], owner.state()["rover"]["y"]
     rover = "/world/moving/2"  # the arena's drawing: field of view, box, rover, ...
     assert wait_for(lambda: max(abs(a - b) for a, b in zip(centre(ui, rover), (x, y))) < 1e-5)
-    assert wait_for(lambda: "/world/created" in ui._drawer.handles)  # the agents created by that demonstration
+    assert wait_for(lambda: "/world/created" in ui.drawer.handles)  # the agents created by that demonstration
 
 
 def test_the_controls_go_through_the_owner(ui):
@@ -58,27 +68,28 @@ def test_the_controls_go_through_the_owner(ui):
 
 def test_switching_to_the_car(ui):
     ui.selector.value = "mountain-car-1"
-    assert wait_for(lambda: ui._kind == "mountain_car" and "position" in ui.figures.content)
+    assert wait_for(lambda: ui.kind == "mountain_car" and "position" in ui.figures.content)
     ui.registry.get("mountain-car-1").step(5, {"motor": 1})
     p = ui.registry.get("mountain-car-1").state()["position"]
     # The car's body sits on the track over its position (nudged along the slope's normal, so not exactly).
     assert wait_for(lambda: abs(centre(ui, "/world/moving/0")[0] - p) < 0.05)
-    assert "/world/moving/0" in ui._drawer.handles and ui._drawer.viewpoint == "side"
+    assert "/world/moving/0" in ui.drawer.handles and ui.drawer.viewpoint == "side"
 
 
 def test_the_pendulum_is_drawn_from_its_own_declaration():
     """The third kind has no code of its own in the UI: its scene comes from its module alone."""
     registry = Registry(store=None)
     owner = registry.create("pendulum", seed=0, realtime=False)
-    ui = TeachingUI(registry, "127.0.0.1", free_port(), api_port=8000)
+    server = TeachingUI(registry, "127.0.0.1", free_port(), api_port=8000)
+    ui = server.open_tab(server.server.gui, server.server.scene)
     try:
-        assert wait_for(lambda: ui._kind == "pendulum" and "from upright" in ui.figures.content)
+        assert wait_for(lambda: ui.kind == "pendulum" and "from upright" in ui.figures.content)
         owner.step(3, {"torque": 2.0})
         bob = owner.world.where()
         assert wait_for(lambda: max(abs(a - b) for a, b in zip(centre(ui, "/world/moving/1"), bob)) < 1e-3)
         assert "pendulum-1" in ui.drive.content
     finally:
-        ui.stop()
+        server.stop()
 
 
 def taught_car(ui, steps: int):
@@ -98,16 +109,32 @@ def test_the_inspector_and_the_policy_map_follow_the_learners(ui):
     n = owner.state()["agents"]["motor"]
     assert n > 0
     assert wait_for(lambda: f"{n} agents" in panel.table.content)
-    assert wait_for(lambda: len(panel._rectangles) == n)
+    # The map: a rectangle per agent, axes named with their units, a swatch per action named by its label.
+    assert wait_for(lambda: len(panel.map.figure.layout.shapes) == n)
+    layout = panel.map.figure.layout
+    assert layout.xaxis.title.text == "position (m)" and layout.yaxis.title.text == "velocity (m per step)"
+    swatches = [t.name for t in panel.map.figure.data if t.name and "(" in t.name]
+    assert swatches == ["← left (-1)", "neutral (0)", "right → (1)"]
     now = owner.learner("motor").last_decision
-    # (non-empty: read between a redraw's clearing and its refilling, both sides would be empty)
-    assert wait_for(lambda: panel._lit and panel._lit == (set(now.valid) | set(now.validable)) & set(panel._rectangles))
-    assert all(panel._rectangles[i].opacity == 0.9 for i in panel._lit)
-    assert panel.ranges.image.shape[0] > 10  # the selected agent's ranges are drawn
+    lit = set(now.valid) | set(now.validable)
+    assert wait_for(lambda: sum(s.line.width == 2 for s in panel.map.figure.layout.shapes) == len(lit))
+    # The selected agent's ranges: validable, valid and the value now, on each signal's own axis.
+    assert wait_for(lambda: panel.ranges.figure.layout.title.text.startswith("agent "))
+    names = {t.name for t in panel.ranges.figure.data}
+    assert {"validable", "valid", "value now"} <= names
     target = owner.learner("motor").agents[-1].id
-    assert f"agent **{target}**" not in panel.caption.content
-    panel.agent_id.value = target  # what clicking its rectangle does
-    assert wait_for(lambda: f"agent **{target}**" in panel.caption.content)
+    panel.agent_id.value = target
+    assert wait_for(lambda: panel.ranges.figure.layout.title.text.startswith(f"agent {target}:"))
+
+
+def test_an_amounts_colours_are_a_diverging_scale_fixed_per_value(server):
+    from app.kinds.arena import ArenaWorld
+    from app.ui_plots import action_colour
+
+    wheel = ArenaWorld.controls["left"]
+    low, rest, high = (action_colour(wheel, v) for v in (-100, 0, 100))
+    assert low != high and rest.replace(" ", "") in ("rgb(247,247,247)", "rgb(248,248,248)")
+    assert action_colour(wheel, 40) == action_colour(ArenaWorld.controls["right"], 40)  # both wheels alike
 
 
 def test_the_inspector_marks_the_agent_acting_with_the_tutor_idle(ui):
@@ -122,14 +149,49 @@ def test_the_inspector_marks_the_agent_acting_with_the_tutor_idle(ui):
 
 
 def test_switching_worlds_removes_nothing_twice(ui, recwarn):
-    """The policy map's rectangles went with the scene's reset and were removed again after it: viser
-    warned once per agent (390 of 399 lines of a server's log)."""
+    """Scene nodes went with the scene's reset and were removed again after it: viser warned once per
+    node (390 of 399 lines of a server's log)."""
     taught_car(ui, 40)
     ui.registry.get("arena-2").step(20, {"left": 80.0, "right": 40.0})
-    panel = ui.agents_panel
-    assert wait_for(lambda: ui._kind == "mountain_car" and len(panel._rectangles) > 0)
     for world, kind in (("arena-2", "arena"), ("mountain-car-1", "mountain_car"), ("arena-2", "arena")):
         ui.selector.value = world
-        assert wait_for(lambda kind=kind: ui._kind == kind and len(panel._rectangles) > 0)
+        assert wait_for(lambda kind=kind: ui.kind == kind and "/world/created" in ui.drawer.handles)
     removed_twice = [w for w in recwarn if "already removed" in str(w.message)]
     assert not removed_twice, removed_twice[:3]
+
+
+def test_each_tab_keeps_its_own_world(server):
+    first = server.open_tab(server.server.gui, server.server.scene)
+    second = server.open_tab(server.server.gui, server.server.scene)
+    first.selector.value = "mountain-car-1"
+    assert wait_for(lambda: first.kind == "mountain_car")
+    assert second.selected == "arena-2" and wait_for(lambda: second.kind == "arena")
+    server.registry.create("pendulum", seed=0)  # a new world is listed in both, and changes neither's choice
+    assert wait_for(lambda: "pendulum-3" in first.world_list.content and "pendulum-3" in second.world_list.content)
+    assert (first.selected, second.selected) == ("mountain-car-1", "arena-2")
+
+
+def test_the_panel_follows_changes_made_elsewhere(ui):
+    owner = ui.registry.get("arena-2")
+    assert wait_for(lambda: ui.kind == "arena")
+    owner.set_mode("autonomy")  # as a drive page or a REST tutor does
+    assert wait_for(lambda: ui.autonomy.value is True)
+    owner.set_paused(True)
+    assert wait_for(lambda: ui.pause.value is True)
+    assert owner.state()["mode"] == "autonomy"  # following did not send the old values back
+
+
+def test_new_world_discard_forget_and_delete_from_the_panel(ui):
+    ui.new_kind.value = "pendulum"
+    ui.new_realtime.value = False
+    ui._create()
+    assert wait_for(lambda: ui.selected == "pendulum-3" and ui.kind == "pendulum")
+    owner = ui.registry.get("pendulum-3")
+    owner.step(5, {"torque": 1.0})
+    assert owner.state()["agents"]["torque"] > 0
+    ui._command(lambda o: o.forget(), said="fresh")
+    assert owner.state()["agents"]["torque"] == 0
+    ui._command(lambda o: o.discard(7))  # no record here (no database): refused, and said so
+    assert "refused" in ui.said.content
+    ui.registry.delete("pendulum-3")
+    assert wait_for(lambda: ui.selected == "arena-2")

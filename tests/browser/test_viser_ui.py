@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import os
 import pathlib
+import time
 
 import httpx
 import pytest
@@ -31,21 +32,72 @@ def server(tmp_path_factory):
         yield base, f"http://127.0.0.1:{ui}"
 
 
-def shot(page, name: str) -> None:
+def shot(page, name: str, full_page: bool = False) -> None:
+    """A screenshot to look at, without viser's toast about software rendering (no GPU here)."""
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
-    page.screenshot(path=str(ARTIFACTS / f"{name}.png"))
+    page.add_style_tag(content=".mantine-Notifications-root { display: none !important; }")
+    page.screenshot(path=str(ARTIFACTS / f"{name}.png"), full_page=full_page)
+
+
+def open_ui(browser, ui: str, viewport=None):
+    page = browser.new_page(viewport=viewport or {"width": 1400, "height": 900})
+    page.goto(ui)
+    page.get_by_role("tab", name="Teach").wait_for(timeout=40000)  # software WebGL: slow to start
+    return page
+
+
+def panel_tab(page, name: str) -> None:
+    """Click a tab of the panel (a plain mouse click: the panel redraws too often for a locator's click)."""
+    box = page.get_by_role("tab", name=name).bounding_box(timeout=10000)
+    page.mouse.click(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+
+
+def drive_page(browser, base: str, world: str, viewport=None):
+    page = browser.new_page(viewport=viewport or {"width": 1280, "height": 800})
+    page.goto(f"{base}/static/drive.html?world={world}")
+    page.wait_for_function("window.drive && window.drive.connected() && window.drive.state() !== null", timeout=10000)
+    return page
+
+
+def recorded(c: httpx.Client, world: str) -> int:
+    return c.get(f"/worlds/{world}/demonstrations", params={"limit": 1}).json()["total"]
+
+
+def last_records(c: httpx.Client, world: str, n: int) -> list[dict]:
+    total = recorded(c, world)
+    return c.get(f"/worlds/{world}/demonstrations", params={"offset": max(0, total - n), "limit": n}).json()["steps"]
 
 
 def test_the_panel_toggles_autonomy_and_the_inspector_shows_an_agent(server, browser):
     base, ui = server
-    page = browser.new_page(viewport={"width": 1400, "height": 900})
-    page.goto(ui)
-    page.get_by_text("Worlds").first.wait_for(timeout=15000)
-    assert page.get_by_text("arena-2").count() > 0 and page.get_by_text("mountain-car-1").count() > 0
+    page = open_ui(browser, ui, {"width": 1920, "height": 1080})
+    page.get_by_text("arena-2:").first.wait_for(timeout=15000)  # the tab shows the rover first
+    # The drive page in the panel is live (its own world selector and commands hidden: the panel's are the ones).
+    frame = page.frame_locator("iframe[title=drive]")
+    frame.locator("#connection[data-state=open]").wait_for(timeout=20000)
+    assert frame.locator("#world").is_hidden() and frame.locator("#autonomy").is_hidden()
+    page.wait_for_timeout(1500)
+    shot(page, "viser-ui")
+    panel_tab(page, "Agents")
     agents = httpx.get(f"{base}/api/worlds/arena-2").json()["agents"]["left"]
     page.get_by_text(f"{agents} agents").first.wait_for(timeout=30000)  # the inspector lists them
-    assert page.get_by_alt_text("ranges").count() + page.locator("img").count() > 0  # the selected agent's ranges
-    shot(page, "viser-ui")
+    page.locator(".js-plotly-plot").first.wait_for(timeout=20000)  # the selected agent's ranges, a Plotly chart
+    assert page.get_by_text("validable").count() > 0 and page.get_by_text("value now").count() > 0
+    shot(page, "viser-agents")
+    panel_tab(page, "Policy map")
+    page.get_by_text("Policy map: agents on green_angle x green_distance").wait_for(timeout=20000)
+    # axes named, with units (an x axis per wheel), and the wheels' diverging colour scale
+    assert page.locator(".xtitle, .x2title", has_text="green_angle (rad)").count() == 2
+    page.wait_for_timeout(1000)
+    shot(page, "viser-policy-map")
+    panel_tab(page, "Charts")
+    page.get_by_text("Teaching, minute by minute").first.wait_for(timeout=20000)
+    page.wait_for_timeout(1000)
+    shot(page, "viser-charts")
+    panel_tab(page, "Worlds")
+    page.get_by_role("button", name="New world").wait_for(timeout=10000)
+    shot(page, "viser-worlds")
+    panel_tab(page, "Teach")
     page.get_by_label("Autonomy").first.click()
     assert wait_until(lambda: httpx.get(f"{base}/api/worlds/arena-2").json()["mode"] == "autonomy")
     page.get_by_label("Autonomy").first.click()
@@ -83,4 +135,165 @@ def test_letting_go_of_the_pads_makes_the_tutor_idle_within_half_a_second(server
     after = [r for r in steps if r["step"] >= released + 2]
     assert after and all(r["tutor"] == {"left": None, "right": None} for r in after)
     c.put("/worlds/arena-2/paused", json={"paused": True})
+    page.close()
+
+
+def test_hands_off_for_30_s_in_demonstration_teaches_nothing(server, browser):
+    """An open viser page (its drive page in the panel) and an open drive page, nobody touching them: no
+    agent, no record, and the worlds wait (they do not move)."""
+    base, ui = server
+    c = httpx.Client(base_url=f"{base}/api")
+    for world in ("arena-2", "mountain-car-1"):
+        c.put(f"/worlds/{world}/mode", json={"mode": "demonstration"})
+        c.put(f"/worlds/{world}/paused", json={"paused": False})
+    time.sleep(1)  # a decision period begun before the pause ends first (the applied action, as it was)
+    before = {w: (recorded(c, w), c.get(f"/worlds/{w}").json()) for w in ("arena-2", "mountain-car-1")}
+    viser_page = open_ui(browser, ui)
+    viser_page.frame_locator("iframe[title=drive]").locator("#connection[data-state=open]").wait_for(timeout=20000)
+    car = drive_page(browser, base, "mountain-car-1")
+    car.wait_for_timeout(30000)
+    for world, (count, state) in before.items():
+        now = c.get(f"/worlds/{world}").json()
+        assert recorded(c, world) == count, world
+        assert now["agents"] == state["agents"] and now["step"] == state["step"] and now["waiting"], now
+    assert before["mountain-car-1"][1]["agents"] == {"motor": 0}  # a fresh world stayed fresh
+    assert "Waiting for you" in car.locator("#banner").inner_text()
+    viser_page.close()
+    car.close()
+    c.put("/worlds/arena-2/paused", json={"paused": True})
+
+
+def test_two_tabs_one_tutor_the_other_told_and_taking_over(server, browser):
+    base, _ = server
+    c = httpx.Client(base_url=f"{base}/api")
+    c.put("/worlds/mountain-car-1/mode", json={"mode": "demonstration"})
+    first, second = drive_page(browser, base, "mountain-car-1"), drive_page(browser, base, "mountain-car-1")
+    start = recorded(c, "mountain-car-1")
+    first.keyboard.down("ArrowRight")
+    first.wait_for_timeout(500)
+    second.keyboard.down("ArrowLeft")  # opposite keys, at the same time
+    second.locator("#tutor[data-state=other]").wait_for(timeout=5000)
+    assert "your input is not used" in second.locator("#tutor").inner_text() and second.locator("#take").is_visible()
+    assert "you are tutoring (keyboard)" in first.locator("#tutor").inner_text()
+    first.wait_for_timeout(1500)
+    held = recorded(c, "mountain-car-1")
+    taught = last_records(c, "mountain-car-1", held - start)
+    assert len(taught) >= 10 and {r["tutor"]["motor"] for r in taught} == {1}  # one tutor recorded, not a mix
+    second.click("#take")
+    second.locator("#tutor[data-state=you]").wait_for(timeout=5000)
+    first.locator("#tutor[data-state=other]").wait_for(timeout=5000)
+    taken = recorded(c, "mountain-car-1")
+    second.wait_for_timeout(1000)
+    after = last_records(c, "mountain-car-1", recorded(c, "mountain-car-1") - taken)
+    assert after and {r["tutor"]["motor"] for r in after} == {-1}
+    first.keyboard.up("ArrowRight")
+    second.keyboard.up("ArrowLeft")
+    shot(second, "drive-two-tabs")
+    first.close()
+    second.close()
+
+
+def test_stop_and_neutral_held_are_corrections_in_autonomy(server, browser):
+    base, _ = server
+    c = httpx.Client(base_url=f"{base}/api")
+    for world, key, rest in (("mountain-car-1", "ArrowDown", {"motor": 0}),
+                             ("arena-2", " ", {"left": 0.0, "right": 0.0})):
+        c.put(f"/worlds/{world}/mode", json={"mode": "autonomy"})
+        c.put(f"/worlds/{world}/paused", json={"paused": False})
+        page = drive_page(browser, base, world)
+        start = recorded(c, world)
+        page.keyboard.down(key)
+        page.wait_for_timeout(1500)
+        page.keyboard.up(key)
+        page.wait_for_timeout(600)
+        steps = last_records(c, world, recorded(c, world) - start)
+        corrections = [r for r in steps if r["tutor"] == rest]
+        assert len(corrections) >= 3 and all(r["mode"] == "autonomy" for r in corrections), (world, steps[-5:])
+        assert steps[-1]["tutor"] == {k: None for k in rest}  # let go: idle again, ALEX acts
+        episodes = c.get(f"/worlds/{world}/episodes").json()
+        assert episodes[-1]["corrected"] >= len(corrections)
+        page.close()
+        c.put(f"/worlds/{world}/mode", json={"mode": "demonstration"})
+    c.put("/worlds/arena-2/paused", json={"paused": True})
+
+
+def choose_world(page, world: str) -> None:
+    """Pick a world in the panel's selector (a Mantine select: open it, click the option)."""
+    page.get_by_label("World", exact=True).first.click()
+    page.get_by_role("option", name=world).click()
+
+
+def test_each_browser_tab_picks_its_own_world(server, browser, another_browser):
+    _, ui = server
+    one, two = open_ui(browser, ui), open_ui(another_browser, ui)
+    for page in (one, two):
+        page.get_by_text("arena-2:").first.wait_for(timeout=30000)
+    choose_world(one, "mountain-car-1")
+    one.get_by_text("mountain-car-1:").first.wait_for(timeout=15000)
+    two.wait_for_timeout(1500)
+    assert two.get_by_text("arena-2:").count() > 0 and two.get_by_text("mountain-car-1:").count() == 0
+    one.frame_locator("iframe[title=drive]").locator("#controls[data-kind=mountain_car]").wait_for(timeout=20000)
+    two.frame_locator("iframe[title=drive]").locator("#controls[data-kind=arena]").wait_for(timeout=20000)
+    one.wait_for_timeout(1000)
+    shot(one, "viser-car")
+    one.close()
+    two.close()
+
+
+def test_discarding_an_episode_in_the_panel_leaves_a_replay_of_the_rest(server, browser):
+    base, ui = server
+    c = httpx.Client(base_url=f"{base}/api")
+    worlds = [c.post("/worlds", json={"kind": "mountain_car", "seed": 5}).json()["id"] for _ in range(2)]
+    taught, control = worlds
+
+    def teach(world: str, steps: int, motor: int | None = None) -> None:
+        state = c.get(f"/worlds/{world}").json()
+        for _ in range(steps):
+            m = motor if motor is not None else (-1 if state["velocity"] < 0 else 1)
+            state = c.post(f"/worlds/{world}/step", json={"tutor": {"motor": m}}).json()
+
+    teach(taught, 40)
+    c.post(f"/worlds/{taught}/reset")
+    teach(taught, 30, 0)  # the stretch to throw away
+    c.post(f"/worlds/{taught}/reset")
+    teach(taught, 40)
+    teach(control, 40)
+    c.post(f"/worlds/{control}/reset")
+    teach(control, 40)
+    page = open_ui(browser, ui)
+    choose_world(page, taught)
+    page.get_by_text(f"{taught}:").first.wait_for(timeout=15000)
+    page.get_by_text("(now)").first.wait_for(timeout=15000)  # the list of episodes
+    page.get_by_label("Episode", exact=True).fill("1")
+    page.get_by_label("Episode", exact=True).press("Enter")
+    page.wait_for_timeout(500)
+    shot(page, "viser-episodes", full_page=True)
+    page.get_by_role("button", name="Discard episode").click()
+    assert wait_until(lambda: [e["episode"] for e in c.get(f"/worlds/{taught}/episodes").json()] == [0, 2])
+    agents = lambda w: c.get(f"/worlds/{w}/learners/motor/agents").json()  # noqa: E731
+    # (the record first, then the replay into fresh learners: they come a moment later)
+    assert wait_until(lambda: agents(taught) == agents(control)) and agents(taught)
+    assert all(a["action"] != 0 for a in agents(taught))
+    page.get_by_text("episode 1 discarded").first.wait_for(timeout=10000)
+    page.close()
+    for w in worlds:
+        c.delete(f"/worlds/{w}")
+
+
+def test_a_phone_sees_the_world_and_can_teach_with_the_drive_page_alone(server, browser):
+    base, ui = server
+    phone = {"width": 390, "height": 844}
+    for world in ("arena-2", "mountain-car-1"):
+        page = browser.new_page(viewport=phone, has_touch=True, is_mobile=True)
+        page.goto(f"{base}/static/drive.html?world={world}")
+        page.wait_for_function("window.drive && window.drive.connected() && window.drive.state() !== null",
+                               timeout=10000)
+        view = page.locator("#view").bounding_box()
+        assert view["width"] > 300 and view["height"] > 150  # the world, drawn
+        page.wait_for_timeout(500)
+        shot(page, f"phone-drive-{world}", full_page=True)
+        page.close()
+    page = open_ui(browser, ui, phone)
+    page.wait_for_timeout(3000)
+    shot(page, "phone-viser")
     page.close()
