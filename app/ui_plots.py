@@ -60,9 +60,9 @@ def policy_map(panels: Sequence[dict[str, Any]], controls: dict[str, Control], x
                 continue
             colour = action_colour(control, a.action)
             lit = a.id in p["lit"]
+            outline = {"width": 2, "color": "#111"} if lit else {"width": 0.5, "color": colour}
             fig.add_shape(type="rect", x0=rx.lo, x1=rx.hi, y0=ry.lo, y1=ry.hi, fillcolor=colour,
-                          opacity=0.85 if lit else 0.45, line={"width": 2 if lit else 0.5, "color": "#111" if lit else colour},
-                          row=1, col=col)
+                          opacity=0.85 if lit else 0.45, line=outline, row=1, col=col)
             cx.append((rx.lo + rx.hi) / 2)
             cy.append((ry.lo + ry.hi) / 2)
             colours.append(colour)
