@@ -200,7 +200,8 @@ class WorldOwner:
             return []
         self.flush()
         with self.lock:
-            current, rate = self.episode, self.rate
+            current = self.episode
+        rate = self.world.rate  # the world's own time (the speed slider only shows it faster or slower)
         out = []
         for e in self.store.episodes(self.world.id):
             first, last = e.pop("tally_first"), e.pop("tally_last")

@@ -51,11 +51,14 @@ class TeachingUI:
     def open_tab(self, gui: viser.GuiApi, scene: viser.SceneApi, camera: Any = None, key: Any = None) -> Tab:
         """A tab on these handles (a client's; the tests use the server's own, which every tab shares)."""
         tab = Tab(self, gui, scene, camera)
+        tab.client_id = key if camera is not None else None
         with self.lock:
             self.tabs[key if key is not None else id(tab)] = tab
         return tab
 
     def _connect(self, client: viser.ClientHandle) -> None:
+        if client.client_id not in self.guard.accepted:  # a refused connection gets no panel
+            return
         try:
             self.open_tab(client.gui, client.scene, client.camera, key=client.client_id)
         except Exception:  # a tab that cannot be built must not take the UI down; say why
@@ -74,6 +77,10 @@ class TeachingUI:
     def _loop(self) -> None:
         while not self._stop.wait(1.0 / REFRESH_HZ):
             with self.lock:
+                # A client gone before its panel was built (its disconnect came first) leaves no tab behind.
+                connected = self.server.get_clients()
+                for key in [k for k, t in self.tabs.items() if t.client_id is not None and k not in connected]:
+                    del self.tabs[key]
                 tabs = list(self.tabs.values())
             for tab in tabs:
                 try:

@@ -54,6 +54,8 @@ class Tab:
 
     def __init__(self, ui: TeachingUI, gui: viser.GuiApi, scene: viser.SceneApi, camera: Any = None) -> None:
         self.ui = ui
+        #: The viser client it is drawn for (``None``: the server's own handles, every client's).
+        self.client_id: int | None = None
         self.registry = ui.registry
         self.gui, self.scene, self.camera = gui, scene, camera
         self.selected: str | None = None

@@ -357,15 +357,12 @@ class World:
         }
 
     def unsure(self) -> list[str]:
-        """The learners whose last decision found no valid or validable agent: ALEX did not know what to do
-        there (it guessed, or nothing was taught yet) and asks the tutor to show it (the paper's
-        collaboration with the tutor)."""
-        out = []
-        for name, learner in self.learners.items():
-            d = learner.last_decision
-            if d is not None and (d.source in ("guess", "none") or (d.source == "tutor" and not d.validable)):
-                out.append(name)
-        return out
+        """The learners that have no valid or validable agent for the situation now: ALEX does not know
+        what to do here (it would guess, or nothing was taught yet) and asks the tutor to show it (the
+        paper's collaboration with the tutor). Read from what the learners hold (``propose`` changes
+        nothing), so it is the same after a restart."""
+        return [n for n, learner in self.learners.items()
+                if learner.propose(self.observations, guess=False) is None]
 
     def meta(self) -> dict[str, Any]:
         """What identifies the world (persisted once, on creation)."""

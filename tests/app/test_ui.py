@@ -36,7 +36,9 @@ def test_lists_the_worlds_and_selects_the_arena(ui):
     assert "mountain-car-1" in ui.world_list.content and "arena-2" in ui.world_list.content
     assert ui.selector.value == "arena-2"
     assert wait_for(lambda: ui.kind == "arena" and "arena-2" in ui.figures.content)
-    assert 'allow="gamepad"' in ui.drive.content and "world=arena-2" in ui.drive.content
+    # The drive page's frame comes a moment after the scene (app.ui_tab.FRAME_AFTER_S).
+    assert wait_for(lambda: 'allow="gamepad"' in ui.drive.content and "world=arena-2" in ui.drive.content)
+    assert "embedded=1" in ui.drive.content
 
 
 def centre(ui, node: str) -> tuple[float, float]:
@@ -87,7 +89,7 @@ def test_the_pendulum_is_drawn_from_its_own_declaration():
         owner.step(3, {"torque": 2.0})
         bob = owner.world.where()
         assert wait_for(lambda: max(abs(a - b) for a, b in zip(centre(ui, "/world/moving/1"), bob)) < 1e-3)
-        assert "pendulum-1" in ui.drive.content
+        assert wait_for(lambda: "pendulum-1" in ui.drive.content)
     finally:
         server.stop()
 

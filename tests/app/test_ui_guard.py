@@ -55,18 +55,21 @@ def ui():
     registry = Registry(store=None)
     registry.create("mountain_car", seed=0)
     ui = TeachingUI(registry, "127.0.0.1", free_port(), api_port=8000)
+    # A tab on the server's own handles (every client's): its checkbox's id is known to the test, as an
+    # attacker would learn it from the page.
+    ui.tab = ui.open_tab(ui.server.gui, ui.server.scene)
     yield ui
     ui.stop()
 
 
-def _tick_autonomy(ui: TeachingUI, origin: str) -> tuple[int | None, int]:
+def _tick_autonomy(ui: TeachingUI, origin: str, quiet_s: float = 3.0) -> tuple[int | None, int]:
     """Open viser's WebSocket as a page of ``origin`` and at once send what a viser client sends: its camera
     (after which viser counts it as a client) and the Autonomy checkbox ticked. Returns the close code
-    (``None``: still open after a second) and the messages received."""
+    (``None``: still open after ``quiet_s`` of silence) and the messages received."""
     port = ui.server.get_port()
     camera = _messages.ViewerCameraMessage((1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 5.0), 1.0, 0.01, 100.0, 480, 640,
                                            (0.0, 0.0, 0.0), (0.0, 1.0, 0.0)).as_serializable_dict([])
-    update = _messages.GuiUpdateMessage(ui.autonomy._impl.uuid, {"value": True}).as_serializable_dict([])
+    update = _messages.GuiUpdateMessage(ui.tab.autonomy._impl.uuid, {"value": True}).as_serializable_dict([])
 
     async def attack() -> tuple[int | None, int]:
         received = 0
@@ -76,7 +79,7 @@ def _tick_autonomy(ui: TeachingUI, origin: str) -> tuple[int | None, int]:
                 await ws.send(msgspec.msgpack.encode(camera))
                 await ws.send(msgspec.msgpack.encode(update))
                 while True:
-                    await asyncio.wait_for(ws.recv(), 1.0)
+                    await asyncio.wait_for(ws.recv(), quiet_s)
                     received += 1
             except websockets.ConnectionClosed as closed:
                 return (closed.rcvd.code if closed.rcvd else None), received
@@ -97,13 +100,18 @@ def test_a_page_of_another_site_cannot_use_the_ui(ui: Any) -> None:
     for origin in ("http://evil.example", "null"):
         code, received = _tick_autonomy(ui, origin)
         assert code == 4403 and received == 0
-        assert _mode_after(ui, 0.3) == "demonstration" and ui.autonomy.value is False
+        assert _mode_after(ui, 0.3) == "demonstration" and ui.tab.autonomy.value is False
+    # Nothing was sent to it; a panel viser may have begun for it goes with its closed connection.
+    deadline = time.monotonic() + 5
+    while len(ui.tabs) != 1:
+        assert time.monotonic() < deadline, "a refused connection kept a panel"
+        time.sleep(0.05)
 
 
 def test_the_uis_own_page_can(ui: Any) -> None:
     """The same message from the UI's own page goes through (so the refusal above is the guard's doing)."""
-    code, received = _tick_autonomy(ui, f"http://127.0.0.1:{ui.server.get_port()}")
-    assert code is None and received > 0
+    code, _ = _tick_autonomy(ui, f"http://127.0.0.1:{ui.server.get_port()}")
+    assert code is None
     deadline = time.monotonic() + 5
     while ui.registry.get("mountain-car-1").state()["mode"] != "autonomy":
         assert time.monotonic() < deadline, "the UI's own page could not tick Autonomy"
