@@ -176,6 +176,14 @@ def test_a_held_control_at_rest_is_an_action_and_hands_off_is_idle(client: TestC
         assert len(tutors) >= 5 and set(tutors) == {expected[phase]}, (phase, tutors)
 
 
+def both_hold(first: Any, second: Any) -> None:
+    """Two pages holding opposite keys at once, for 0.4 s: the first right, the second left."""
+    for _ in range(4):
+        first.send_json({"tutor": {"motor": 1}})
+        second.send_json({"tutor": {"motor": -1}})
+        time.sleep(0.1)
+
+
 def test_one_tutor_per_world_the_other_page_is_told_and_can_take_over(client: TestClient) -> None:
     wid = create(client, "mountain_car", realtime=True)["id"]
     with live(client, wid) as first, live(client, wid) as second:
@@ -189,10 +197,7 @@ def test_one_tutor_per_world_the_other_page_is_told_and_can_take_over(client: Te
             pass
         assert me in answer["ignored"] and "take" in answer["ignored"]
         start = current_step(client, wid)
-        for _ in range(4):
-            first.send_json({"tutor": {"motor": 1}})
-            second.send_json({"tutor": {"motor": -1}})
-            time.sleep(0.1)
+        both_hold(first, second)
         held = current_step(client, wid)
         state = client.get(f"/api/worlds/{wid}").json()
         assert state["tutor"] == {"by": me, "source": "keyboard", "holding": True}
@@ -200,10 +205,7 @@ def test_one_tutor_per_world_the_other_page_is_told_and_can_take_over(client: Te
         second.send_json({"tutor": {"motor": -1}, "take": True, "source": "pads"})
         sync(second)
         taken = current_step(client, wid)
-        for _ in range(4):
-            first.send_json({"tutor": {"motor": 1}})
-            second.send_json({"tutor": {"motor": -1}})
-            time.sleep(0.1)
+        both_hold(first, second)
         end = current_step(client, wid)
         assert client.get(f"/api/worlds/{wid}").json()["tutor"]["by"] == other
     assert set(tutors_between(client, wid, start, held)) == {1}
