@@ -52,6 +52,8 @@ def _mountain_car(args: argparse.Namespace) -> int:
 
 
 def _rover(args: argparse.Namespace) -> int:
+    if args.broker:
+        return _rover_on_broker(args)
     traces: dict = {} if args.plot else None  # type: ignore[assignment]
     snapshots: dict = {} if args.plot else None  # type: ignore[assignment]
     result = rover.run(args.seed, args.tutor, args.supervise, args.windows, progress=rover.progress_bar(),
@@ -59,6 +61,10 @@ def _rover(args: argparse.Namespace) -> int:
     fields = result.to_dict()
     if args.plot:
         fields["plots"] = _rover_plots(args.plot, result, traces["demonstration"], snapshots)
+    return _rover_report(args, result, fields)
+
+
+def _rover_report(args: argparse.Namespace, result: rover.Result, fields: dict) -> int:
     if args.json:
         print(json.dumps(fields))
         return 0
@@ -72,7 +78,33 @@ def _rover(args: argparse.Namespace) -> int:
         print(f"mistakes     {result.mistakes} steps; agents born on them: {result.mistake_agents}")
     for path in fields.get("plots", []):
         print(f"plot         {path}")
+    if "devices" in fields:
+        d = fields["devices"]
+        late = ", ".join(f"{w} {n}" for w, n in d["late"].items())
+        print(f"devices      {d['broker']} world {d['world']}: {d['steps']} steps, late decisions {late}"
+              f" (deadline {d['deadline_s']:g} s), round trip p50 {d['round_trip_ms']['p50']} ms"
+              f" p99 {d['round_trip_ms']['p99']} ms")
     return 0
+
+
+def _rover_on_broker(args: argparse.Namespace) -> int:
+    """``--broker``: the same experiment, each wheel an ``alex-device`` on that broker."""
+    from .experiments import rover_devices
+
+    if args.plot:
+        print("python -m sim rover: --plot needs each agent's ranges at its birth, which stay on the devices;"
+              " run it without --broker", file=sys.stderr)
+        return 2
+    try:
+        result, info = rover_devices.run(args.seed, args.tutor, args.supervise, args.windows, args.broker,
+                                         world=args.world, deadline=args.deadline, external=args.external_devices,
+                                         reference=args.reference, progress=rover.progress_bar())
+    except (ValueError, ConnectionError, TimeoutError) as e:
+        print(f"python -m sim rover: {e}", file=sys.stderr)
+        return 2
+    fields = result.to_dict()
+    fields["devices"] = info
+    return _rover_report(args, result, fields)
 
 
 def _rover_plots(prefix: str, result: rover.Result, demo: rover.Trace, at_end: dict) -> list[str]:
@@ -117,6 +149,13 @@ def main(argv: list[str] | None = None) -> int:
                     help="also run the tutor alone through the same windows (its own boxes per window)")
     rv.add_argument("--json", action="store_true", help="print one JSON object")
     rv.add_argument("--plot", metavar="PREFIX", help="write PREFIX-trajectory.png, PREFIX-boxes.png, PREFIX-agent.png")
+    rv.add_argument("--broker", metavar="mqtt://HOST:PORT",
+                    help="each wheel's learner an alex-device process on this MQTT broker (same JSON, plus 'devices')")
+    rv.add_argument("--world", help="with --broker: the world's name on the broker (default rover-SEED-xxxxxx)")
+    rv.add_argument("--deadline", type=_bounded(float, 0.001, 60, "a number of seconds"), default=0.25,
+                    metavar="SECONDS", help="with --broker: a wheel's decision later than this keeps its last command")
+    rv.add_argument("--external-devices", action="store_true",
+                    help="with --broker: the devices are already running (alex-device ... --world W); do not start them")
     rv.set_defaults(func=_rover)
     args = parser.parse_args(argv)
     return args.func(args)

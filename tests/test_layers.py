@@ -22,3 +22,13 @@ def test_alex_imports_numpy_only():
         "assert new <= {'alex', 'numpy'} | set(sys.stdlib_module_names), new\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_devices_import_alex_paho_and_numpy_only():
+    code = (
+        "import sys; before = set(sys.modules)\n"
+        "import devices.device, devices.link, devices.cli, devices.mosquitto\n"
+        "new = {m.split('.')[0] for m in set(sys.modules) - before}\n"
+        "assert new <= {'devices', 'alex', 'numpy', 'paho'} | set(sys.stdlib_module_names), new\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)

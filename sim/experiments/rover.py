@@ -119,13 +119,21 @@ class Session:
         corrections = 0
         for _ in range(steps):
             command = self.tutor(self.obs)
-            proposal = [self.learners[w].propose(self.obs) for w in WHEELS]
+            proposal = self.propose()
             if not agree(proposal, command):
                 corrections += 1
                 self._step(command, trace)
             else:
                 self._step(None, trace)
         return corrections
+
+    def propose(self) -> list[float | None]:
+        """What each wheel's learner would do now, learning nothing (in the order of ``WHEELS``)."""
+        return [self.learners[w].propose(self.obs) for w in WHEELS]
+
+    def final_learners(self) -> Mapping[str, Any]:
+        """The learners as they are at the end of the run (what the result counts)."""
+        return self.learners
 
     def autonomy(self, steps: int, trace: Trace | None = None) -> tuple[int, int]:
         """The learners drive alone; returns the boxes and the steps whose joint command was never shown."""
@@ -194,18 +202,21 @@ def tutor_reference(seed: int, tutor: str, supervise: float, windows: int) -> li
 
 def run(seed: int = 0, tutor: str = "collector", supervise: float = 5.0, windows: int = 3,
         progress: Callable[[int, int], None] | None = None, traces: dict[str, Trace] | None = None,
-        snapshots: dict[str, Any] | None = None, reference: bool = False) -> Result:
+        snapshots: dict[str, Any] | None = None, reference: bool = False,
+        session: Session | None = None) -> Result:
     """The whole experiment; ``progress(done, total)`` is called once per simulated minute.
 
     ``traces`` (if given) is filled with a :class:`Trace` per phase; ``snapshots`` with the learners'
     agents at the end of the demonstration (for Figure 10). ``reference`` adds
-    :func:`tutor_reference` (the tutor's own windows) to the result.
+    :func:`tutor_reference` (the tutor's own windows) to the result. ``session`` (default a fresh
+    :class:`Session` of ``seed`` and ``tutor``) runs the phases, e.g. one whose wheels are devices on a
+    broker (:mod:`sim.experiments.rover_devices`).
     """
     if supervise < 0:
         raise ValueError(f"supervise must be >= 0 minutes, not {supervise}")
     if windows < 0:
         raise ValueError(f"windows must be >= 0, not {windows}")
-    session = Session(seed, tutor)
+    session = Session(seed, tutor) if session is None else session
     minute = STEPS_PER_MINUTE
     demo_steps, sup_steps = WINDOW_MINUTES * minute, round(supervise * minute)
     total = demo_steps + sup_steps + windows * WINDOW_MINUTES * minute
@@ -243,7 +254,7 @@ def run(seed: int = 0, tutor: str = "collector", supervise: float = 5.0, windows
             boxes, unshown = boxes + b, unshown + u
             tick(minute)
         alex_boxes.append(boxes)
-    learners = session.learners
+    learners = session.final_learners()
     alive = {w: {a.id for a in learners[w].agents} for w in WHEELS}
     born = session.mistake_born
     return Result(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 
 import pytest
@@ -16,6 +17,8 @@ ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking"]
 def playwright():
     playwright_api = pytest.importorskip("playwright.sync_api")
     if CHROMIUM is None:
+        if os.environ.get("ALEX_CI"):
+            pytest.fail("Debian's chromium is not installed, and CI needs it (apt-get install chromium)")
         pytest.skip("Debian's chromium is not installed (.ci/run installs it)")
     with playwright_api.sync_playwright() as p:
         yield p

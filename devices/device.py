@@ -1,0 +1,380 @@
+"""One effector as its own device: an ALEX, its snapshot file and an MQTT client (the paper's XS Robotic).
+
+An :class:`AlexDevice` knows nothing of the world it acts in. It hears the readings of the sensors it
+is told about on ``alex/<world>/obs/<sensor>``, and on ``alex/<world>/tutor/<effector>`` its tutor's
+command, which is also its cue to decide (:mod:`devices.topics` gives the scheme). It answers on
+``act``, publishes its agents (retained) for inspection and its liveness on ``status`` (retained, with
+the broker's will saying ``online: false`` if the device vanishes).
+
+**Nothing learned is lost beyond the last save.** The snapshot file is written whole (a temporary file
+renamed over it) at most every ``save_every_s`` seconds while the learner changes, on a ``save``
+command and when the device stops. A device restarted on the same file goes on from it.
+
+**Bad input never stops it.** A message that does not fit its topic, a reading the learner refuses or
+an action outside its action space is logged (at most once a second per topic, with a count) and
+ignored: the learner is unchanged and the device goes on deciding.
+
+**Reconnects.** paho reconnects with a back-off of 0.1 s doubling up to 2 s; on each connection the
+device subscribes again and republishes its status. A broker that refuses its credentials, or whose ACL refuses
+it the world's topics (a subscription or a publish "not authorized"), ends the device with a message
+that says so: retrying cannot help.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import tempfile
+import threading
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import paho.mqtt.client as mqtt
+
+from alex import Alex
+
+from . import topics
+from .client import make_client
+from .topics import Broker, Cue, PayloadError, Reading
+
+log = logging.getLogger(__name__)
+
+#: Exit codes of :meth:`AlexDevice.serve` (and of ``alex-device``).
+STOPPED, REFUSED_CREDENTIALS, REFUSED_TOPICS = 0, 2, 3
+#: CONNACK reason codes that mean "these credentials will never do".
+_CREDENTIALS = {"Bad user name or password", "Not authorized", "Bad username or password"}
+
+
+def load_learner(path: Path) -> Alex:
+    """The learner saved in ``path``; ``ValueError`` naming the file and what is wrong with it."""
+    try:
+        return Alex.from_dict(json.loads(path.read_text()))
+    except (OSError, ValueError, TypeError, KeyError) as e:
+        raise ValueError(f"snapshot {path} cannot be loaded: {e}") from None
+
+
+def save_learner(learner: Alex, path: Path) -> None:
+    """Write the snapshot whole: a reader (or a restart after ``kill -9``) sees the old file or the new."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(learner.to_dict(), f, separators=(",", ":"))
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _plain(value: Any) -> Any:
+    """A JSON value for an action (numpy scalars to Python ones)."""
+    return value.item() if isinstance(value, np.generic) else value
+
+
+class _Throttled:
+    """Log a kind of refusal at most once per ``every`` seconds, saying how many were not logged."""
+
+    def __init__(self, every: float = 1.0) -> None:
+        self.every, self._last, self._quiet = every, {}, {}
+
+    def warn(self, kind: str, message: str) -> None:
+        now = time.monotonic()
+        if now - self._last.get(kind, -1e9) >= self.every:
+            quiet = self._quiet.pop(kind, 0)
+            log.warning("%s%s", message, f" (and {quiet} more since the last)" if quiet else "")
+            self._last[kind] = now
+        else:
+            self._quiet[kind] = self._quiet.get(kind, 0) + 1
+
+
+class AlexDevice:
+    """One ALEX controlling one effector of ``world``, over the broker (see the module docstring).
+
+    ``learner`` is used as given; otherwise the one in ``snapshot`` if the file exists, else
+    ``Alex(**params)``. ``sensors`` limits the readings taken in (default: every sensor of the world).
+    Free-running readings (without a step) are used for ``stale_after`` seconds.
+    """
+
+    def __init__(self, broker: Broker, world: str, effector: str, *, learner: Alex | None = None,
+                 snapshot: str | Path | None = None, params: Mapping[str, Any] | None = None,
+                 sensors: Sequence[str] | None = None, stale_after: float = 1.0, save_every_s: float = 5.0,
+                 agents_every_s: float = 1.0, status_every_s: float = 5.0, client_id: str | None = None,
+                 keepalive: int = 5) -> None:
+        self.world = topics.check_name("world", world)
+        self.effector = topics.check_name("effector", effector)
+        self.sensors = tuple(topics.check_name("sensor", s) for s in sensors) if sensors else None
+        self.broker = broker
+        self.snapshot = Path(snapshot) if snapshot is not None else None
+        if learner is None:
+            if self.snapshot is not None and self.snapshot.exists():
+                learner = load_learner(self.snapshot)
+            else:
+                learner = Alex(**dict(params or {}))
+        self.learner = learner
+        self.stale_after, self.save_every_s = stale_after, save_every_s
+        self.agents_every_s, self.status_every_s = agents_every_s, status_every_s
+        self.decisions = 0  # decisions since this process started
+        self.ignored = 0  # messages logged and ignored
+        self.saved_decisions = 0  # decisions in the last saved snapshot (this process)
+        self.exit_code: int | None = None
+        self.refusal: str | None = None
+        self._readings: dict[str, tuple[Reading, float]] = {}
+        self._run: str | None = None
+        self._last_step = -1
+        self._last_ask: tuple[str, int] | None = None
+        self._saved_at = self._agents_at = self._status_at = time.monotonic()
+        self._dirty = False
+        self._lock = threading.RLock()
+        self._warn = _Throttled()
+        self._stopping = False
+        self._serving = False
+        self._done = threading.Event()  # set by a stop command, a signal (serve) or a refusal
+        self._pending_subs: dict[int, list[str]] = {}
+        self.connected = threading.Event()
+        self.client = self._make_client(client_id or f"alex-{world}-{effector}", keepalive)
+
+    # -- MQTT ------------------------------------------------------------------------------------------
+
+    def _t(self, kind: str, name: str | None = None) -> str:
+        return topics.topic(self.world, kind, name or self.effector)
+
+    def _make_client(self, client_id: str, keepalive: int) -> mqtt.Client:
+        c = make_client(self.broker, client_id)
+        c.will_set(self._t("status"), topics.encode(self._status(False, "connection lost")), topics.QOS, retain=True)
+        c.on_connect, c.on_subscribe, c.on_message = self._on_connect, self._on_subscribe, self._on_message
+        c.on_disconnect, c.on_publish = self._on_disconnect, self._on_publish
+        self._keepalive = keepalive
+        return c
+
+    def _on_connect(self, client: mqtt.Client, _u: Any, _f: Any, reason: Any, _p: Any) -> None:
+        if reason.is_failure:
+            name = str(reason)
+            if name in _CREDENTIALS:
+                self._refuse(REFUSED_CREDENTIALS, f"broker {self.broker.url()} refused the credentials: {name}")
+            else:
+                log.warning("broker %s refused the connection: %s; retrying", self.broker.url(), name)
+            return
+        obs = [self._t("obs", s) for s in self.sensors] if self.sensors else [self._t("obs", "+")]
+        wanted = obs + [self._t("tutor"), self._t("ctl")]
+        _rc, mid = client.subscribe([(t, topics.QOS) for t in wanted])
+        self._pending_subs[mid] = wanted
+        log.info("connected to %s as %s/%s", self.broker.url(), self.world, self.effector)
+
+    def _on_subscribe(self, client: mqtt.Client, _u: Any, mid: int, reasons: list, _p: Any) -> None:
+        wanted = self._pending_subs.pop(mid, [])
+        refused = [t for t, r in zip(wanted, reasons) if r.is_failure]
+        if refused:
+            self._refuse(REFUSED_TOPICS, f"broker {self.broker.url()} refused the subscription to "
+                                         f"{', '.join(refused)}: {reasons[0]}")
+            return
+        with self._lock:
+            self._publish_status()
+            self._publish_agents()
+        self.connected.set()
+
+    def _on_publish(self, _c: Any, _u: Any, _mid: int, reason: Any, _p: Any) -> None:
+        # Mosquitto 2.0 grants any subscription and filters on delivery; what tells a device that its
+        # credentials do not cover this world is the "Not authorized" of its first publish (its status).
+        if reason.is_failure and str(reason) == "Not authorized":
+            self._refuse(REFUSED_TOPICS, f"broker {self.broker.url()} refused the topics of world {self.world}"
+                                         f" for these credentials (publish: {reason})")
+
+    def _on_disconnect(self, _c: Any, _u: Any, _f: Any, reason: Any, _p: Any) -> None:
+        self.connected.clear()
+        if not self._stopping and self.exit_code is None:
+            log.warning("lost the broker %s (%s); reconnecting", self.broker.url(), reason)
+
+    def _refuse(self, code: int, why: str) -> None:
+        log.error("%s", why)
+        self.refusal, self.exit_code = why, code
+        self._stopping = True
+        self._done.set()
+        self.client.disconnect()
+
+    def _on_message(self, _c: Any, _u: Any, msg: mqtt.MQTTMessage) -> None:
+        try:
+            kind, name = topics.split(self.world, msg.topic)
+            limit = topics.MAX_SNAPSHOT if kind == "ctl" else topics.MAX_PAYLOAD
+            message = topics.decode(msg.payload, limit)
+            with self._lock:
+                if kind == "obs":
+                    self._readings[name] = (topics.reading(message), time.monotonic())
+                elif kind == "tutor":
+                    self._decide(topics.cue(message))
+                elif kind == "ctl":
+                    self._command(*topics.command(message))
+                self._housekeeping()
+        except (PayloadError, ValueError, TypeError) as e:
+            self.ignored += 1
+            self._warn.warn(msg.topic, f"ignored a message on {msg.topic}: {e}")
+        except Exception:  # noqa: BLE001 - a device goes on deciding whatever one message did
+            self.ignored += 1
+            log.exception("ignored a message on %s after an unexpected error", msg.topic)
+
+    # -- the decision ----------------------------------------------------------------------------------
+
+    def observations(self, run: str, step: int) -> dict[str, float]:
+        """What the learner sees at ``step`` of ``run``: that step's readings and the fresh free-running ones."""
+        now, out = time.monotonic(), {}
+        for reading, at in self._readings.values():
+            if reading.step is None:
+                if now - at <= self.stale_after:
+                    out.update(reading.values)
+            elif reading.run == run and reading.step == step:
+                out.update(reading.values)
+        return out
+
+    def _decide(self, cue: Cue) -> None:
+        if cue.run == self._run and cue.step <= self._last_step:
+            return  # a duplicate (QoS 1) or a cue that came too late: each step of a run is decided once
+        obs = self.observations(cue.run, cue.step)
+        if cue.ask:
+            if self._last_ask == (cue.run, cue.step):
+                return
+            proposal = _plain(self.learner.propose(obs))
+            self._last_ask = (cue.run, cue.step)
+            self._publish("act", {"run": cue.run, "step": cue.step, "ask": True, "proposal": proposal})
+            return
+        learner = self.learner
+        action = _plain(learner.step(obs, cue.action))  # ValueError (bad action or reading): nothing changed
+        self._run, self._last_step = cue.run, cue.step
+        self.decisions += 1
+        self._dirty = True
+        d = learner.last_decision
+        self._publish("act", {
+            "run": cue.run, "step": cue.step, "action": action, "source": d.source if d else "none",
+            "created": d.created if d else None, "agents": learner.agent_count,
+            "created_count": learner.created_count, "destroyed_count": learner.destroyed_count,
+            "signals": sorted(obs),
+        })
+
+    def _command(self, cmd: str, snapshot: Any) -> None:
+        if cmd == "save":
+            self.save()
+            self._publish_status()
+        elif cmd == "agents":
+            self._publish_agents()
+        elif cmd == "stop":
+            self.request_stop()
+        elif cmd == "forget":
+            self.learner = self.learner.clone()
+            self._changed()
+        elif cmd == "load":
+            self.learner = Alex.from_dict(snapshot)  # ValueError: the learner stays as it was
+            self._changed()
+
+    def _changed(self) -> None:
+        self._run, self._last_step, self._dirty = None, -1, True
+        self.save()
+        self._publish_agents()
+        self._publish_status()
+
+    def _housekeeping(self) -> None:
+        now = time.monotonic()
+        if self._dirty and now - self._saved_at >= self.save_every_s:
+            self.save()
+        if self.agents_every_s and now - self._agents_at >= self.agents_every_s and self._dirty_agents:
+            self._publish_agents()
+        if now - self._status_at >= self.status_every_s:
+            self._publish_status()
+
+    # -- publishing ------------------------------------------------------------------------------------
+
+    def _publish(self, kind: str, message: Mapping[str, Any], retain: bool = False) -> None:
+        self.client.publish(self._t(kind), topics.encode(message), topics.QOS, retain=retain)
+
+    def _status(self, online: bool, reason: str | None = None) -> dict[str, Any]:
+        out = {"online": online, "world": self.world, "effector": self.effector, "pid": os.getpid(),
+               "decisions": self.decisions, "agents": self.learner.agent_count, "ignored": self.ignored,
+               "saved_decisions": self.saved_decisions, "sensors": list(self.sensors) if self.sensors else None}
+        if reason:
+            out["reason"] = reason
+        return out
+
+    def _publish_status(self, online: bool = True, reason: str | None = None) -> None:
+        self._status_at = time.monotonic()
+        self._publish("status", self._status(online, reason), retain=True)
+
+    @property
+    def _dirty_agents(self) -> bool:
+        return self._agents_decisions != self.decisions
+
+    _agents_decisions = -1
+
+    def _publish_agents(self) -> None:
+        self._agents_at = time.monotonic()
+        self._agents_decisions = self.decisions
+        self._publish("agents", self.learner.to_dict(), retain=True)
+
+    # -- life ------------------------------------------------------------------------------------------
+
+    def save(self) -> None:
+        """Write the snapshot file now (nothing without one)."""
+        with self._lock:
+            self._saved_at = time.monotonic()
+            if self.snapshot is None:
+                return
+            save_learner(self.learner, self.snapshot)
+            self.saved_decisions, self._dirty = self.decisions, False
+
+    def start(self) -> AlexDevice:
+        """Connect and run in paho's background thread (several devices can share a process)."""
+        self.client.connect_async(self.broker.host, self.broker.port, self._keepalive)
+        self.client.loop_start()
+        return self
+
+    def serve(self) -> int:
+        """Connect and run until a stop (command or :meth:`request_stop`) or a refusal; the exit code.
+
+        paho's network thread takes the messages; this thread only waits, so that a signal handler
+        calling :meth:`request_stop` never interrupts a decision half-way.
+        """
+        self._serving = True
+        self.start()
+        while not self._done.wait(0.5):
+            pass
+        self.close()
+        return self.exit_code if self.exit_code is not None else STOPPED
+
+    def request_stop(self) -> None:
+        """Ask the device to stop (safe from a signal handler or a paho callback)."""
+        self._done.set()
+        if not self._serving:
+            threading.Thread(target=self.close, daemon=True).start()
+
+    def stop(self) -> None:
+        """Save, say offline and disconnect, after the decision under way (not from a paho callback)."""
+        if self._stopping:
+            return
+        self._stopping = True
+        with self._lock:
+            self.save()
+            if self.client.is_connected():
+                self._publish_agents()
+                info = self.client.publish(self._t("status"), topics.encode(self._status(False, "stopped")),
+                                           topics.QOS, retain=True)
+                if threading.current_thread() is not getattr(self.client, "_thread", None):
+                    try:
+                        info.wait_for_publish(timeout=2.0)
+                    except (RuntimeError, ValueError):
+                        pass
+        self.client.disconnect()
+
+    def _finish(self) -> None:
+        if self.exit_code is None:
+            self.exit_code = STOPPED
+            with self._lock:
+                if self._dirty:
+                    self.save()
+
+    def close(self) -> None:
+        """After :meth:`start`: stop and wait for the thread."""
+        self.stop()
+        self.client.loop_stop()
+        self._finish()

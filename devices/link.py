@@ -1,0 +1,172 @@
+"""A world's side of the broker: publish each step's readings and cues, gather the effectors' decisions.
+
+A :class:`Link` is what a simulation or the server holds instead of in-process learners. Each call of
+:meth:`Link.decide` is one lock-step: the sensors' readings of step ``n`` (tagged with the link's run
+and ``n``), then a cue per effector, then a wait of at most ``deadline`` seconds for every effector's
+decision of step ``n``. An effector whose decision has not come by then is *late*: the step gives it
+``None`` (its wheel keeps its last command; :attr:`Link.late` counts them) and its answer, when it
+comes, is dropped. While the broker is away the link publishes nothing: those steps are late for
+every effector, and nothing stale is queued for the devices to learn from when it comes back.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+import uuid
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import paho.mqtt.client as mqtt
+
+from . import topics
+from .client import make_client
+from .topics import Broker, PayloadError
+
+
+class Link:
+    """The world ``world``'s link to the devices of ``effectors`` (see the module docstring)."""
+
+    def __init__(self, broker: Broker, world: str, effectors: Sequence[str], *, deadline: float = 0.25,
+                 client_id: str | None = None, keep_round_trips: int = 100_000) -> None:
+        self.world = topics.check_name("world", world)
+        self.effectors = tuple(topics.check_name("effector", e) for e in effectors)
+        self.broker, self.deadline = broker, deadline
+        self.run = uuid.uuid4().hex[:12]
+        self.step = -1
+        self.late = {e: 0 for e in self.effectors}
+        self.offline_steps = 0
+        self.round_trips: list[float] = []  # seconds from the first publish of a step to its last decision
+        self.status: dict[str, dict[str, Any]] = {}
+        self.agents: dict[str, bytes] = {}  # the latest retained snapshot payload of each effector
+        self.ignored = 0
+        self._keep = keep_round_trips
+        self._answers: dict[str, dict[str, Any]] = {}
+        self._waiting: tuple[int, bool] | None = None
+        self._cond = threading.Condition()
+        self.connected = threading.Event()
+        c = make_client(broker, client_id or f"world-{world}-{self.run}")
+        c.on_connect, c.on_message, c.on_disconnect = self._on_connect, self._on_message, self._on_disconnect
+        self.client = c
+        self.refusal: str | None = None
+
+    # -- connection ------------------------------------------------------------------------------------
+
+    def start(self, timeout: float = 10.0) -> Link:
+        """Connect; ``ConnectionError`` saying why if the broker cannot be reached or refuses us."""
+        self.client.connect_async(self.broker.host, self.broker.port, keepalive=5)
+        self.client.loop_start()
+        if not self.connected.wait(timeout) or self.refusal:
+            self.close()
+            raise ConnectionError(self.refusal or f"no broker at {self.broker.url()} within {timeout} s")
+        return self
+
+    def _on_connect(self, client: mqtt.Client, _u: Any, _f: Any, reason: Any, _p: Any) -> None:
+        if reason.is_failure:
+            self.refusal = f"broker {self.broker.url()} refused the world {self.world}: {reason}"
+            client.disconnect()
+            self.connected.set()
+            return
+        client.subscribe([(topics.topic(self.world, k, e), topics.QOS)
+                          for k in ("act", "status", "agents") for e in self.effectors])
+        self.connected.set()
+
+    def _on_disconnect(self, *_a: Any) -> None:
+        if self.refusal is None:
+            self.connected.clear()
+
+    def _on_message(self, _c: Any, _u: Any, msg: mqtt.MQTTMessage) -> None:
+        try:
+            kind, name = topics.split(self.world, msg.topic)
+            if kind == "agents":
+                self.agents[name] = msg.payload
+                return
+            message = topics.decode(msg.payload)
+        except PayloadError:
+            self.ignored += 1
+            return
+        if kind == "status":
+            self.status[name] = message
+            return
+        with self._cond:
+            w = self._waiting
+            if (w is not None and message.get("run") == self.run and message.get("step") == w[0]
+                    and bool(message.get("ask", False)) == w[1] and name in self.effectors):
+                self._answers[name] = message
+                if len(self._answers) == len(self.effectors):
+                    self._cond.notify_all()
+
+    def wait_online(self, timeout: float = 20.0, check: Callable[[], None] | None = None) -> None:
+        """Wait until every effector's device says it is online; ``TimeoutError`` naming those that are not.
+
+        ``check`` is called while waiting and may raise (e.g. when a device's process has exited).
+        """
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if all(self.status.get(e, {}).get("online") for e in self.effectors):
+                return
+            if check is not None:
+                check()
+            time.sleep(0.02)
+        missing = [e for e in self.effectors if not self.status.get(e, {}).get("online")]
+        raise TimeoutError(f"no device online for {', '.join(missing)} of world {self.world} "
+                           f"on {self.broker.url()} within {timeout} s")
+
+    def close(self) -> None:
+        self.client.disconnect()
+        self.client.loop_stop()
+
+    # -- lock-step -------------------------------------------------------------------------------------
+
+    def decide(self, readings: Mapping[str, Mapping[str, float]], tutor: Mapping[str, Any]) -> dict[str, Any]:
+        """One step: each effector's decision message, ``None`` for those late (counted in :attr:`late`)."""
+        self.step += 1
+        return self._exchange(readings, {e: {"action": tutor.get(e)} for e in self.effectors}, ask=False)
+
+    def ask(self, readings: Mapping[str, Mapping[str, float]]) -> dict[str, Any]:
+        """What each effector would do at the coming step, learning nothing (``None`` if late)."""
+        return self._exchange(readings, {e: {"ask": True} for e in self.effectors}, ask=True, step=self.step + 1)
+
+    def _exchange(self, readings: Mapping[str, Mapping[str, float]], cues: Mapping[str, dict], ask: bool,
+                  step: int | None = None) -> dict[str, Any]:
+        n = self.step if step is None else step
+        with self._cond:
+            self._answers = {}
+            self._waiting = (n, ask)
+        start = time.perf_counter()
+        if not self.client.is_connected():
+            self.offline_steps += not ask
+            out: dict[str, Any] = {e: None for e in self.effectors}
+        else:
+            for sensor, values in readings.items():
+                self._publish("obs", sensor, {"run": self.run, "step": n, "values": dict(values)})
+            for e, cue in cues.items():
+                self._publish("tutor", e, {"run": self.run, "step": n, **cue})
+            with self._cond:
+                self._cond.wait_for(lambda: len(self._answers) == len(self.effectors), timeout=self.deadline)
+                out = {e: self._answers.get(e) for e in self.effectors}
+                self._waiting = None
+            if all(v is not None for v in out.values()) and len(self.round_trips) < self._keep:
+                self.round_trips.append(time.perf_counter() - start)
+        if not ask:
+            for e, v in out.items():
+                self.late[e] += v is None
+        return out
+
+    def _publish(self, kind: str, name: str, message: Mapping[str, Any]) -> None:
+        self.client.publish(topics.topic(self.world, kind, name), topics.encode(message), topics.QOS)
+
+    def command(self, effector: str, cmd: str, **fields: Any) -> None:
+        """Send a ``ctl`` command (``save``, ``stop``, ``agents``, ``forget``, ``load``) to one device."""
+        self._publish("ctl", effector, {"cmd": cmd, **fields})
+
+    def fetch_agents(self, effector: str, timeout: float = 10.0) -> bytes:
+        """The device's snapshot, asked for now (``TimeoutError`` if it does not come)."""
+        self.agents.pop(effector, None)
+        self.command(effector, "agents")
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if effector in self.agents:
+                return self.agents[effector]
+            time.sleep(0.01)
+        raise TimeoutError(f"device {self.world}/{effector} sent no agents within {timeout} s")

@@ -1,0 +1,147 @@
+"""The box-collecting experiment with each wheel its own ``alex-device`` process on an MQTT broker.
+
+``python -m sim rover --broker mqtt://HOST:PORT`` runs exactly the phases of :mod:`sim.experiments.rover`
+(the same arena, tutor and seed), but the two learners are not in this process: each wheel is an
+``alex-device`` (started here, or already running with ``--external-devices``), and the simulation
+talks to them through a :class:`devices.link.Link` in lock-step. The arena's camera is a sensor on the
+broker (``alex/<world>/obs/camera``), publishing the ``green_*`` and ``blue_*`` signals it sees and no
+others.
+
+A wheel whose decision has not arrived within the deadline (default one decision period, 0.25 s)
+keeps its last command for that step, and the result's ``devices.late`` says how often. With no step
+late, the devices take exactly the decisions the in-process learners take: readings go through JSON
+unchanged, the learners have the same seeds and parameters, so the figures are the same.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import uuid
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from alex import Alex
+
+from ..arena import WHEELS
+from . import rover
+from .rover import LEARNER_PARAMS, Session, Trace
+
+#: One decision period of the arena: a decision later than that is late on a real rover too.
+DEADLINE_S = 0.25
+CAMERA = "camera"
+
+
+class DeviceSession(Session):
+    """A :class:`Session` whose wheels decide on their devices, through ``link``."""
+
+    def __init__(self, seed: int, tutor: str, link: Any) -> None:
+        super().__init__(seed, tutor, learners={w: None for w in WHEELS})
+        self.link = link
+        self.held = {w: 0.0 for w in WHEELS}  # each wheel's last command, kept when its decision is late
+
+    def _step(self, command: tuple[float, float] | None, trace: Trace | None) -> tuple[float, float]:
+        mistaken = command is not None and getattr(self.tutor, "mistaken", False)
+        tutor = {w: None if command is None else command[i] for i, w in enumerate(WHEELS)}
+        out = self.link.decide({CAMERA: self.obs}, tutor)
+        for w in WHEELS:
+            m = out[w]
+            if m is None:
+                continue  # late: the wheel keeps its last command
+            self.held[w] = 0.0 if m["action"] is None else float(m["action"])
+            if m.get("created") is not None and mistaken:
+                self.mistake_born[w].add(m["created"])
+        pair = (self.held["left"], self.held["right"])
+        if command is not None:
+            self.shown.add(pair)
+        self.obs, *_ = self.arena.step(pair)
+        if trace is not None:
+            p = self.arena.pose
+            trace.x.append(p.x)
+            trace.y.append(p.y)
+        return pair
+
+    def propose(self) -> list[float | None]:
+        out = self.link.ask({CAMERA: self.obs})
+        return [None if out[w] is None else out[w]["proposal"] for w in WHEELS]
+
+    def final_learners(self) -> Mapping[str, Alex]:
+        """Each device's learner, from the snapshot it sends when asked."""
+        import json
+
+        return {w: Alex.from_dict(json.loads(self.link.fetch_agents(w))) for w in WHEELS}
+
+
+def device_command(url: str, world: str, wheel: str, seed: int, snapshot: Path) -> list[str]:
+    """The ``alex-device`` command line of one wheel, with the in-process learner's seed and parameters."""
+    space = LEARNER_PARAMS["action_space"]
+    i = WHEELS.index(wheel)
+    return [sys.executable, "-m", "devices", "--broker", url, "--world", world, "--effector", wheel,
+            "--seed", str(seed * 2 + i), f"--actions={space.low:g}:{space.high:g}",
+            "--tolerance", f"{LEARNER_PARAMS['action_tolerance']:g}", "--snapshot", str(snapshot),
+            "--agents-every", "0", "--log-level", "WARNING"]
+
+
+def spawn(broker: Any, world: str, seed: int, folder: Path) -> dict[str, subprocess.Popen]:
+    """Start one ``alex-device`` per wheel (the password, if any, goes by the environment)."""
+    env = dict(os.environ)
+    url = f"mqtt://{broker.username + '@' if broker.username else ''}{broker.host}:{broker.port}"
+    if broker.password is not None:
+        env["ALEX_MQTT_PASSWORD"] = broker.password
+    return {w: subprocess.Popen(device_command(url, world, w, seed, folder / f"{w}.json"), env=env)
+            for w in WHEELS}
+
+
+def _alive(procs: Mapping[str, subprocess.Popen]) -> None:
+    for w, p in procs.items():
+        if p.poll() is not None:
+            raise ConnectionError(f"the {w} wheel's alex-device exited with code {p.returncode} before going online")
+
+
+def percentiles_ms(seconds: list[float]) -> dict[str, float | None]:
+    if not seconds:
+        return {"p50": None, "p99": None}
+    p50, p99 = np.percentile(np.asarray(seconds) * 1000, [50, 99])
+    return {"p50": round(float(p50), 3), "p99": round(float(p99), 3)}
+
+
+def run(seed: int, tutor: str, supervise: float, windows: int, broker_url: str, *, world: str | None = None,
+        deadline: float = DEADLINE_S, external: bool = False, reference: bool = False,
+        progress: Callable[[int, int], None] | None = None) -> tuple[rover.Result, dict[str, Any]]:
+    """The experiment with device wheels; the result, and what the broker run adds (late decisions...)."""
+    from devices.link import Link
+    from devices.topics import Broker, check_name
+
+    broker = Broker.parse(broker_url)
+    world = check_name("world", world or f"rover-{seed}-{uuid.uuid4().hex[:6]}")
+    link = Link(broker, world, WHEELS, deadline=deadline).start()
+    procs: dict[str, subprocess.Popen] = {}
+    with tempfile.TemporaryDirectory(prefix="alex-rover-devices-") as folder:
+        try:
+            if not external:
+                procs = spawn(broker, world, seed, Path(folder))
+            link.wait_online(timeout=30, check=lambda: _alive(procs))
+            started = time.perf_counter()
+            result = rover.run(seed, tutor, supervise, windows, progress=progress, reference=reference,
+                               session=DeviceSession(seed, tutor, link))
+            seconds = time.perf_counter() - started
+        finally:
+            for w in procs:
+                link.command(w, "stop")
+            for p in procs.values():
+                try:
+                    p.wait(10)
+                except subprocess.TimeoutExpired:
+                    p.terminate()
+                    p.wait(5)
+            link.close()
+    info = {"broker": broker.url(), "world": world, "deadline_s": deadline, "steps": link.step + 1,
+            "late": link.late, "offline_steps": link.offline_steps,
+            "round_trip_ms": percentiles_ms(link.round_trips), "seconds": round(seconds, 1)}
+    return result, info

@@ -1,0 +1,36 @@
+"""Devices are tested on a real Mosquitto broker (Debian's package; ``.ci/run`` installs it), started per
+test on a free loopback port. Where it is missing the tests are skipped, except under ``ALEX_CI=1``
+(``.ci/run``), where a missing broker is a failure rather than a silent skip."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+from devices import mosquitto
+from devices.mosquitto import Mosquitto
+
+
+def need_mosquitto() -> None:
+    if not mosquitto.available():
+        if os.environ.get("ALEX_CI"):
+            pytest.fail("Debian's mosquitto is not installed, and CI needs it (apt-get install mosquitto)")
+        pytest.skip("Debian's mosquitto is not installed (.ci/run installs it)")
+
+
+@pytest.fixture
+def broker(tmp_path):
+    """An anonymous broker."""
+    need_mosquitto()
+    with Mosquitto(tmp_path / "broker") as m:
+        yield m
+
+
+@pytest.fixture
+def secured(tmp_path):
+    """A broker with a password file and an ACL per world: ``rover-a`` may use world ``rover-a`` only."""
+    need_mosquitto()
+    users = {"rover-a": "s3cret-a", "rover-b": "s3cret-b"}
+    with Mosquitto(tmp_path / "secured", users=users, worlds={"rover-a": ["rover-a"], "rover-b": ["rover-b"]}) as m:
+        yield m
