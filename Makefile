@@ -22,12 +22,13 @@ run: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest
 
-## bench: speed targets, measured as ratios in one run; then ALEX beside standard imitators (about 20 minutes)
+## bench: speed targets, measured as ratios in one run; devices on a broker; then ALEX beside standard imitators (about 25 minutes)
 bench: $(STAMP)
 	$(PY) bench/decision_cycle.py
 	$(PY) bench/rover_speed.py
 	$(PY) bench/server_load.py
 	$(PY) bench/ui_latency.py
+	$(PY) bench/devices.py
 	$(PY) bench/imitation.py
 
 lint: $(STAMP)

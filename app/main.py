@@ -22,6 +22,8 @@ from fastapi.responses import HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
+from devices.topics import Broker
+
 from .routes import router
 from .kinds import RATES
 from .owner import WorldOwner
@@ -52,9 +54,24 @@ class Settings:
     #: comma-separated, e.g. ``https://teach.example.org``); see :class:`app.security.OriginGuard`.
     origins: tuple[str, ...] = field(default_factory=lambda: tuple(
         o.strip() for o in os.environ.get("ALEX_ORIGINS", "").split(",") if o.strip()))
+    #: An MQTT broker (``ALEX_BROKER``, ``mqtt://[user[:password]@]host[:port]``) for worlds created with
+    #: ``devices: true``: their learners are ``alex-device`` processes on it (:mod:`app.device_learners`).
+    #: None (the default): every learner is in the server, and no broker is needed.
+    broker: str | None = field(default_factory=lambda: os.environ.get("ALEX_BROKER") or None)
+    #: Device worlds' devices are started by the user, not by the server.
+    external_devices: bool = False
+
+    def devices_folder(self) -> str | None:
+        """Where the devices the server starts keep their snapshots: beside the database."""
+        return None if self.db == ":memory:" else f"{self.db}-devices"
 
     def check(self) -> None:
-        """Refuse to serve beyond this machine without an access token."""
+        """Refuse to serve beyond this machine without an access token, or with a broker URL that is not one."""
+        if self.broker is not None:
+            try:
+                Broker.parse(self.broker)
+            except ValueError as e:
+                raise SystemExit(f"--broker / ALEX_BROKER: {e}") from None
         if not is_loopback(self.host) and not self.token:
             raise SystemExit(f"refusing to listen on {self.host} without an access token: set ALEX_TOKEN "
                              "(clients then send 'Authorization: Bearer <token>')")
@@ -73,7 +90,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         store = Store(settings.db)
-        registry = Registry(store, max_worlds=settings.max_worlds, rates=settings.rates)
+        registry = Registry(store, max_worlds=settings.max_worlds, rates=settings.rates,
+                            broker=Broker.parse(settings.broker) if settings.broker else None,
+                            devices_folder=settings.devices_folder(), spawn_devices=not settings.external_devices)
         app.state.registry = registry
         if registry.restore() == 0 and settings.default_worlds:
             for kind in DEFAULT_KINDS:
@@ -176,6 +195,11 @@ def main(argv: list[str] | None = None) -> int:
     car = d.rates["mountain_car"]
     parser.add_argument("--car-rate", type=float, default=car, metavar="HZ",
                         help=f"decisions per second of a real-time Mountain Car (default {car:g})")
+    parser.add_argument("--broker", default=d.broker, metavar="mqtt://HOST:PORT",
+                        help="an MQTT broker for worlds whose learners are alex-device processes (default "
+                             "$ALEX_BROKER or none: every learner in the server)")
+    parser.add_argument("--external-devices", action="store_true",
+                        help="with --broker: device worlds wait for devices started by you, not by the server")
     args = parser.parse_args(argv)
     low, high = WorldOwner.MIN_RATE, WorldOwner.MAX_RATE
     if not low <= args.car_rate <= high:
@@ -183,7 +207,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.max_worlds < 1:
         parser.error(f"--max-worlds must be at least 1, not {args.max_worlds}")
     settings = Settings(host=args.host, port=args.port, viser_port=args.viser_port, db=args.db, ui=not args.no_ui,
-                        max_worlds=args.max_worlds, rates={**d.rates, "mountain_car": args.car_rate})
+                        max_worlds=args.max_worlds, rates={**d.rates, "mountain_car": args.car_rate},
+                        broker=args.broker, external_devices=args.external_devices)
     app = create_app(settings)
 
     import uvicorn

@@ -230,7 +230,7 @@ class WorldOwner:
         def run() -> None:
             names = list(self.world.learner_names) if name is None else [name]
             for n in names:
-                self.world.learners[n] = self.world.learners[n].clone()
+                self.world.put_learner(n, self.world.learners[n].clone())
             self.world.creations.clear()
 
         return self._command(run, teaches=True)
@@ -239,7 +239,7 @@ class WorldOwner:
         """Put a learner rebuilt from ``snapshot`` in place of ``name`` (``ValueError``: nothing changes)."""
 
         def run() -> None:
-            self.world.learners[name] = usable_learner(self.world, name, snapshot)
+            self.world.put_learner(name, usable_learner(self.world, name, snapshot))
 
         return self._command(run, teaches=True)
 
@@ -262,7 +262,8 @@ class WorldOwner:
             if self.store is not None:
                 self.flush()
                 self._learn(fresh, self.store.records(self.world.id, after=done))
-            self.world.learners.update(fresh)
+            for n, learner in fresh.items():
+                self.world.put_learner(n, learner)
 
         # The store's flush lock first: the flusher takes it and then each world's lock.
         with self.store.flushing() if self.store is not None else contextlib.nullcontext():
@@ -364,6 +365,8 @@ class WorldOwner:
             self.pending.closing()
         if self._own_clock:
             self.clock.stop()
+        if self.world.devices is not None:
+            self.world.devices.close()
 
     # -- live state -------------------------------------------------------------------------------------
 
@@ -419,7 +422,7 @@ class WorldOwner:
         w.mode = mode
         w.steps = steps
         for name, snap in snapshots.items():
-            if name in w.learners:
+            if name in w.learners and w.devices is None:  # a device keeps its own, newer, in its own file
                 w.learners[name] = Alex.from_dict(snap)
         if env is not None:
             self.paused = bool(env.get("paused", False))

@@ -3,15 +3,22 @@
 from __future__ import annotations
 
 import itertools
+import shutil
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
+from pathlib import Path
 from typing import Any
 
+from alex import Alex
+from devices.topics import Broker
+
 from .clock import Clock
+from .device_learners import DeviceWiring
 from .kinds import make_world
 from .owner import WorldOwner
 from .store import Batch, Store
+from .worlds import World
 
 
 class TooManyWorlds(Exception):
@@ -21,8 +28,15 @@ class TooManyWorlds(Exception):
 class Registry:
     """Every world of the server; thread-safe."""
 
-    def __init__(self, store: Store | None, max_worlds: int = 16, rates: dict[str, float] | None = None) -> None:
+    def __init__(self, store: Store | None, max_worlds: int = 16, rates: dict[str, float] | None = None,
+                 broker: Broker | None = None, devices_folder: str | Path | None = None,
+                 spawn_devices: bool = True) -> None:
+        """``broker``: where worlds created with ``devices=True`` find their learners' devices (started
+        by the server in ``devices_folder``, one folder per world, unless ``spawn_devices`` is False)."""
         self.store = store
+        self.broker = broker
+        self.devices_folder = Path(devices_folder) if devices_folder is not None else None
+        self.spawn_devices = spawn_devices
         self.max_worlds = max_worlds
         self.rates = rates or {}
         self._owners: dict[str, WorldOwner] = {}
@@ -45,13 +59,19 @@ class Registry:
 
     # -- changes ----------------------------------------------------------------------------------------
 
-    def create(self, kind: str, seed: int | None = None, realtime: bool = False) -> WorldOwner:
-        """A new world (``ValueError`` for a bad kind, :class:`TooManyWorlds` past the bound)."""
+    def create(self, kind: str, seed: int | None = None, realtime: bool = False, devices: bool = False) -> WorldOwner:
+        """A new world (``ValueError`` for a bad kind, :class:`TooManyWorlds` past the bound). ``devices``:
+        its learners are devices on the server's broker (``ValueError`` without one; ``ConnectionError``
+        or ``TimeoutError`` if they cannot be reached: nothing is created then)."""
+        if devices and self.broker is None:
+            raise ValueError("this server has no broker for device worlds: start it with --broker mqtt://HOST:PORT")
         with self._lock:
             if len(self._owners) >= self.max_worlds:
                 raise TooManyWorlds(f"the server runs at most {self.max_worlds} worlds; delete one first")
             world_id = self._new_id(kind)
             world = make_world(kind, world_id, seed, realtime)
+            if devices:
+                self._wire(world, world.learners)
             owner = WorldOwner(world, self.store, rate=self.rates.get(kind), clock=self.clock)
             if self.store is not None:
                 self.store.add_world(world.meta(), world.mode, time.time())
@@ -69,7 +89,18 @@ class Registry:
                 self.store.delete_world(world_id)
             del self._owners[world_id]
         owner.stop()
+        if owner.world.devices is not None and owner.world.devices.folder is not None:
+            shutil.rmtree(owner.world.devices.folder, ignore_errors=True)
         self._changed()
+
+    def _wire(self, world: World, learners: Mapping[str, Alex]) -> None:
+        """Make ``world``'s learners devices on the broker, starting from ``learners`` (see
+        :mod:`app.device_learners`)."""
+        folder = self.devices_folder / world.id if self.devices_folder is not None else None
+        if self.spawn_devices and folder is None:
+            raise ValueError("this server has no folder for its devices' snapshots")
+        world.use_devices(DeviceWiring(self.broker, world.id, learners, folder,  # type: ignore[arg-type]
+                                       spawn=self.spawn_devices, sensor=world.sensor).start())
 
     def restore(self) -> int:
         """Bring back every world of the store, with its learners; returns how many."""
@@ -78,6 +109,12 @@ class Registry:
         saved = self.store.load()
         for s in saved:
             world = make_world(s.kind, s.id, s.seed, s.realtime)
+            if s.devices:
+                if self.broker is None:
+                    raise SystemExit(f"world {s.id}'s learners are devices: start the server with --broker mqtt://HOST:PORT")
+                # The learners as the database kept them, for a device that has lost its own file.
+                kept = {n: Alex.from_dict(snap) for n, snap in s.snapshots.items() if n in world.learners}
+                self._wire(world, {**world.learners, **kept})
             owner = WorldOwner(world, self.store, next_seq=s.next_seq, rate=self.rates.get(s.kind), clock=self.clock)
             owner.restore(s.mode, s.steps, s.env, s.snapshots)
             with self._lock:
@@ -122,4 +159,5 @@ class Registry:
                 return world_id
 
     def summary(self) -> list[dict[str, Any]]:
-        return [{"id": o.world.id, "kind": o.world.kind, "realtime": o.world.realtime} for o in self.owners()]
+        return [{"id": o.world.id, "kind": o.world.kind, "realtime": o.world.realtime,
+                 "devices": o.world.devices is not None} for o in self.owners()]

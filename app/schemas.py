@@ -34,6 +34,8 @@ class CreateWorld(Request):
     kind: Literal[KINDS]  # type: ignore[valid-type]  (every kind of app.kinds)
     seed: Annotated[StrictInt, Field(ge=0, le=MAX_SEED)] | None = None
     realtime: StrictBool = False
+    devices: StrictBool = Field(False, description="its learners are alex-device processes on the server's MQTT "
+                                                   "broker (alex-server --broker), not in the server")
 
 
 class StepRequest(Request):
@@ -84,6 +86,16 @@ class Tutoring(BaseModel):
     holding: bool = Field(description="a control is held now (else hands off, for a few seconds)")
 
 
+class DevicesState(BaseModel):
+    broker: str = Field(description="the broker's URL (no password)")
+    world: str = Field(description="the world's name on the broker (topics alex/<world>/...)")
+    deadline_s: float = Field(description="a decision later than this keeps the learner's last command")
+    late: dict[str, int] = Field(description="per learner, the decisions that came too late (or never)")
+    offline_steps: int = Field(description="decisions taken while the broker was away")
+    online: dict[str, bool] = Field(description="per learner, whether its device says it is online")
+    connected: bool = Field(description="whether the server is connected to the broker now")
+
+
 class CommonState(BaseModel):
     id: str
     kind: str
@@ -105,6 +117,8 @@ class CommonState(BaseModel):
     waiting: bool = Field(False, description="real time, in demonstration, with no control held: the world "
                                              "waits for its tutor")
     episode: int = Field(0, description="the episode the next recorded step belongs to")
+    devices: DevicesState | None = Field(None, description="a device world's link to its learners' devices "
+                                                           "(null: the learners are in the server)")
     drawing: list[dict[str, Any]] | None = Field(
         None, description="live states only (WebSocket): what moves, as 2-D shapes over the kind's scenery "
                           "(GET /api/kinds)")

@@ -87,6 +87,7 @@ class SavedWorld:
     env: dict[str, Any] | None
     snapshots: dict[str, dict[str, Any]]
     next_seq: int
+    devices: bool = False
 
 
 class Store:
@@ -112,6 +113,10 @@ class Store:
         self._probe()
 
     def _add_columns(self) -> None:
+        """Columns added since a database was made: filled for what it already holds."""
+        worlds = {row[1] for row in self._db.execute("PRAGMA table_info(worlds)")}
+        if "devices" not in worlds:  # every world of an older database learns in the server's process
+            self._db.execute("ALTER TABLE worlds ADD COLUMN devices INTEGER NOT NULL DEFAULT 0")
         have = {row[1] for row in self._db.execute("PRAGMA table_info(steps)")}
         for name, (decl, fill) in STEP_COLUMNS.items():
             if name not in have:
@@ -238,9 +243,10 @@ class Store:
 
     def add_world(self, meta: dict[str, Any], mode: str, created: float) -> None:
         with self._writing():
-            self._db.execute("INSERT INTO worlds (id, kind, seed, realtime, mode, steps, env, created) "
-                             "VALUES (?, ?, ?, ?, ?, 0, NULL, ?)",
-                             (meta["id"], meta["kind"], meta["seed"], int(meta["realtime"]), mode, created))
+            self._db.execute("INSERT INTO worlds (id, kind, seed, realtime, mode, steps, env, created, devices) "
+                             "VALUES (?, ?, ?, ?, ?, 0, NULL, ?, ?)",
+                             (meta["id"], meta["kind"], meta["seed"], int(meta["realtime"]), mode, created,
+                              int(meta.get("devices", False))))
 
     def delete_world(self, world_id: str) -> None:
         with self._writing():
@@ -249,16 +255,16 @@ class Store:
     def load(self) -> list[SavedWorld]:
         """Every saved world, oldest first."""
         with self._lock:
-            rows = self._db.execute("SELECT id, kind, seed, realtime, mode, steps, env FROM worlds "
+            rows = self._db.execute("SELECT id, kind, seed, realtime, mode, steps, env, devices FROM worlds "
                                     "ORDER BY created").fetchall()
             out = []
-            for wid, kind, seed, realtime, mode, steps, env in rows:
+            for wid, kind, seed, realtime, mode, steps, env, devices in rows:
                 snaps = {n: json.loads(s) for n, s in self._db.execute(
                     "SELECT learner, snapshot FROM snapshots WHERE world_id = ?", (wid,))}
                 (count,) = self._db.execute("SELECT COALESCE(MAX(seq) + 1, 0) FROM steps WHERE world_id = ?",
                                             (wid,)).fetchone()
                 out.append(SavedWorld(wid, kind, seed, bool(realtime), mode, steps,
-                                      None if env is None else json.loads(env), snaps, count))
+                                      None if env is None else json.loads(env), snaps, count, bool(devices)))
         return out
 
     # -- the record -------------------------------------------------------------------------------------

@@ -109,6 +109,9 @@ class Tab:
             self.world_list = gui.add_markdown("")
             self.new_kind = gui.add_dropdown("Kind", KINDS, initial_value=KINDS[0])
             self.new_realtime = gui.add_checkbox("Real time", True)
+            # Only where the server has a broker (alex-server --broker): its learners as alex-device processes.
+            self.new_devices = gui.add_checkbox("Learners on devices (MQTT)", False, disabled=self.registry.broker is None,
+                                                hint="each learner an alex-device process on the server's broker")
             self.create = gui.add_button("New world")
             self.delete = gui.add_button("Delete this world", color="red")
 
@@ -156,8 +159,9 @@ class Tab:
 
     def _create(self) -> None:
         try:
-            owner = self.registry.create(self.new_kind.value, realtime=bool(self.new_realtime.value))
-        except (ValueError, TooManyWorlds) as e:
+            owner = self.registry.create(self.new_kind.value, realtime=bool(self.new_realtime.value),
+                                         devices=bool(self.new_devices.value))
+        except (ValueError, TooManyWorlds, ConnectionError, TimeoutError) as e:
             self.world_list.content += f"\n\n**refused:** {html.escape(str(e))}"
             return
         self.select(owner.world.id)
@@ -185,8 +189,8 @@ class Tab:
     def refresh_worlds(self) -> None:
         """The selector and the list follow the worlds as they come and go (this tab's choice is kept)."""
         worlds = self.registry.summary()
-        rows = [f"- **{w['id']}** ({w['kind'].replace('_', ' ')}{', real time' if w['realtime'] else ''})"
-                for w in worlds]
+        rows = [f"- **{w['id']}** ({w['kind'].replace('_', ' ')}{', real time' if w['realtime'] else ''}"
+                f"{', learners on devices' if w.get('devices') else ''})" for w in worlds]
         self.world_list.content = "### Worlds\n" + ("\n".join(rows) if rows else "_none yet_")
         ids = tuple(w["id"] for w in worlds) or (NONE,)
         keep = self.selected if self.selected in ids else None
@@ -279,6 +283,12 @@ class Tab:
             lines.append(f"**ALEX does not know what to do here** ({', '.join(state['unsure'])}): show it")
         if state["paused"]:
             lines.append("paused")
+        d = state.get("devices")
+        if d:
+            online = ", ".join(f"{n} {'online' if up else '**offline**'}" for n, up in d["online"].items())
+            late = ", ".join(f"{n} {k}" for n, k in d["late"].items())
+            lines.append(f"devices on {d['broker']}{'' if d['connected'] else ' (**not connected**)'}: {online}; "
+                         f"late decisions {late}")
         return "  \n".join(lines)
 
     def _episodes(self, owner: WorldOwner) -> None:

@@ -194,6 +194,8 @@ class World:
     #: mode (one stick or the arrow keys: forward and turn, mixed into the two wheels) besides one control
     #: per wheel.
     arcade: ClassVar[tuple[str, str] | None] = None
+    #: The sensor name its observations are published under when its learners are devices on a broker.
+    sensor: ClassVar[str] = "sensors"
     #: What its state adds to the common fields: name -> type (the API's schema is built from these).
     fields: ClassVar[dict[str, Any]] = {}
     view: ClassVar[View] = View((0.0, 0.0, 1.0, 1.0), "above")
@@ -228,6 +230,21 @@ class World:
         self.actions: dict[str, Hashable | None] = {n: None for n in self.learner_names}
         #: Where the world was when a learner created a Context agent (the most recent :attr:`MAX_MARKS`).
         self.creations: list[tuple[float, float]] = []
+        #: ``None``: the learners decide in this process. Else the world's link to its learners' devices
+        #: on a broker (:class:`app.device_learners.DeviceWiring`; see :meth:`use_devices`).
+        self.devices: Any = None
+
+    def use_devices(self, wiring: Any) -> None:
+        """From now on the learners are devices on a broker, reached through ``wiring`` (started)."""
+        self.devices = wiring
+        self.learners = dict(wiring.learners)
+
+    def put_learner(self, name: str, learner: Alex) -> None:
+        """``learner`` in place of the learner ``name`` (on its device, for a device world)."""
+        if self.devices is not None:
+            self.devices.load(name, learner)
+        else:
+            self.learners[name] = learner
 
     # -- what a kind provides ---------------------------------------------------------------------------
 
@@ -333,8 +350,11 @@ class World:
         applied: dict[str, Hashable | None] = {}
         feedback: dict[str, str] = {}
         created = False
+        if self.devices is not None:  # one lock-step through the broker; a late device keeps its command
+            applied = self.devices.decide(obs, tutor, self.actions)
         for name, learner in self.learners.items():
-            applied[name] = learner.step(obs, tutor.get(name))
+            if self.devices is None:
+                applied[name] = learner.step(obs, tutor.get(name))
             decision = learner.last_decision
             feedback[name] = decision.feedback.name.lower() if decision else "none"
             created = created or (decision is not None and decision.created is not None)
@@ -353,7 +373,8 @@ class World:
             "done": self.done, "mode": self.mode, "observations": dict(self.observations),
             "actions": dict(self.actions), "learners": list(self.learner_names),
             "agents": {n: learner.agent_count for n, learner in self.learners.items()},
-            "unsure": self.unsure(), "caption": self.caption(), **self.extra_state(),
+            "unsure": self.unsure(), "caption": self.caption(),
+            "devices": self.devices.status() if self.devices is not None else None, **self.extra_state(),
         }
 
     def unsure(self) -> list[str]:
@@ -366,4 +387,5 @@ class World:
 
     def meta(self) -> dict[str, Any]:
         """What identifies the world (persisted once, on creation)."""
-        return {"id": self.id, "kind": self.kind, "seed": self.seed, "realtime": self.realtime}
+        return {"id": self.id, "kind": self.kind, "seed": self.seed, "realtime": self.realtime,
+                "devices": self.devices is not None}

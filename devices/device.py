@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 import paho.mqtt.client as mqtt
 
-from alex import Alex
+from alex import Alex, Decision, Feedback
 
 from . import topics
 from .client import make_client
@@ -75,6 +75,24 @@ def save_learner(learner: Alex, path: Path) -> None:
 def _plain(value: Any) -> Any:
     """A JSON value for an action (numpy scalars to Python ones)."""
     return value.item() if isinstance(value, np.generic) else value
+
+
+def decision_fields(d: Decision) -> dict[str, Any]:
+    """The learner's last decision cycle as JSON (what a viewer marks: valid, validable, set aside...)."""
+    out = {f: getattr(d, f) for f in Decision.FIELDS}
+    out["feedback"] = d.feedback.value
+    for f in ("action", "tutor_action"):
+        out[f] = _plain(out[f])
+    for f in ("valid", "validable", "destroyed", "set_aside"):
+        out[f] = [int(i) for i in out[f]]
+    return out
+
+
+def decision_from(fields: Mapping[str, Any]) -> Decision:
+    """The :class:`alex.Decision` of :func:`decision_fields` (``ValueError``/``KeyError`` if it does not fit)."""
+    return Decision(int(fields["step"]), fields["action"], fields["tutor_action"], Feedback(fields["feedback"]),
+                    str(fields["source"]), fields["selected"], tuple(fields["valid"]), tuple(fields["validable"]),
+                    fields["created"], fields["extended"], tuple(fields["destroyed"]), tuple(fields["set_aside"]))
 
 
 class _Throttled:
@@ -251,7 +269,7 @@ class AlexDevice:
             "run": cue.run, "step": cue.step, "action": action, "source": d.source if d else "none",
             "created": d.created if d else None, "agents": learner.agent_count,
             "created_count": learner.created_count, "destroyed_count": learner.destroyed_count,
-            "signals": sorted(obs),
+            "signals": sorted(obs), "decision": decision_fields(d) if d else None,
         })
 
     def _command(self, cmd: str, snapshot: Any) -> None:
@@ -327,7 +345,16 @@ class AlexDevice:
         """Connect and run in paho's background thread (several devices can share a process)."""
         self.client.connect_async(self.broker.host, self.broker.port, self._keepalive)
         self.client.loop_start()
+        threading.Thread(target=self._housekeeper, name=f"alex-device-{self.world}-{self.effector}", daemon=True).start()
         return self
+
+    def _housekeeper(self) -> None:
+        """Saves and publishes also when no message comes (the last decisions of a run, a quiet world)."""
+        while not self._stopping:
+            time.sleep(0.2)
+            if self.client.is_connected() and not self._stopping:
+                with self._lock:
+                    self._housekeeping()
 
     def serve(self) -> int:
         """Connect and run until a stop (command or :meth:`request_stop`) or a refusal; the exit code.

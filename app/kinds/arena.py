@@ -38,6 +38,8 @@ FOV_RADIUS = 0.35  # the camera sees the half-plane in front; drawn as a half-di
 class ArenaWorld(World):
     kind = "arena"
     title = "Rover arena"
+    #: On a broker, its observations are the camera's reading (green_* and blue_*, each only when seen).
+    sensor = "camera"
     controls = {"left": _wheel("left", ("s", "w"), 1), "right": _wheel("right", ("k", "i"), 3)}
     signals = OBSERVATIONS
     units = {"green_distance": "camera px", "blue_distance": "camera px", "green_angle": "rad", "blue_angle": "rad"}

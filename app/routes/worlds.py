@@ -5,7 +5,7 @@ from __future__ import annotations
 import contextlib
 from typing import Any
 
-from fastapi import APIRouter, Response
+from fastapi import APIRouter, HTTPException, Response
 
 from .. import schemas as s
 from ..registry import TooManyWorlds
@@ -19,9 +19,11 @@ router = APIRouter(tags=["worlds"])
 def create_world(body: s.CreateWorld, reg: Reg) -> dict[str, Any]:
     """A new world of a kind, with fresh learners; ``realtime`` worlds are stepped by the server's clock."""
     try:
-        owner = reg.create(body.kind, body.seed, body.realtime)
+        owner = reg.create(body.kind, body.seed, body.realtime, devices=body.devices)
     except (ValueError, TooManyWorlds) as e:
         raise refused(e) from None
+    except (ConnectionError, TimeoutError) as e:  # the broker or the devices cannot be reached: nothing made
+        raise HTTPException(503, detail=f"the world's devices cannot be reached: {e}") from None
     return owner.state()
 
 

@@ -197,3 +197,38 @@ def test_new_world_discard_forget_and_delete_from_the_panel(ui):
     assert "refused" in ui.said.content
     ui.registry.delete("pendulum-3")
     assert wait_for(lambda: ui.selected == "arena-2")
+
+
+def test_a_device_world_made_in_the_panel_is_shown_like_any_other(broker, tmp_path):
+    registry = Registry(store=None, broker=broker.broker(), devices_folder=tmp_path / "devices")
+    server = TeachingUI(registry, "127.0.0.1", free_port(), api_port=8000)
+    try:
+        tab = server.open_tab(server.server.gui, server.server.scene)
+        assert not tab.new_devices.disabled  # the server has a broker
+        tab.new_kind.value, tab.new_realtime.value, tab.new_devices.value = "mountain_car", False, True
+        tab._create()
+        assert wait_for(lambda: tab.selected == "mountain-car-1" and tab.kind == "mountain_car")
+        owner = registry.get("mountain-car-1")
+        assert owner.world.devices is not None and (tmp_path / "devices" / "mountain-car-1" / "motor.json").exists()
+        for i in range(60):
+            owner.step(1, {"motor": 1 if i % 20 < 10 else -1})
+        n = owner.state()["agents"]["motor"]
+        assert n > 0
+        # The device's agents, in the inspector and the map, as for a learner in the server.
+        panel = tab.agents_panel
+        assert wait_for(lambda: f"{n} agents" in panel.table.content, timeout=15)
+        assert wait_for(lambda: len(panel.map.figure.layout.shapes) == n, timeout=15)
+        assert wait_for(lambda: "devices on mqtt://127.0.0.1" in tab.figures.content
+                        and "motor online" in tab.figures.content)
+    finally:
+        server.stop()
+        registry.stop()
+
+
+def test_without_a_broker_the_device_choice_is_off():
+    registry = Registry(store=None)
+    server = TeachingUI(registry, "127.0.0.1", free_port(), api_port=8000)
+    try:
+        assert server.open_tab(server.server.gui, server.server.scene).new_devices.disabled
+    finally:
+        server.stop()

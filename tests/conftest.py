@@ -1,6 +1,7 @@
-"""Devices are tested on a real Mosquitto broker (Debian's package; ``.ci/run`` installs it), started per
-test on a free loopback port. Where it is missing the tests are skipped, except under ``ALEX_CI=1``
-(``.ci/run``), where a missing broker is a failure rather than a silent skip."""
+"""The device tests (``tests/devices``, ``tests/app/test_device_worlds.py``) run on a real Mosquitto broker
+(Debian's package; ``.ci/run`` installs it), started per test on a free loopback port. Where it is
+missing they are skipped, except under ``ALEX_CI=1`` (``.ci/run``), where a missing broker is a failure
+rather than a silent skip."""
 
 from __future__ import annotations
 

@@ -1,0 +1,114 @@
+"""A world whose learners are ``alex-device`` processes on a broker, run by the server: taught and read
+over the API exactly like an in-process world, and the same learners for the same teaching."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+from alex import Alex
+
+from .support import create, serve
+
+TUTOR = [{"left": 80.0, "right": 20.0}, {"left": -50.0, "right": 60.0}, {"left": 40.0, "right": 40.0}]
+
+
+def until(predicate, timeout=10.0, what="the condition"):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"{what} did not happen within {timeout} s")
+
+
+def teach(client, wid, n=60):
+    for i in range(n):
+        r = client.post(f"/api/worlds/{wid}/step", json={"tutor": TUTOR[(i // 20) % 3]})
+        assert r.status_code == 200, r.text
+    return client.post(f"/api/worlds/{wid}/step", json={"steps": 20}).json()
+
+
+def snapshot(client, wid, name):
+    return client.get(f"/api/worlds/{wid}/learners/{name}/snapshot").json()
+
+
+def test_a_device_world_is_taught_like_an_in_process_one_and_learns_the_same(tmp_path: Path, broker) -> None:
+    with serve(tmp_path, broker=broker.url()) as client:
+        here = create(client, "arena", seed=4)
+        there = create(client, "arena", seed=4, devices=True)
+        assert here["devices"] is None
+        assert there["devices"]["online"] == {"left": True, "right": True}
+        a, b = teach(client, here["id"]), teach(client, there["id"])
+        assert b["devices"]["late"] == {"left": 0, "right": 0}
+        assert a["actions"] == b["actions"] and a["agents"] == b["agents"] and a["observations"] == b["observations"]
+        # What the UI and the API read of a learner is the device's own (at most a second old).
+        until(lambda: all(snapshot(client, there["id"], n) == snapshot(client, here["id"], n) for n in ("left", "right")),
+              what="the devices' snapshots matching the in-process learners")
+        for name in ("left", "right"):
+            agents_here = client.get(f"/api/worlds/{here['id']}/learners/{name}/agents").json()
+            agents_there = client.get(f"/api/worlds/{there['id']}/learners/{name}/agents").json()
+            assert agents_here == agents_there
+        q = {"x": "green_distance", "y": "green_angle", "nx": 8, "ny": 8}
+        assert (client.get(f"/api/worlds/{there['id']}/learners/left/policy", params=q).json()
+                == client.get(f"/api/worlds/{here['id']}/learners/left/policy", params=q).json())
+        # The devices keep their learners in their own files.
+        folder = tmp_path / "t.db-devices" / there["id"]
+        until(lambda: (folder / "left.json").exists() and
+              json.loads((folder / "left.json").read_text()) == snapshot(client, here["id"], "left"),
+              what="the device saving its snapshot")
+
+
+def test_forget_replay_and_a_snapshot_put_reach_the_devices(tmp_path: Path, broker) -> None:
+    with serve(tmp_path, broker=broker.url()) as client:
+        wid = create(client, "arena", seed=1, devices=True)["id"]
+        teach(client, wid)
+        until(lambda: snapshot(client, wid, "left")["steps"] == 80, what="the last agents")
+        taught = snapshot(client, wid, "left")
+        assert taught["agents"]
+        assert client.post(f"/api/worlds/{wid}/learners/forget", json={}).status_code == 200
+        until(lambda: snapshot(client, wid, "left")["agents"] == [], what="the devices forgetting")
+        assert client.get(f"/api/worlds/{wid}").json()["agents"] == {"left": 0, "right": 0}
+        assert client.post(f"/api/worlds/{wid}/replay", json={}).status_code == 200
+        replayed = Alex.from_dict(snapshot(client, wid, "left"))
+        assert len(replayed.agents) == len(taught["agents"])
+        # The next decision is the device's, from the replayed learner.
+        after = client.post(f"/api/worlds/{wid}/step", json={"tutor": {"left": 80.0, "right": 20.0}}).json()
+        assert after["devices"]["late"] == {"left": 0, "right": 0}
+        # A bad snapshot is refused and changes nothing, on the device either.
+        r = client.put(f"/api/worlds/{wid}/learners/left/snapshot", json={"agents": 3})
+        assert r.status_code == 422
+        time.sleep(1.2)
+        assert len(snapshot(client, wid, "left")["agents"]) == after["agents"]["left"]
+
+
+def test_a_device_world_comes_back_after_a_restart_with_its_devices(tmp_path: Path, broker) -> None:
+    with serve(tmp_path, broker=broker.url()) as client:
+        wid = create(client, "arena", seed=2, devices=True)["id"]
+        teach(client, wid)
+        # The devices have published their learners after all 80 decisions.
+        until(lambda: all(snapshot(client, wid, n)["steps"] == 80 for n in ("left", "right")), what="the last agents")
+        before = {n: snapshot(client, wid, n) for n in ("left", "right")}
+    with serve(tmp_path, broker=broker.url()) as client:
+        state = client.get(f"/api/worlds/{wid}").json()
+        assert state["devices"]["online"] == {"left": True, "right": True}
+        until(lambda: {n: snapshot(client, wid, n) for n in ("left", "right")} == before,
+              what="the restarted devices publishing their saved learners")
+        assert client.post(f"/api/worlds/{wid}/step", json={}).status_code == 200
+
+
+def test_a_device_world_needs_a_broker_and_says_so(tmp_path: Path) -> None:
+    with serve(tmp_path) as client:
+        r = client.post("/api/worlds", json={"kind": "arena", "devices": True})
+        assert r.status_code == 422 and "--broker" in r.json()["detail"]
+        assert client.get("/api/worlds").json() == []
+
+
+def test_deleting_a_device_world_stops_its_devices_and_removes_their_files(tmp_path: Path, broker) -> None:
+    with serve(tmp_path, broker=broker.url()) as client:
+        wid = create(client, "mountain_car", seed=0, devices=True)["id"]
+        folder = tmp_path / "t.db-devices" / wid
+        assert (folder / "motor.json").exists()
+        assert client.delete(f"/api/worlds/{wid}").status_code == 204
+        assert not folder.exists()
