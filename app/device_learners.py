@@ -34,7 +34,8 @@ from devices.topics import Broker
 
 log = logging.getLogger(__name__)
 
-#: A decision later than this keeps the last command (the arena decides every 0.25 s).
+#: A decision later than this keeps the last command; a real-time world waits at most half its
+#: decision period (the arena decides every 0.25 s, the Mountain Car every 0.05 s).
 DEADLINE_S = 0.2
 #: How long a world waits for devices it started to say they are online.
 ONLINE_TIMEOUT_S = 30.0

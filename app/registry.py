@@ -14,7 +14,7 @@ from alex import Alex
 from devices.topics import Broker
 
 from .clock import Clock
-from .device_learners import DeviceWiring
+from .device_learners import DEADLINE_S, DeviceWiring
 from .kinds import make_world
 from .owner import WorldOwner
 from .store import Batch, Store
@@ -99,8 +99,10 @@ class Registry:
         folder = self.devices_folder / world.id if self.devices_folder is not None else None
         if self.spawn_devices and folder is None:
             raise ValueError("this server has no folder for its devices' snapshots")
+        # Half a decision period at most in real time: a late device must not make the world late.
+        deadline = min(DEADLINE_S, 0.5 / self.rates.get(world.kind, world.rate)) if world.realtime else DEADLINE_S
         world.use_devices(DeviceWiring(self.broker, world.id, learners, folder,  # type: ignore[arg-type]
-                                       spawn=self.spawn_devices, sensor=world.sensor).start())
+                                       spawn=self.spawn_devices, sensor=world.sensor, deadline=deadline).start())
 
     def restore(self) -> int:
         """Bring back every world of the store, with its learners; returns how many."""

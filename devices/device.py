@@ -222,7 +222,7 @@ class AlexDevice:
             message = topics.decode(msg.payload, limit)
             with self._lock:
                 if kind == "obs":
-                    self._readings[name] = (topics.reading(message), time.monotonic())
+                    self._keep_reading(name, topics.reading(message))
                 elif kind == "tutor":
                     self._decide(topics.cue(message))
                 elif kind == "ctl":
@@ -236,6 +236,17 @@ class AlexDevice:
             log.exception("ignored a message on %s after an unexpected error", msg.topic)
 
     # -- the decision ----------------------------------------------------------------------------------
+
+    def _keep_reading(self, sensor: str, reading: Reading) -> None:
+        now = time.monotonic()
+        if sensor not in self._readings and len(self._readings) >= topics.MAX_SENSORS:
+            # Room for a new sensor: forget the ones not heard from for longer than stale_after.
+            for name, (_r, at) in list(self._readings.items()):
+                if now - at > self.stale_after:
+                    del self._readings[name]
+            if len(self._readings) >= topics.MAX_SENSORS:
+                raise PayloadError(f"sensor {sensor!r} would be one more than the {topics.MAX_SENSORS} heard lately")
+        self._readings[sensor] = (reading, now)
 
     def observations(self, run: str, step: int) -> dict[str, float]:
         """What the learner sees at ``step`` of ``run``: that step's readings and the fresh free-running ones."""

@@ -5,7 +5,9 @@ A :class:`Link` is what a simulation or the server holds instead of in-process l
 and ``n``), then a cue per effector, then a wait of at most ``deadline`` seconds for every effector's
 decision of step ``n``. An effector whose decision has not come by then is *late*: the step gives it
 ``None`` (its wheel keeps its last command; :attr:`Link.late` counts them) and its answer, when it
-comes, is dropped. While the broker is away the link publishes nothing: those steps are late for
+comes, is dropped. An effector whose device says it is offline (its will, published by the broker
+when the device vanished) is late at once: a world is not held up a deadline per step by a device
+it knows is gone. While the broker is away the link publishes nothing: those steps are late for
 every effector, and nothing stale is queued for the devices to learn from when it comes back.
 """
 
@@ -87,14 +89,15 @@ class Link:
             return
         if kind == "status":
             self.status[name] = message
+            with self._cond:  # a device gone offline is no longer waited for
+                self._cond.notify_all()
             return
         with self._cond:
             w = self._waiting
             if (w is not None and message.get("run") == self.run and message.get("step") == w[0]
                     and bool(message.get("ask", False)) == w[1] and name in self.effectors):
                 self._answers[name] = message
-                if len(self._answers) == len(self.effectors):
-                    self._cond.notify_all()
+                self._cond.notify_all()
 
     def wait_online(self, timeout: float = 20.0, check: Callable[[], None] | None = None) -> None:
         """Wait until every effector's device says it is online; ``TimeoutError`` naming those that are not.
@@ -142,8 +145,10 @@ class Link:
                 self._publish("obs", sensor, {"run": self.run, "step": n, "values": dict(values)})
             for e, cue in cues.items():
                 self._publish("tutor", e, {"run": self.run, "step": n, **cue})
+            # A device whose status says it is offline (its will, or its own goodbye) is not waited for.
+            awaited = [e for e in self.effectors if self.status.get(e, {}).get("online", True)]
             with self._cond:
-                self._cond.wait_for(lambda: len(self._answers) == len(self.effectors), timeout=self.deadline)
+                self._cond.wait_for(lambda: all(e in self._answers for e in awaited), timeout=self.deadline)
                 out = {e: self._answers.get(e) for e in self.effectors}
                 self._waiting = None
             if all(v is not None for v in out.values()) and len(self.round_trips) < self._keep:

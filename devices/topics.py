@@ -56,6 +56,8 @@ QOS = 1
 MAX_PAYLOAD = 64 * 1024
 MAX_SNAPSHOT = 16 * 1024 * 1024
 MAX_SIGNALS = 64
+#: Sensors an effector keeps a reading of at once (a flood of new sensor names cannot grow it further).
+MAX_SENSORS = 64
 #: World, sensor, effector and signal names: no MQTT wildcard or separator, nothing a shell would mangle.
 NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}$")
 COMMANDS = ("save", "stop", "agents", "forget", "load")

@@ -30,6 +30,11 @@ def wait_until(condition: Callable[[], bool], timeout: float = 5.0) -> bool:
     return False
 
 
+def until(condition: Callable[[], bool], timeout: float = 10.0, what: str = "the condition") -> None:
+    """:func:`wait_until`, failing the test with ``what`` if the condition never holds."""
+    assert wait_until(condition, timeout), f"{what} did not happen within {timeout} s"
+
+
 def healthy(base: str) -> bool:
     try:
         return httpx.get(f"{base}/api/health", timeout=0.5).status_code == 200

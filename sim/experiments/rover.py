@@ -168,7 +168,11 @@ class Session:
                     trace.created.append((p.x, p.y, w))
                     agent = next(a for a in reversed(learner.agents) if a.id == created)
                     trace.born[w][created] = dict(agent.ranges)
-        pair = (applied[0], applied[1])
+        return self._move((applied[0], applied[1]), command, trace)
+
+    def _move(self, pair: tuple[float, float], command: tuple[float, float] | None,
+              trace: Trace | None) -> tuple[float, float]:
+        """The arena driven one step with the wheels' ``pair`` (the tutor's ``command``, if it gave one)."""
         if command is not None:
             self.shown.add(pair)
         self.obs, *_ = self.arena.step(pair)

@@ -57,15 +57,7 @@ class DeviceSession(Session):
             self.held[w] = 0.0 if m["action"] is None else float(m["action"])
             if m.get("created") is not None and mistaken:
                 self.mistake_born[w].add(m["created"])
-        pair = (self.held["left"], self.held["right"])
-        if command is not None:
-            self.shown.add(pair)
-        self.obs, *_ = self.arena.step(pair)
-        if trace is not None:
-            p = self.arena.pose
-            trace.x.append(p.x)
-            trace.y.append(p.y)
-        return pair
+        return self._move((self.held["left"], self.held["right"]), command, trace)
 
     def propose(self) -> list[float | None]:
         out = self.link.ask({CAMERA: self.obs})

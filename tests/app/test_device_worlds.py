@@ -8,19 +8,11 @@ import time
 from pathlib import Path
 
 from alex import Alex
+from tests.net import until
 
 from .support import create, serve
 
 TUTOR = [{"left": 80.0, "right": 20.0}, {"left": -50.0, "right": 60.0}, {"left": 40.0, "right": 40.0}]
-
-
-def until(predicate, timeout=10.0, what="the condition"):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return
-        time.sleep(0.05)
-    raise AssertionError(f"{what} did not happen within {timeout} s")
 
 
 def teach(client, wid, n=60):
@@ -112,3 +104,25 @@ def test_deleting_a_device_world_stops_its_devices_and_removes_their_files(tmp_p
         assert (folder / "motor.json").exists()
         assert client.delete(f"/api/worlds/{wid}").status_code == 204
         assert not folder.exists()
+
+
+def test_a_real_time_device_world_is_taught_live_over_the_websocket(tmp_path: Path, broker) -> None:
+    """The drive page's way: a live tutor holds the wheels, the devices learn it, then drive in autonomy."""
+    with serve(tmp_path, broker=broker.url()) as client:
+        wid = create(client, "arena", seed=3, realtime=True, devices=True)["id"]
+        with client.websocket_connect(f"/api/worlds/{wid}/live") as ws:
+            end = time.monotonic() + 2.5
+            while time.monotonic() < end:
+                ws.send_json({"tutor": {"left": 70.0, "right": 40.0}, "source": "gamepad"})
+                time.sleep(0.1)
+            ws.send_json({"tutor": None})
+        client.put(f"/api/worlds/{wid}/mode", json={"mode": "autonomy"})
+        time.sleep(1.0)
+        state = client.get(f"/api/worlds/{wid}").json()
+        records = client.get(f"/api/worlds/{wid}/demonstrations", params={"limit": 100}).json()["steps"]
+    taught = [r for r in records if r["tutor"]["left"] is not None]
+    alone = [r for r in records if r["mode"] == "autonomy"]
+    assert len(taught) >= 5 and len(alone) >= 2
+    assert all(r["applied"] == {"left": 70.0, "right": 40.0} for r in taught)
+    assert all(r["applied"] == {"left": 70.0, "right": 40.0} for r in alone)  # what it was shown, done alone
+    assert state["agents"]["left"] > 0 and state["devices"]["late"] == {"left": 0, "right": 0}

@@ -13,17 +13,10 @@ from devices import topics
 from devices.client import make_client
 from devices.device import AlexDevice
 from devices.link import Link
+from devices.sensor import Sensor
+from tests.net import until
 
 PARAMS = {"seed": 3, "action_space": Interval(-100.0, 100.0), "action_tolerance": 20.0}
-
-
-def until(predicate, timeout=10.0, what="the condition"):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return
-        time.sleep(0.01)
-    raise AssertionError(f"{what} did not happen within {timeout} s")
 
 
 @pytest.fixture
@@ -72,7 +65,9 @@ def test_a_sensor_that_starts_publishing_is_a_new_signal_and_one_that_stops_is_a
         link.decide({"camera": obs}, {"left": tutor})
     assert "front_distance" not in device.learner.signals
     # A distance sensor, its own device on its own clock (no step), appears mid-run.
-    raw.publish("alex/w/obs/distance", topics.encode({"values": {"front_distance": 0.7}}), 1).wait_for_publish()
+    distance = Sensor(link.broker, "w", "distance").start()
+    distance.publish({"front_distance": 0.7})
+    distance.close()
     time.sleep(0.05)
     got = link.decide({"camera": {"green_distance": 0.1}}, {"left": 50.0})["left"]
     assert got["signals"] == ["front_distance", "green_distance"]
@@ -163,3 +158,14 @@ def test_a_device_refuses_a_broken_snapshot_file_with_its_name(broker, tmp_path)
     with pytest.raises(ValueError, match="left.json cannot be loaded"):
         AlexDevice(broker.broker(), "w", "left", snapshot=bad)
     assert bad.read_text() == '{"agents": 3}'  # the file is left as it was
+
+
+def test_a_flood_of_new_sensor_names_is_bounded(rig):
+    device, link, raw = rig
+    for i in range(topics.MAX_SENSORS + 10):
+        raw.publish(f"alex/w/obs/s{i}", topics.encode({"values": {"x": 1.0}}), 1)
+    until(lambda: device.ignored >= 10, what="the sensors past the bound refused")
+    assert len(device._readings) == topics.MAX_SENSORS
+    time.sleep(0.4)  # once they are stale, a new sensor finds room again
+    link.decide({"camera": {"green_distance": 0.2}}, {"left": 50.0})
+    assert "camera" in device._readings

@@ -14,8 +14,7 @@ import pytest
 from devices.link import Link
 from sim.arena import WHEELS
 from sim.experiments.rover_devices import DeviceSession, device_command
-
-from .test_device import until
+from tests.net import until
 
 
 def start_device(broker, world, wheel, snapshot, *extra, user=None):
@@ -68,14 +67,18 @@ def test_kill_9_of_a_wheel_holds_its_command_the_other_goes_on_and_the_restart_r
 
 
 @pytest.mark.slow
-def test_the_broker_restarted_mid_run_the_devices_reconnect_and_the_run_goes_on(broker, tmp_path):
+@pytest.mark.parametrize("how", ["stop", "kill"])
+def test_the_broker_restarted_mid_run_the_devices_reconnect_and_the_run_goes_on(broker, tmp_path, how):
     procs = [start_device(broker, "w", w, tmp_path / f"{w}.json") for w in WHEELS]
     link = Link(broker.broker(), "w", WHEELS, deadline=0.1).start()
     try:
         link.wait_online()
         session = DeviceSession(0, "collector", link)
         session.demonstrate(100)
-        broker.stop()
+        if how == "stop":
+            broker.stop()
+        else:
+            broker.kill()  # kill -9: no goodbye to anyone
         until(lambda: not link.client.is_connected(), what="the link noticing the broker gone")
         session.autonomy(10)  # the broker is away: nothing is published, every wheel keeps its command
         assert link.offline_steps == 10 and link.late == {"left": 10, "right": 10}
