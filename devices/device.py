@@ -148,6 +148,7 @@ class AlexDevice:
         self._last_ask: tuple[str, int] | None = None
         self._saved_at = self._agents_at = self._status_at = time.monotonic()
         self._dirty = False
+        self._agents_decisions = -1  # the decisions when the agents were last published
         self._lock = threading.RLock()
         self._warn = _Throttled()
         self._stopping = False
@@ -167,6 +168,7 @@ class AlexDevice:
         c.will_set(self._t("status"), topics.encode(self._status(False, "connection lost")), topics.QOS, retain=True)
         c.on_connect, c.on_subscribe, c.on_message = self._on_connect, self._on_subscribe, self._on_message
         c.on_disconnect, c.on_publish = self._on_disconnect, self._on_publish
+        c.on_connect_fail = lambda *_: self._warn.warn("connect", f"cannot reach the broker {self.broker.url()}; retrying")
         self._keepalive = keepalive
         return c
 
@@ -186,10 +188,10 @@ class AlexDevice:
 
     def _on_subscribe(self, client: mqtt.Client, _u: Any, mid: int, reasons: list, _p: Any) -> None:
         wanted = self._pending_subs.pop(mid, [])
-        refused = [t for t, r in zip(wanted, reasons) if r.is_failure]
+        refused = [(t, r) for t, r in zip(wanted, reasons) if r.is_failure]
         if refused:
             self._refuse(REFUSED_TOPICS, f"broker {self.broker.url()} refused the subscription to "
-                                         f"{', '.join(refused)}: {reasons[0]}")
+                                         f"{', '.join(t for t, _ in refused)}: {refused[0][1]}")
             return
         with self._lock:
             self._publish_status()
@@ -299,7 +301,8 @@ class AlexDevice:
             self._changed()
 
     def _changed(self) -> None:
-        self._run, self._last_step, self._dirty = None, -1, True
+        """A new learner (forget, load): saved and shown at once; the steps already decided stay decided."""
+        self._dirty = True
         self.save()
         self._publish_agents()
         self._publish_status()
@@ -334,8 +337,6 @@ class AlexDevice:
     def _dirty_agents(self) -> bool:
         return self._agents_decisions != self.decisions
 
-    _agents_decisions = -1
-
     def _publish_agents(self) -> None:
         self._agents_at = time.monotonic()
         self._agents_decisions = self.decisions
@@ -343,14 +344,20 @@ class AlexDevice:
 
     # -- life ------------------------------------------------------------------------------------------
 
-    def save(self) -> None:
-        """Write the snapshot file now (nothing without one)."""
+    def save(self) -> bool:
+        """Write the snapshot file now (nothing without one). A file that cannot be written (disk full,
+        no permission) is logged and tried again at the next save: the device goes on deciding."""
         with self._lock:
             self._saved_at = time.monotonic()
             if self.snapshot is None:
-                return
-            save_learner(self.learner, self.snapshot)
+                return False
+            try:
+                save_learner(self.learner, self.snapshot)
+            except OSError as e:
+                self._warn.warn("save", f"cannot save the snapshot {self.snapshot}: {e}")
+                return False
             self.saved_decisions, self._dirty = self.decisions, False
+            return True
 
     def start(self) -> AlexDevice:
         """Connect and run in paho's background thread (several devices can share a process)."""

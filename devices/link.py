@@ -5,9 +5,9 @@ A :class:`Link` is what a simulation or the server holds instead of in-process l
 and ``n``), then a cue per effector, then a wait of at most ``deadline`` seconds for every effector's
 decision of step ``n``. An effector whose decision has not come by then is *late*: the step gives it
 ``None`` (its wheel keeps its last command; :attr:`Link.late` counts them) and its answer, when it
-comes, is dropped. An effector whose device says it is offline (its will, published by the broker
-when the device vanished) is late at once: a world is not held up a deadline per step by a device
-it knows is gone. While the broker is away the link publishes nothing: those steps are late for
+comes, is dropped. An effector whose device is not online (its will, published by the broker when
+the device vanished, or no status yet) is late at once: a world is not held up a deadline per step
+by a device it knows is not there. While the broker is away the link publishes nothing: those steps are late for
 every effector, and nothing stale is queued for the devices to learn from when it comes back.
 """
 
@@ -145,8 +145,9 @@ class Link:
                 self._publish("obs", sensor, {"run": self.run, "step": n, "values": dict(values)})
             for e, cue in cues.items():
                 self._publish("tutor", e, {"run": self.run, "step": n, **cue})
-            # A device whose status says it is offline (its will, or its own goodbye) is not waited for.
-            awaited = [e for e in self.effectors if self.status.get(e, {}).get("online", True)]
+            # Only devices whose status says they are online are waited for: not one that vanished (its
+            # will, or its own goodbye), nor one not heard from yet.
+            awaited = [e for e in self.effectors if self.status.get(e, {}).get("online") is True]
             with self._cond:
                 self._cond.wait_for(lambda: all(e in self._answers for e in awaited), timeout=self.deadline)
                 out = {e: self._answers.get(e) for e in self.effectors}

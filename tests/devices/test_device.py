@@ -169,3 +169,19 @@ def test_a_flood_of_new_sensor_names_is_bounded(rig):
     time.sleep(0.4)  # once they are stale, a new sensor finds room again
     link.decide({"camera": {"green_distance": 0.2}}, {"left": 50.0})
     assert "camera" in device._readings
+
+
+def test_a_snapshot_that_cannot_be_written_is_logged_and_the_device_goes_on(broker, tmp_path, caplog):
+    blocked = tmp_path / "not-a-folder"
+    blocked.write_text("a file where the snapshot's folder should be")
+    device = AlexDevice(broker.broker(), "w", "left", params=PARAMS, snapshot=blocked / "left.json").start()
+    link = Link(broker.broker(), "w", ["left"], deadline=2.0).start()
+    try:
+        link.wait_online()
+        link.command("left", "save")
+        assert link.decide({"camera": {"green_distance": 0.2}}, {"left": 50.0})["left"]["action"] == 50.0
+        until(lambda: "cannot save the snapshot" in caplog.text, what="the failed save logged")
+        assert link.decide({"camera": {"green_distance": 0.3}}, {"left": None})["left"] is not None
+    finally:
+        link.close()
+        device.close()
