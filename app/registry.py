@@ -74,7 +74,12 @@ class Registry:
                 self._wire(world, world.learners)
             owner = WorldOwner(world, self.store, rate=self.rates.get(kind), clock=self.clock)
             if self.store is not None:
-                self.store.add_world(world.meta(), world.mode, time.time())
+                try:
+                    self.store.add_world(world.meta(), world.mode, time.time())
+                except BaseException:  # not saved, not made: its devices go too
+                    if world.devices is not None:
+                        world.devices.close(remove=True)
+                    raise
             self._owners[world_id] = owner
         owner.start()
         self._changed()
@@ -116,7 +121,11 @@ class Registry:
                     raise SystemExit(f"world {s.id}'s learners are devices: start the server with --broker mqtt://HOST:PORT")
                 # The learners as the database kept them, for a device that has lost its own file.
                 kept = {n: Alex.from_dict(snap) for n, snap in s.snapshots.items() if n in world.learners}
-                self._wire(world, {**world.learners, **kept})
+                try:
+                    self._wire(world, {**world.learners, **kept})
+                except (ConnectionError, TimeoutError) as e:
+                    raise SystemExit(f"world {s.id}'s learners are devices on {self.broker.url()}, which cannot be"
+                                     f" reached: {e}") from None
             owner = WorldOwner(world, self.store, next_seq=s.next_seq, rate=self.rates.get(s.kind), clock=self.clock)
             owner.restore(s.mode, s.steps, s.env, s.snapshots)
             with self._lock:

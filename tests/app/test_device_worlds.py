@@ -4,10 +4,15 @@ over the API exactly like an in-process world, and the same learners for the sam
 from __future__ import annotations
 
 import json
+import sqlite3
 import time
 from pathlib import Path
 
+import pytest
+
 from alex import Alex
+from app.registry import Registry
+from app.store import Store
 from tests.net import until
 
 from .support import create, serve
@@ -126,3 +131,35 @@ def test_a_real_time_device_world_is_taught_live_over_the_websocket(tmp_path: Pa
     assert all(r["applied"] == {"left": 70.0, "right": 40.0} for r in taught)
     assert all(r["applied"] == {"left": 70.0, "right": 40.0} for r in alone)  # what it was shown, done alone
     assert state["agents"]["left"] > 0 and state["devices"]["late"] == {"left": 0, "right": 0}
+
+
+def test_a_database_from_before_devices_brings_its_worlds_back_in_process(tmp_path: Path) -> None:
+    """An older server's worlds table has no devices column: opening it adds it, every world in process."""
+    with serve(tmp_path) as client:
+        wid = create(client, "mountain_car")["id"]
+        client.post(f"/api/worlds/{wid}/step", json={"tutor": {"motor": 1}})
+    db = sqlite3.connect(tmp_path / "t.db")
+    db.execute("ALTER TABLE worlds DROP COLUMN devices")
+    db.commit()
+    db.close()
+    with serve(tmp_path) as client:
+        state = client.get(f"/api/worlds/{wid}").json()
+        assert state["devices"] is None and state["agents"] == {"motor": 1}
+    db = sqlite3.connect(tmp_path / "t.db")
+    assert "devices" in {row[1] for row in db.execute("PRAGMA table_info(worlds)")}
+    db.close()
+
+
+def test_a_device_world_whose_broker_is_gone_stops_the_server_saying_so(tmp_path: Path, broker) -> None:
+    with serve(tmp_path, broker=broker.url()) as client:
+        wid = create(client, "mountain_car", devices=True)["id"]
+    broker.stop()
+    store = Store(str(tmp_path / "t.db"))
+    try:
+        gone = Registry(store, broker=broker.broker(), devices_folder=tmp_path / "t.db-devices")
+        with pytest.raises(SystemExit, match=f"world {wid}'s learners are devices on mqtt://127.0.0.1:{broker.port}"):
+            gone.restore()
+        with pytest.raises(SystemExit, match="start the server with --broker"):
+            Registry(store).restore()
+    finally:
+        store.close()
