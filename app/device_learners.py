@@ -11,7 +11,8 @@ at most about a second old. What the server changes in a learner (forget, replay
 PUT) is built here and sent whole to the device (``load``); the device saves it in its own file.
 
 By default the server starts the devices itself, one process per learner with its snapshot file in
-``<database>-devices/<world>/``; with ``spawn=False`` they are the user's (``alex-device --world ID
+``<database>-devices/<world>/`` (a device still online from a server that was killed is taken back
+rather than started twice); with ``spawn=False`` they are the user's (``alex-device --world ID
 --effector NAME``, on any machine that reaches the broker) and the world waits for them.
 """
 
@@ -23,6 +24,7 @@ import os
 import shutil
 import subprocess
 import sys
+import time
 from collections.abc import Hashable, Mapping
 from pathlib import Path
 from typing import Any
@@ -121,6 +123,8 @@ class DeviceWiring:
         self.link = Link(broker, world, list(learners), deadline=deadline, client_id=f"alex-server-{world}")
         self.learners = {n: DeviceLearner(self, n, a) for n, a in learners.items()}
         self.procs: dict[str, subprocess.Popen] = {}
+        #: Devices found online when it started (left by a server that was killed), stopped with the others.
+        self.adopted: set[str] = set()
         self._templates = dict(learners)
 
     def start(self) -> DeviceWiring:
@@ -131,16 +135,27 @@ class DeviceWiring:
             if self.spawn:
                 assert self.folder is not None
                 self.folder.mkdir(parents=True, exist_ok=True)
+                running = self._running()
                 for name, learner in self._templates.items():
+                    if name in running:
+                        continue  # still there from a server that was killed: it is ours again
                     snap = self.folder / f"{name}.json"
                     if not snap.exists():  # a new learner: the device starts from the world's own, exactly
                         save_learner(learner, snap)
                     self.procs[name] = self._spawn(name, snap)
+                self.adopted = running
                 self.link.wait_online(ONLINE_TIMEOUT_S, check=self._check_alive)
         except BaseException:
             self.close()
             raise
         return self
+
+    def _running(self, wait_s: float = 0.5) -> set[str]:
+        """The learners whose device is online already (the broker's retained status says so)."""
+        deadline = time.monotonic() + wait_s
+        while time.monotonic() < deadline and len(self.link.status) < len(self.learners):
+            time.sleep(0.02)
+        return {n for n in self.learners if self.link.status.get(n, {}).get("online") is True}
 
     def _spawn(self, name: str, snapshot: Path) -> subprocess.Popen:
         env = dict(os.environ)
@@ -186,7 +201,7 @@ class DeviceWiring:
 
     def close(self, remove: bool = False) -> None:
         """Stop the devices it started (each saves its snapshot), disconnect; ``remove`` deletes their files."""
-        for name in self.procs:
+        for name in [*self.procs, *self.adopted]:
             self.link.command(name, "stop")
         for p in self.procs.values():
             try:

@@ -3,7 +3,8 @@
 The credentials are the URL's (``mqtt://user:password@host:port``), or its user with the password read
 from ``--password-file`` or the ``ALEX_MQTT_PASSWORD`` environment variable (so that it is not on the
 command line). Exit codes: 0 stopped (SIGTERM, SIGINT or a ``stop`` command; the snapshot is saved),
-1 bad arguments or snapshot, 2 credentials refused, 3 the world's topics refused by the broker's ACL.
+1 bad arguments or snapshot, 2 credentials refused, 3 the world's topics refused by the broker's ACL,
+4 another device came online as the same world and effector (the newcomer stays).
 """
 
 from __future__ import annotations

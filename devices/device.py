@@ -28,6 +28,7 @@ import os
 import tempfile
 import threading
 import time
+import uuid
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -44,7 +45,7 @@ from .topics import Broker, Cue, PayloadError, Reading
 log = logging.getLogger(__name__)
 
 #: Exit codes of :meth:`AlexDevice.serve` (and of ``alex-device``).
-STOPPED, REFUSED_CREDENTIALS, REFUSED_TOPICS = 0, 2, 3
+STOPPED, REFUSED_CREDENTIALS, REFUSED_TOPICS, TAKEN_OVER = 0, 2, 3, 4
 #: CONNACK reason codes that mean "these credentials will never do".
 _CREDENTIALS = {"Bad user name or password", "Not authorized", "Bad username or password"}
 
@@ -156,7 +157,10 @@ class AlexDevice:
         self._done = threading.Event()  # set by a stop command, a signal (serve) or a refusal
         self._pending_subs: dict[int, list[str]] = {}
         self.connected = threading.Event()
-        self.client = self._make_client(client_id or f"alex-{world}-{effector}", keepalive)
+        #: This process's claim on the effector: if another device of the same world and effector comes
+        #: online later, this one gives way (two learners for one effector would answer the same cues).
+        self.instance, self.started = uuid.uuid4().hex[:12], time.time()
+        self.client = self._make_client(client_id or f"alex-{world}-{effector}-{self.instance}", keepalive)
 
     # -- MQTT ------------------------------------------------------------------------------------------
 
@@ -181,7 +185,7 @@ class AlexDevice:
                 log.warning("broker %s refused the connection: %s; retrying", self.broker.url(), name)
             return
         obs = [self._t("obs", s) for s in self.sensors] if self.sensors else [self._t("obs", "+")]
-        wanted = obs + [self._t("tutor"), self._t("ctl")]
+        wanted = obs + [self._t("tutor"), self._t("ctl"), self._t("status")]
         _rc, mid = client.subscribe([(t, topics.QOS) for t in wanted])
         self._pending_subs[mid] = wanted
         log.info("connected to %s as %s/%s", self.broker.url(), self.world, self.effector)
@@ -229,6 +233,9 @@ class AlexDevice:
                     self._decide(topics.cue(message))
                 elif kind == "ctl":
                     self._command(*topics.command(message))
+                elif kind == "status" and name == self.effector:
+                    self._another(message)
+                    return
                 self._housekeeping()
         except (PayloadError, ValueError, TypeError) as e:
             self.ignored += 1
@@ -236,6 +243,16 @@ class AlexDevice:
         except Exception:  # noqa: BLE001 - a device goes on deciding whatever one message did
             self.ignored += 1
             log.exception("ignored a message on %s after an unexpected error", msg.topic)
+
+    def _another(self, status: Mapping[str, Any]) -> None:
+        """A status on this effector's topic: this device's own, a predecessor's will, or a newcomer's."""
+        other = status.get("instance")
+        if other == self.instance or status.get("online") is not True:
+            return
+        started = status.get("started")
+        if isinstance(started, (int, float)) and (started, str(other)) > (self.started, self.instance):
+            self._refuse(TAKEN_OVER, f"another device (pid {status.get('pid')}) came online as {self.world}/"
+                                     f"{self.effector}: this one stops")
 
     # -- the decision ----------------------------------------------------------------------------------
 
@@ -323,6 +340,7 @@ class AlexDevice:
 
     def _status(self, online: bool, reason: str | None = None) -> dict[str, Any]:
         out = {"online": online, "world": self.world, "effector": self.effector, "pid": os.getpid(),
+               "instance": self.instance, "started": self.started,
                "decisions": self.decisions, "agents": self.learner.agent_count, "ignored": self.ignored,
                "saved_decisions": self.saved_decisions, "sensors": list(self.sensors) if self.sensors else None}
         if reason:

@@ -406,6 +406,19 @@ function showTutoring(state) {
   const recording = !state.paused && !state.done && !state.waiting;
   $("rec").dataset.on = String(recording);
   $("rec").textContent = recording ? `● recording episode ${state.episode}` : `episode ${state.episode}`;
+  showDevices(state.devices);
+}
+
+// A world whose learners are devices on a broker: are they all there?
+function showDevices(d) {
+  const badge = $("devices");
+  badge.hidden = !d;
+  if (!d) return;
+  const off = Object.keys(d.online).filter((n) => !d.online[n]);
+  const late = Object.values(d.late).reduce((a, b) => a + b, 0);
+  badge.dataset.ok = String(d.connected && off.length === 0);
+  badge.textContent = !d.connected ? "devices: the broker is away"
+    : off.length ? `devices: ${off.join(", ")} offline` : `devices: all online (${late} late)`;
 }
 
 function showFocus() {

@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from alex import Alex
+from app.device_learners import DeviceWiring
 from app.registry import Registry
 from app.store import Store
 from tests.net import until
@@ -163,3 +164,18 @@ def test_a_device_world_whose_broker_is_gone_stops_the_server_saying_so(tmp_path
             Registry(store).restore()
     finally:
         store.close()
+
+
+def test_devices_left_by_a_killed_server_are_taken_back_not_started_twice(tmp_path: Path, broker) -> None:
+    """A server killed with kill -9 leaves its devices running; the next one finds them online and uses them."""
+    learners = {"motor": Alex(seed=0, action_space=(-1, 0, 1))}
+    first = DeviceWiring(broker.broker(), "car-9", learners, tmp_path / "car-9").start()
+    orphans = dict(first.procs)
+    first.link.close()  # the server is gone without a word; its device processes go on
+    second = DeviceWiring(broker.broker(), "car-9", learners, tmp_path / "car-9").start()
+    try:
+        assert second.adopted == {"motor"} and second.procs == {}
+        assert second.decide({"position": -0.5, "velocity": 0.0}, {"motor": 1}, {})["motor"] == 1
+    finally:
+        second.close()
+    assert orphans["motor"].wait(10) == 0  # stopped with the world's other devices, its file saved

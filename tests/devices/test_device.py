@@ -185,3 +185,19 @@ def test_a_snapshot_that_cannot_be_written_is_logged_and_the_device_goes_on(brok
     finally:
         link.close()
         device.close()
+
+
+def test_a_second_device_for_the_same_effector_takes_over_and_the_first_stops(broker, tmp_path):
+    first = AlexDevice(broker.broker(), "w", "left", params=PARAMS).start()
+    try:
+        until(lambda: first.connected.is_set(), what="the first device online")
+        second = AlexDevice(broker.broker(), "w", "left", params=PARAMS).start()
+        try:
+            until(lambda: first.exit_code is not None, what="the first device giving way")
+            assert first.exit_code == 4 and "another device (pid" in first.refusal
+            time.sleep(1.0)  # no tug of war: the second stays connected
+            assert second.connected.is_set() and second.exit_code is None
+        finally:
+            second.close()
+    finally:
+        first.close()
