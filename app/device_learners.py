@@ -93,8 +93,10 @@ class DeviceLearner:
 
     @property
     def agent_count(self) -> int:
-        mirror = self.mirror
-        return self._count if self._count is not None else mirror.agent_count
+        """After a decision, the device's own count (no snapshot to rebuild); else the copy's."""
+        if self._count is not None:
+            return self._count
+        return self.mirror.agent_count
 
     def step(self, observations: Mapping[str, float], tutor_action: Hashable | None = None) -> Hashable | None:
         raise TypeError(f"learner {self._name} decides on its device: its world steps it through the broker")
