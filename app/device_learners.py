@@ -39,6 +39,8 @@ log = logging.getLogger(__name__)
 #: A decision later than this keeps the last command; a real-time world waits at most half its
 #: decision period (the arena decides every 0.25 s, the Mountain Car every 0.05 s).
 DEADLINE_S = 0.2
+#: A world stepped by hand (REST) has no period to keep: it waits longer for a decision.
+STEPPED_DEADLINE_S = 2.0
 #: How long a world waits for devices it started to say they are online.
 ONLINE_TIMEOUT_S = 30.0
 

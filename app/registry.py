@@ -14,7 +14,7 @@ from alex import Alex
 from devices.topics import Broker
 
 from .clock import Clock
-from .device_learners import DEADLINE_S, DeviceWiring
+from .device_learners import DEADLINE_S, STEPPED_DEADLINE_S, DeviceWiring
 from .kinds import make_world
 from .owner import WorldOwner
 from .store import Batch, Store
@@ -105,7 +105,8 @@ class Registry:
         if self.spawn_devices and folder is None:
             raise ValueError("this server has no folder for its devices' snapshots")
         # Half a decision period at most in real time: a late device must not make the world late.
-        deadline = min(DEADLINE_S, 0.5 / self.rates.get(world.kind, world.rate)) if world.realtime else DEADLINE_S
+        deadline = (min(DEADLINE_S, 0.5 / self.rates.get(world.kind, world.rate)) if world.realtime
+                    else STEPPED_DEADLINE_S)
         world.use_devices(DeviceWiring(self.broker, world.id, learners, folder,  # type: ignore[arg-type]
                                        spawn=self.spawn_devices, sensor=world.sensor, deadline=deadline).start())
 

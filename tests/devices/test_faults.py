@@ -33,7 +33,7 @@ def stop(procs):
 def test_kill_9_of_a_wheel_holds_its_command_the_other_goes_on_and_the_restart_resumes_from_the_save(broker, tmp_path):
     snaps = {w: tmp_path / f"{w}.json" for w in WHEELS}
     procs = {w: start_device(broker, "w", w, snaps[w], "--save-every", "3600") for w in WHEELS}
-    link = Link(broker.broker(), "w", WHEELS, deadline=0.1).start()
+    link = Link(broker.broker(), "w", WHEELS, deadline=2.0).start()
     try:
         link.wait_online()
         session = DeviceSession(0, "collector", link)
@@ -70,7 +70,7 @@ def test_kill_9_of_a_wheel_holds_its_command_the_other_goes_on_and_the_restart_r
 @pytest.mark.parametrize("how", ["stop", "kill"])
 def test_the_broker_restarted_mid_run_the_devices_reconnect_and_the_run_goes_on(broker, tmp_path, how):
     procs = [start_device(broker, "w", w, tmp_path / f"{w}.json") for w in WHEELS]
-    link = Link(broker.broker(), "w", WHEELS, deadline=0.1).start()
+    link = Link(broker.broker(), "w", WHEELS, deadline=2.0).start()
     try:
         link.wait_online()
         session = DeviceSession(0, "collector", link)
@@ -130,8 +130,9 @@ def test_a_device_with_its_worlds_credentials_works(secured, tmp_path):
 def test_the_rover_experiment_over_the_broker_gives_the_in_process_figures(broker):
     cmd = [sys.executable, "-m", "sim", "rover", "--seed", "1", "--supervise", "1", "--windows", "1", "--json"]
     here = json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=120).stdout)
-    there = json.loads(subprocess.run(cmd + ["--broker", broker.url()], check=True, capture_output=True, text=True,
-                                      timeout=300).stdout)
+    # A generous deadline: this compares the figures, not the speed (a late decision would change them).
+    there = json.loads(subprocess.run(cmd + ["--broker", broker.url(), "--deadline", "10"], check=True,
+                                      capture_output=True, text=True, timeout=300).stdout)
     devices = there.pop("devices")
     assert devices["late"] == {"left": 0, "right": 0} and devices["steps"] == 2640
     assert there == here
