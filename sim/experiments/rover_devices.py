@@ -36,6 +36,8 @@ from .rover import LEARNER_PARAMS, Session, Trace
 #: One decision period of the arena: a decision later than that is late on a real rover too.
 DEADLINE_S = 0.25
 CAMERA = "camera"
+#: Round trips slower than this (median) get a hint: a broker's delayed TCP acknowledgements cost ~40 ms each.
+SLOW_ROUND_TRIP_MS = 20.0
 
 
 class DeviceSession(Session):
@@ -136,4 +138,8 @@ def run(seed: int, tutor: str, supervise: float, windows: int, broker_url: str, 
     info = {"broker": broker.url(), "world": world, "deadline_s": deadline, "steps": link.step + 1,
             "late": link.late, "offline_steps": link.offline_steps,
             "round_trip_ms": percentiles_ms(link.round_trips), "seconds": round(seconds, 1)}
+    p50 = info["round_trip_ms"]["p50"]
+    if p50 is not None and p50 > SLOW_ROUND_TRIP_MS:
+        print(f"python -m sim rover: decisions took {p50:.0f} ms a round trip through {broker.url()} (1-2 ms on "
+              "loopback): if it is Mosquitto, set 'set_tcp_nodelay true' in its configuration", file=sys.stderr)
     return result, info
