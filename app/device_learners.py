@@ -20,17 +20,16 @@ from __future__ import annotations
 
 import json
 import logging
-import os
 import shutil
 import subprocess
-import sys
 import time
 from collections.abc import Hashable, Mapping
 from pathlib import Path
 from typing import Any
 
 from alex import Alex
-from devices.device import decision_from, save_learner
+from devices import processes
+from devices.device import decision_from
 from devices.link import Link
 from devices.topics import Broker
 
@@ -143,12 +142,11 @@ class DeviceWiring:
                 for name, learner in self._templates.items():
                     if name in running:
                         continue  # still there from a server that was killed: it is ours again
-                    snap = self.folder / f"{name}.json"
-                    if not snap.exists():  # a new learner: the device starts from the world's own, exactly
-                        save_learner(learner, snap)
-                    self.procs[name] = self._spawn(name, snap)
+                    # A new learner: the device starts from the world's own, exactly.
+                    self.procs[name] = processes.start(self.broker, self.world, name, self.folder / f"{name}.json",
+                                                       learner, "--sensor", self.sensor, "--agents-every", "1")
                 self.adopted = running
-                self.link.wait_online(ONLINE_TIMEOUT_S, check=self._check_alive)
+                self.link.wait_online(ONLINE_TIMEOUT_S, check=lambda: processes.check_alive(self.procs))
         except BaseException:
             self.close()
             raise
@@ -160,21 +158,6 @@ class DeviceWiring:
         while time.monotonic() < deadline and len(self.link.status) < len(self.learners):
             time.sleep(0.02)
         return {n for n in self.learners if self.link.status.get(n, {}).get("online") is True}
-
-    def _spawn(self, name: str, snapshot: Path) -> subprocess.Popen:
-        env = dict(os.environ)
-        b = self.broker
-        if b.password is not None:
-            env["ALEX_MQTT_PASSWORD"] = b.password
-        url = f"mqtt://{b.username + '@' if b.username else ''}{b.host}:{b.port}"
-        cmd = [sys.executable, "-m", "devices", "--broker", url, "--world", self.world, "--effector", name,
-               "--snapshot", str(snapshot), "--sensor", self.sensor, "--agents-every", "1", "--log-level", "WARNING"]
-        return subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL)
-
-    def _check_alive(self) -> None:
-        for name, p in self.procs.items():
-            if p.poll() is not None:
-                raise ConnectionError(f"the device of learner {name} exited with code {p.returncode}")
 
     def decide(self, obs: Mapping[str, float], tutor: Mapping[str, Hashable | None],
                last: Mapping[str, Hashable | None]) -> dict[str, Hashable | None]:
@@ -205,14 +188,7 @@ class DeviceWiring:
 
     def close(self, remove: bool = False) -> None:
         """Stop the devices it started (each saves its snapshot), disconnect; ``remove`` deletes their files."""
-        for name in [*self.procs, *self.adopted]:
-            self.link.command(name, "stop")
-        for p in self.procs.values():
-            try:
-                p.wait(5)
-            except subprocess.TimeoutExpired:  # it never heard the command: SIGTERM saves and stops it too
-                p.terminate()
-                p.wait(5)
+        processes.stop(self.link, self.procs, tuple(self.adopted))
         self.procs.clear()
         self.link.close()
         if remove and self.folder is not None:

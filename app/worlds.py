@@ -347,14 +347,14 @@ class World:
         if self.done:
             raise WorldDone(f"world {self.id} is done: reset it to go on")
         obs = dict(self.observations)
-        applied: dict[str, Hashable | None] = {}
+        applied: dict[str, Hashable | None]
         feedback: dict[str, str] = {}
         created = False
         if self.devices is not None:  # one lock-step through the broker; a late device keeps its command
             applied = self.devices.decide(obs, tutor, self.actions)
+        else:
+            applied = {name: learner.step(obs, tutor.get(name)) for name, learner in self.learners.items()}
         for name, learner in self.learners.items():
-            if self.devices is None:
-                applied[name] = learner.step(obs, tutor.get(name))
             decision = learner.last_decision
             feedback[name] = decision.feedback.name.lower() if decision else "none"
             created = created or (decision is not None and decision.created is not None)

@@ -32,7 +32,7 @@ from pathlib import Path
 # devices package it measures.
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
 
-from devices import mosquitto  # noqa: E402
+from devices import mosquitto, processes  # noqa: E402
 from devices.device import AlexDevice  # noqa: E402
 from devices.link import Link  # noqa: E402
 from devices.mosquitto import Mosquitto  # noqa: E402
@@ -50,7 +50,7 @@ def round_trip(broker: Mosquitto, folder: Path, minutes: float) -> dict:
     procs = rover_devices.spawn(broker.broker(), "rt", 0, folder)
     link = Link(broker.broker(), "rt", WHEELS, deadline=1.0).start()
     try:
-        link.wait_online(check=lambda: rover_devices._alive(procs))
+        link.wait_online(check=lambda: processes.check_alive(procs))
         session = DeviceSession(0, "collector", link)
         readings = []
         demo = round(minutes * STEPS_PER_MINUTE)
@@ -67,10 +67,7 @@ def round_trip(broker: Mosquitto, folder: Path, minutes: float) -> dict:
         broker_ms = percentiles_ms(link.round_trips)
         late = dict(link.late)
     finally:
-        for w in WHEELS:
-            link.command(w, "stop")
-        for p in procs.values():
-            p.wait(10)
+        processes.stop(link, procs)
         link.close()
     learners = make_learners(0)
     times = []

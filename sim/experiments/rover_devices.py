@@ -15,7 +15,7 @@ unchanged, the learners have the same seeds and parameters, so the figures are t
 
 from __future__ import annotations
 
-import os
+import json
 import subprocess
 import sys
 import tempfile
@@ -31,7 +31,7 @@ from alex import Alex
 
 from ..arena import WHEELS
 from . import rover
-from .rover import LEARNER_PARAMS, Session, Trace
+from .rover import Session, Trace, make_learners
 
 #: One decision period of the arena: a decision later than that is late on a real rover too.
 DEADLINE_S = 0.25
@@ -67,35 +67,17 @@ class DeviceSession(Session):
 
     def final_learners(self) -> Mapping[str, Alex]:
         """Each device's learner, from the snapshot it sends when asked."""
-        import json
-
         return {w: Alex.from_dict(json.loads(self.link.fetch_agents(w))) for w in WHEELS}
 
 
-def device_command(url: str, world: str, wheel: str, seed: int, snapshot: Path) -> list[str]:
-    """The ``alex-device`` command line of one wheel, with the in-process learner's seed and parameters."""
-    space = LEARNER_PARAMS["action_space"]
-    i = WHEELS.index(wheel)
-    return [sys.executable, "-m", "devices", "--broker", url, "--world", world, "--effector", wheel,
-            "--seed", str(seed * 2 + i), f"--actions={space.low:g}:{space.high:g}",
-            "--tolerance", f"{LEARNER_PARAMS['action_tolerance']:g}", "--snapshot", str(snapshot),
-            "--agents-every", "0", "--log-level", "WARNING"]
-
-
 def spawn(broker: Any, world: str, seed: int, folder: Path) -> dict[str, subprocess.Popen]:
-    """Start one ``alex-device`` per wheel (the password, if any, goes by the environment)."""
-    env = dict(os.environ)
-    url = f"mqtt://{broker.username + '@' if broker.username else ''}{broker.host}:{broker.port}"
-    if broker.password is not None:
-        env["ALEX_MQTT_PASSWORD"] = broker.password
-    return {w: subprocess.Popen(device_command(url, world, w, seed, folder / f"{w}.json"), env=env)
+    """One ``alex-device`` per wheel, starting from the in-process experiment's learners (same seeds and
+    parameters: :func:`sim.experiments.rover.make_learners`)."""
+    from devices import processes
+
+    learners = make_learners(seed)
+    return {w: processes.start(broker, world, w, folder / f"{w}.json", learners[w], "--agents-every", "0")
             for w in WHEELS}
-
-
-def _alive(procs: Mapping[str, subprocess.Popen]) -> None:
-    for w, p in procs.items():
-        if p.poll() is not None:
-            raise ConnectionError(f"the {w} wheel's alex-device exited with code {p.returncode} before going online")
 
 
 def percentiles_ms(seconds: list[float]) -> dict[str, float | None]:
@@ -109,6 +91,7 @@ def run(seed: int, tutor: str, supervise: float, windows: int, broker_url: str, 
         deadline: float = DEADLINE_S, external: bool = False, reference: bool = False,
         progress: Callable[[int, int], None] | None = None) -> tuple[rover.Result, dict[str, Any]]:
     """The experiment with device wheels; the result, and what the broker run adds (late decisions...)."""
+    from devices import processes
     from devices.link import Link
     from devices.topics import Broker, check_name
 
@@ -120,20 +103,13 @@ def run(seed: int, tutor: str, supervise: float, windows: int, broker_url: str, 
         try:
             if not external:
                 procs = spawn(broker, world, seed, Path(folder))
-            link.wait_online(timeout=30, check=lambda: _alive(procs))
+            link.wait_online(timeout=30, check=lambda: processes.check_alive(procs))
             started = time.perf_counter()
             result = rover.run(seed, tutor, supervise, windows, progress=progress, reference=reference,
                                session=DeviceSession(seed, tutor, link))
             seconds = time.perf_counter() - started
         finally:
-            for w in procs:
-                link.command(w, "stop")
-            for p in procs.values():
-                try:
-                    p.wait(10)
-                except subprocess.TimeoutExpired:
-                    p.terminate()
-                    p.wait(5)
+            processes.stop(link, procs)
             link.close()
     info = {"broker": broker.url(), "world": world, "deadline_s": deadline, "steps": link.step + 1,
             "late": link.late, "offline_steps": link.offline_steps,

@@ -13,13 +13,16 @@ import pytest
 
 from devices.link import Link
 from sim.arena import WHEELS
-from sim.experiments.rover_devices import DeviceSession, device_command
+from devices import processes
+from sim.experiments.rover import make_learners
+from sim.experiments.rover_devices import DeviceSession
 from tests.net import until
 
 
 def start_device(broker, world, wheel, snapshot, *extra, user=None):
-    cmd = device_command(broker.url(user), world, wheel, seed=0, snapshot=snapshot) + list(extra)
-    return subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
+    """A wheel's ``alex-device`` from the seed-0 experiment's learner (or from its file, once it has one)."""
+    return processes.start(broker.broker(user), world, wheel, snapshot, make_learners(0)[wheel], *extra,
+                           stderr=subprocess.PIPE, text=True)
 
 
 def stop(procs):
@@ -97,14 +100,14 @@ def test_the_broker_restarted_mid_run_the_devices_reconnect_and_the_run_goes_on(
 
 def test_a_device_without_the_brokers_credentials_is_refused(secured, tmp_path):
     # No credentials, then a wrong password: refused at the connection, exit code 2.
-    anonymous = subprocess.run(device_command(secured.url(), "rover-a", "left", 0, tmp_path / "a.json"),
+    anonymous = subprocess.run(processes.command(secured.url(), "rover-a", "left", tmp_path / "a.json"),
                                capture_output=True, text=True, timeout=30)
     assert anonymous.returncode == 2 and "refused the credentials" in anonymous.stderr
-    wrong = device_command("mqtt://rover-a:guess@127.0.0.1:%d" % secured.port, "rover-a", "left", 0, tmp_path / "b.json")
+    wrong = processes.command(f"mqtt://rover-a:guess@127.0.0.1:{secured.port}", "rover-a", "left", tmp_path / "b.json")
     wrong = subprocess.run(wrong, capture_output=True, text=True, timeout=30)
     assert wrong.returncode == 2 and "refused the credentials" in wrong.stderr
     # Right credentials, another world's topics: the ACL refuses them, exit code 3.
-    other = subprocess.run(device_command(secured.url("rover-a"), "rover-b", "left", 0, tmp_path / "c.json"),
+    other = subprocess.run(processes.command(secured.url("rover-a"), "rover-b", "left", tmp_path / "c.json"),
                            capture_output=True, text=True, timeout=30)
     assert other.returncode == 3 and "refused the topics of world rover-b" in other.stderr
     with pytest.raises(ConnectionError, match="refused"):
