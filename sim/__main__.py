@@ -6,7 +6,7 @@ import argparse
 import json
 import sys
 
-from .experiments import mountain_car, rover
+from .experiments import mountain_car, rover, rover_devices
 
 
 def _bounded(kind: type, lo: float, hi: float, what: str):
@@ -89,8 +89,6 @@ def _rover_report(args: argparse.Namespace, result: rover.Result, fields: dict) 
 
 def _rover_on_broker(args: argparse.Namespace) -> int:
     """``--broker``: the same experiment, each wheel an ``alex-device`` on that broker."""
-    from .experiments import rover_devices
-
     if args.plot:
         print("python -m sim rover: --plot needs each agent's ranges at its birth, which stay on the devices;"
               " run it without --broker", file=sys.stderr)
@@ -152,7 +150,7 @@ def main(argv: list[str] | None = None) -> int:
     rv.add_argument("--broker", metavar="mqtt://HOST:PORT",
                     help="each wheel's learner an alex-device process on this MQTT broker (same JSON, plus 'devices')")
     rv.add_argument("--world", help="with --broker: the world's name on the broker (default rover-SEED-xxxxxx)")
-    rv.add_argument("--deadline", type=_bounded(float, 0.001, 60, "a number of seconds"), default=0.25,
+    rv.add_argument("--deadline", type=_bounded(float, 0.001, 60, "a number of seconds"), default=rover_devices.DEADLINE_S,
                     metavar="SECONDS", help="with --broker: a wheel's decision later than this keeps its last command")
     rv.add_argument("--external-devices", action="store_true",
                     help="with --broker: the devices are already running (alex-device ... --world W); do not start them")
