@@ -131,7 +131,8 @@ class ActionTable:
         self.tolerance = float(tolerance)
         self.values: list[Hashable] = []
         self._index: dict[tuple[type, Hashable], int] = {}
-        self._numeric = np.empty(0)  # the numeric value of each entry, NaN for non-numeric actions
+        #: The numeric value of each entry, NaN for non-numeric actions.
+        self.numeric = np.empty(0)
         self._cache: dict[tuple[type, Hashable], np.ndarray] = {}
 
     @staticmethod
@@ -147,9 +148,23 @@ class ActionTable:
             i = len(self.values)
             self.values.append(a)
             self._index[key] = i
-            self._numeric = np.append(self._numeric, float(a) if is_number(a) else np.nan)
+            self.numeric = np.append(self.numeric, float(a) if is_number(a) else np.nan)
             self._cache.clear()
         return i
+
+    def add(self, a: float) -> int:
+        """A new entry for a continuous agent's own action (never shared: it follows its running mean)."""
+        i = len(self.values)
+        self.values.append(a)
+        self.numeric = np.append(self.numeric, float(a))
+        self._cache.clear()
+        return i
+
+    def set(self, i: int, a: float) -> None:
+        """Move entry ``i`` (an agent's own continuous action) to ``a``."""
+        self.values[i] = a
+        self.numeric[i] = float(a)
+        self._cache.clear()
 
     def same(self, a: Hashable, b: Hashable) -> bool:
         """Whether ``a`` and ``b`` are the same action (numbers within the tolerance)."""
@@ -163,7 +178,7 @@ class ActionTable:
         hit = self._cache.get(key)
         if hit is None:
             if is_number(a):
-                hit = np.abs(self._numeric - float(a)) <= self.tolerance
+                hit = np.abs(self.numeric - float(a)) <= self.tolerance
             else:
                 hit = np.array([type(a) is type(b) and a == b for b in self.values], dtype=bool)
             if len(self._cache) > 256:

@@ -63,15 +63,21 @@ class Bounds(NamedTuple):
 FAR_BOUND = float(np.finfo(float).max)
 
 
-def grow(bound, delta, last, x, side, delta_min, delta_max):
+def grow(bound, delta, last, x, side, delta_min, delta_max, overshoot=True):
     """Move bounds outward to include ``x``; ``side`` is ``LOWER`` for lower bounds, ``GREATER`` for upper.
 
-    Returns ``(bound, delta, last)``. Element-wise over arrays.
+    With ``overshoot`` the bound moves by its tracker's step (at least to ``x``), the paper's rule;
+    without, exactly to ``x`` (the smallest generalisation) while the step adapts all the same, so the
+    validable margin still learns how fast the range is growing. Returns ``(bound, delta, last)``.
+    Element-wise over arrays.
     """
     delta = adapt_delta(delta, last, side, delta_min, delta_max)
-    with np.errstate(over="ignore"):
-        moved = np.clip(bound + side * delta, -FAR_BOUND, FAR_BOUND)
-    bound = np.where(side == LOWER, np.minimum(moved, x), np.maximum(moved, x))
+    if overshoot:
+        with np.errstate(over="ignore"):
+            moved = np.clip(bound + side * delta, -FAR_BOUND, FAR_BOUND)
+        bound = np.where(side == LOWER, np.minimum(moved, x), np.maximum(moved, x))
+    else:
+        bound = np.where(side == LOWER, np.minimum(bound, x), np.maximum(bound, x))
     return bound, delta, np.broadcast_to(side, np.shape(bound)).astype(np.int8)
 
 
@@ -90,8 +96,9 @@ def cut(bound, delta, last, x, side, delta_min, delta_max):
 # -- ranges -----------------------------------------------------------------------------------------------
 
 
-def include(b: Bounds, x: np.ndarray, delta_min: np.ndarray, delta_max: np.ndarray) -> Bounds:
-    """The ranges grown so that ``x`` is valid: on each ranged cell, the bound ``x`` lies beyond moves out.
+def include(b: Bounds, x: np.ndarray, delta_min: np.ndarray, delta_max: np.ndarray, overshoot: bool = True) -> Bounds:
+    """The ranges grown so that ``x`` is valid: on each ranged cell, the bound ``x`` lies beyond moves out
+    (by its tracker's step with ``overshoot``, else exactly to ``x``: :func:`grow`).
 
     ``b`` holds one agent (1-D) or several (2-D); ``x`` and the step clamps have one entry per signal.
     """
@@ -103,7 +110,7 @@ def include(b: Bounds, x: np.ndarray, delta_min: np.ndarray, delta_max: np.ndarr
         if not mask.any():
             continue
         xs, dmin, dmax = (np.broadcast_to(v, lo.shape)[mask] for v in (x, delta_min, delta_max))
-        v, d, last = grow(b[k][mask], b[k + 2][mask], b[k + 4][mask], xs, side, dmin, dmax)
+        v, d, last = grow(b[k][mask], b[k + 2][mask], b[k + 4][mask], xs, side, dmin, dmax, overshoot)
         for j, new in ((k, v), (k + 2, d), (k + 4, last)):
             out[j] = out[j].copy()
             out[j][mask] = new
@@ -127,6 +134,18 @@ def confirm(b: Bounds, x: np.ndarray, delta_min: np.ndarray, delta_max: np.ndarr
     last_lo[on_lo] = GOOD
     last_hi[on_hi] = GOOD
     return Bounds(b.lo, b.hi, dlo, dhi, last_lo, last_hi)
+
+
+def narrow(b: Bounds, x: np.ndarray, delta_min: np.ndarray, delta_max: np.ndarray) -> Bounds:
+    """A validable range wrong at ``x`` (beyond a bound, within its step): the step of each bound ``x``
+    lies beyond decelerates, so the validable margin on that side shrinks; the range itself is kept."""
+    lo, hi = b.lo, b.hi
+    below = np.isfinite(lo) & (x < lo)
+    above = np.isfinite(hi) & (x > hi)
+    dlo = np.where(below, settle(b.dlo, delta_min, delta_max), b.dlo)
+    dhi = np.where(above, settle(b.dhi, delta_min, delta_max), b.dhi)
+    return Bounds(lo, hi, dlo, dhi, np.where(below, GOOD, b.last_lo).astype(np.int8),
+                  np.where(above, GOOD, b.last_hi).astype(np.int8))
 
 
 def exclude(b: Bounds, x: np.ndarray, delta_min: np.ndarray, delta_max: np.ndarray) -> tuple[Bounds, np.ndarray]:

@@ -75,7 +75,7 @@ class ContextAgentStore:
     """The arrays of all Context agents of one learner (rows) over all signals seen (columns)."""
 
     _ROW_ARRAYS = ("lo", "hi", "dlo", "dhi", "last_lo", "last_hi", "confidence", "action", "ids", "selections",
-                   "created_at", "tiebreak", "origin")
+                   "created_at", "tiebreak", "origin", "support")
     #: Below this many agents the validable and valid tests run as one comparison (fewer numpy calls);
     #: above it the valid test only runs on the validable agents (less work).
     SMALL = 256
@@ -87,9 +87,12 @@ class ContextAgentStore:
     #: Up to this many agent-signal cells :meth:`boxes_over` keeps every agent's boxes as Python floats.
     KEPT_CELLS = 4096
 
-    def __init__(self, n_signals: int = 0, capacity: int = 16) -> None:
+    def __init__(self, n_signals: int = 0, capacity: int = 16, models: bool = False) -> None:
         self.n = 0
         self.s = n_signals
+        #: Whether each agent carries a local model of a continuous action (:mod:`alex.local_models`).
+        self.models = models
+        self._row_arrays = self._ROW_ARRAYS + (("gram", "moment", "span") if models else ())
         #: Agent id -> row.
         self.row_of: dict[int, int] = {}
         #: Counts changes of which cells are ranged, unranged or open (creation, destruction, new
@@ -125,17 +128,25 @@ class ContextAgentStore:
         self.created_at = np.zeros(cap, dtype=np.int64)
         self.tiebreak = np.zeros(cap)
         self.origin = np.full((cap, s), -np.inf)
+        #: How many of the tutor's actions each agent was created or confirmed on (a continuous action is
+        #: their running mean).
+        self.support = np.zeros(cap, dtype=np.int64)
+        if self.models:
+            #: Each agent's local model statistics: ``sum d d^T`` and ``sum d a`` over its labelled
+            #: points, ``d = [1, x - origin]`` (:mod:`alex.local_models`).
+            self.gram = np.zeros((cap, s + 1, s + 1))
+            self.moment = np.zeros((cap, s + 1))
+            #: The least and the greatest tutor action each agent was created or confirmed on: an agent
+            #: only ever shown one value proposes exactly that value.
+            self.span = np.zeros((cap, 2))
 
     def _grow(self, cap: int, s: int) -> None:
-        old = {k: getattr(self, k) for k in self._ROW_ARRAYS}
+        old = {k: getattr(self, k) for k in self._row_arrays}
         old_s, n = self.s, self.n
         self._alloc(cap, s)
         for k, a in old.items():
             new = getattr(self, k)
-            if a.ndim == 2:
-                new[:n, :old_s] = a[:n]
-            else:
-                new[:n] = a[:n]
+            new[(slice(0, n), *(slice(0, d) for d in a.shape[1:]))] = a[:n]
         if s > old_s:  # columns of new signals are open for the agents that existed before them
             self.lo[:n, old_s:] = -np.inf
             self.hi[:n, old_s:] = np.inf
@@ -185,6 +196,11 @@ class ContextAgentStore:
         self.created_at[r] = step
         self.tiebreak[r] = tiebreak
         self.origin[r] = x
+        self.support[r] = 1
+        if self.models:
+            self.gram[r] = 0.0
+            self.moment[r] = 0.0
+            self.span[r] = (np.inf, -np.inf)
         self.n += 1
         self.row_of[agent_id] = r
         self.version += 1
@@ -199,7 +215,7 @@ class ContextAgentStore:
         keep = np.ones(self.n, dtype=bool)
         keep[rows] = False
         m = int(keep.sum())
-        for k in self._ROW_ARRAYS:
+        for k in self._row_arrays:
             a = getattr(self, k)
             a[:m] = a[: self.n][keep]
         self.tests[:, :, :m] = self.tests[:, :, : self.n][:, :, keep]
@@ -355,6 +371,11 @@ class ContextAgentStore:
         rows = np.array([r])
         self.set_bounds(rows, avrt.include(self.bounds(rows), x, dmin, dmax))
 
+    def narrow(self, r: int, x: np.ndarray, dmin: np.ndarray, dmax: np.ndarray) -> None:
+        """Shrink agent ``r``'s validable margin towards ``x`` (:func:`alex.avrt.narrow`)."""
+        rows = np.array([r])
+        self.set_bounds(rows, avrt.narrow(self.bounds(rows), x, dmin, dmax), deltas_only=True)
+
     def exclude(self, rows: np.ndarray, x: np.ndarray, dmin: np.ndarray, dmax: np.ndarray) -> np.ndarray:
         """Make each agent of ``rows`` invalid at ``x`` by cutting one bound (:func:`alex.avrt.exclude`);
         return the rows that cannot (they have no range at all)."""
@@ -442,6 +463,9 @@ class ContextAgentStore:
             "selections": int(self.selections[r]), "created_at": int(self.created_at[r]),
             "tiebreak": float(self.tiebreak[r]),
             "origin": self._origin(r, names),
+            "support": int(self.support[r]),
+            **({"model": [self.gram[r].ravel().tolist(), self.moment[r].tolist(), self.span[r].tolist()]}
+               if self.models else {}),
         }
 
     def _origin(self, r: int, names: list[str]) -> dict[str, float]:
@@ -449,10 +473,11 @@ class ContextAgentStore:
         return {n: float(v) for n, v in zip(names, self.origin[r].tolist()) if math.isfinite(v)}
 
     @classmethod
-    def from_rows(cls, rows: list[Mapping[str, Any]], names: list[str]) -> ContextAgentStore:
+    def from_rows(cls, rows: list[Mapping[str, Any]], names: list[str], models: bool = False) -> ContextAgentStore:
         """The inverse of :meth:`row_to_dict` over all agents."""
         col = {n: c for c, n in enumerate(names)}
-        store = cls(len(names), capacity=max(16, len(rows)))
+        store = cls(len(names), capacity=max(16, len(rows)), models=models)
+        k = len(names) + 1
         for r, d in enumerate(rows):
             for name, (lo, hi, dlo, dhi, llo, lhi) in d["ranges"].items():
                 c = col[name]
@@ -466,6 +491,12 @@ class ContextAgentStore:
             store.selections[r] = d["selections"]
             store.created_at[r] = d["created_at"]
             store.tiebreak[r] = d["tiebreak"]
+            store.support[r] = d["support"]
+            if models:
+                gram, moment, span = d["model"]
+                store.gram[r] = np.array(gram, dtype=float).reshape(k, k)
+                store.moment[r] = np.array(moment, dtype=float).reshape(k)
+                store.span[r] = np.array(span, dtype=float).reshape(2)
             for name, v in d["origin"].items():
                 store.origin[r, col[name]] = v
         store.n = len(rows)

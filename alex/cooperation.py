@@ -25,16 +25,18 @@ learner's ``autonomy`` choice (guess, maintain, ask; :mod:`alex.proposal`).
 
 from __future__ import annotations
 
-from collections.abc import Hashable
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 
 import numpy as np
 
-from . import confidence
+from . import avrt, confidence, local_models
+from .actions import is_number
 from .feedback import Feedback
 from .context_agents import ContextAgentStore
 from .parameters import Parameters
 from .perception import Situation
+from .nearness import nearest
 from .proposal import Proposal, closest
 from .state import LearnerState
 
@@ -47,11 +49,16 @@ class Changes:
     #: The previous step's agent, extended to include the situation instead of creating one.
     extended: int | None = None
     destroyed: tuple[int, ...] = ()
+    #: An agent grown (a validable one, or the previous step's) whose neighbour of the same action may
+    #: now merge into it (:func:`absorb`).
+    grown: int | None = None
 
 
 def learn_from_tutor(state: LearnerState, params: Parameters, situation: Situation, proposal: Proposal,
-                     tutor_action: Hashable, feedback: Feedback) -> Changes:
-    """Self-organise on the tutor's action (see the module docstring)."""
+                     tutor_action: Hashable, feedback: Feedback, decided: int = -1, right: bool = False) -> Changes:
+    """Self-organise on the tutor's action (see the module docstring). ``decided``: the row whose action
+    the learner would have applied on its own (the proposal's winner, else its guess; -1: none);
+    ``right``: whether that action was the tutor's."""
     store, x = state.agents, situation.x
     same = state.actions.same_as(tutor_action)
     widths = state.widths(params, situation.scale)
@@ -63,32 +70,157 @@ def learn_from_tutor(state: LearnerState, params: Parameters, situation: Situati
     valid_rows = proposal.rows[proposal.valid]
     if valid_rows.size:
         store.open_to_ranges(valid_rows, x, widths[0], widths[1])
-        agree = same[store.action[valid_rows]]
+        agree = agrees(state, params, valid_rows, situation, tutor_action, same)
         good, bad = valid_rows[agree], valid_rows[~agree]
         if good.size:
             competent = True
-            reward_agreement(store, good, x, params.alpha, dmin, dmax)
+            reward_agreement(state, params, good, situation, tutor_action, dmin, dmax)
         if bad.size:
+            before_lo, before_hi = store.lo[bad].copy(), store.hi[bad].copy()
             helpless = resolve_contradiction(store, bad, x, params.alpha, dmin, dmax)
             touched.append(bad)
+            cut = (store.lo[bad] != before_lo) | (store.hi[bad] != before_hi)
+            state.percepts.credit(np.nonzero(cut)[1])
     w = proposal.winner
     winner_validable = w >= 0 and proposal.source == "validable"
     if winner_validable and feedback is Feedback.NO_GOOD:  # (b) for a validable proposal
-        store.judge(w, 0.0, params.alpha)
-        touched.append(np.array([w]))
+        # Wrong beyond its ranges, within its margin: the margin was too wide there. Taking confidence
+        # instead killed agents at the edge of every ramp of a continuous action (two such steps and the
+        # agent is gone, with what it had learnt inside its ranges).
+        store.narrow(w, x, dmin, dmax)
     if feedback is Feedback.GOOD and w >= 0:
         store.selections[w] += 1
-    if not competent:
+    if decided >= 0 and not right:
+        reinforce_percepts(state, params, situation, decided, tutor_action, same)
+    if right and proposal.source == "" and params.condense:
+        # Condensing: a guess that gives the tutor's action needs no new agent (Hart's condensed nearest
+        # neighbour; RISE keeps a rule only where it is needed). The previous step's agent guessing right
+        # is the tutor going on with what it just showed: it grows along (extend_previous); so does it when
+        # the learner would only have kept the last action (no agent to guess with: ``autonomy`` other
+        # than guess, or a signal missing).
+        if params.extend_previous and (decided < 0 or int(store.ids[decided]) == state.previous_id):
+            extend_previous(state, params, situation, tutor_action, dmin, dmax, changes)
+        if params.continuous and decided >= 0 and changes.extended is None:
+            follow_tutor(state, np.array([decided]), tutor_action, situation)  # the guess was confirmed
+    elif not competent:
         resolve_incompetence(state, params, situation, proposal, tutor_action, feedback, same, widths, changes)
+    remember(state, situation, tutor_action)
     changes.destroyed = self_destroy(state, params, touched, helpless)
+    if changes.grown is not None:
+        merged = absorb(state, params, changes.grown, situation)
+        if merged is not None:
+            changes.destroyed += (merged,)
     return changes
 
 
-def reward_agreement(store: ContextAgentStore, rows: np.ndarray, x: np.ndarray, alpha: float, dmin: np.ndarray,
-                     dmax: np.ndarray) -> None:
-    """Valid agents that proposed the tutor's action: F = 1, and a "good" to their trackers."""
-    store.judge(rows, 1.0, alpha)
-    store.confirm(rows, x, dmin, dmax)
+def agrees(state: LearnerState, params: Parameters, rows: np.ndarray, situation: Situation, tutor_action: Hashable,
+           same: np.ndarray) -> np.ndarray:
+    """Which agents of ``rows`` propose the tutor's action here (``same``: over the actions table; a
+    continuous agent's proposal is its model's at the situation, :mod:`alex.local_models`)."""
+    store = state.agents
+    if not params.continuous:
+        return same[store.action[rows]]
+    p = state.proposals(params, rows, situation.x, situation.present, situation.scale)
+    return np.abs(p - float(tutor_action)) <= state.actions.tolerance  # type: ignore[arg-type]
+
+
+def reward_agreement(state: LearnerState, params: Parameters, rows: np.ndarray, situation: Situation,
+                     tutor_action: Hashable, dmin: np.ndarray, dmax: np.ndarray) -> None:
+    """Valid agents that proposed the tutor's action: F = 1, and a "good" to their trackers; a continuous
+    agent's action takes the tutor's in (:func:`follow_tutor`)."""
+    store = state.agents
+    store.judge(rows, 1.0, params.alpha)
+    store.confirm(rows, situation.x, dmin, dmax)
+    if params.continuous:
+        follow_tutor(state, rows, tutor_action, situation)
+
+
+def follow_tutor(state: LearnerState, rows: np.ndarray, tutor_action: Hashable, situation: Situation) -> None:
+    """Continuous actions: ``rows`` were confirmed on ``tutor_action`` here. Each agent's action is the
+    running mean of the tutor's actions it was created or confirmed on, and with local models the
+    point goes into its fit (:mod:`alex.local_models`)."""
+    store, table = state.agents, state.actions
+    a = float(tutor_action)  # type: ignore[arg-type]
+    for r in np.atleast_1d(rows).tolist():
+        store.support[r] += 1
+        i = int(store.action[r])
+        v = float(table.values[i])
+        table.set(i, v + (a - v) / float(store.support[r]))
+        if store.models:
+            local_models.learn(store.gram, store.moment, r, situation.x, store.origin[r], situation.present, a,
+                               store.span)
+
+
+def reinforce_percepts(state: LearnerState, params: Parameters, situation: Situation, decided: int,
+                       tutor_action: Hashable, same: np.ndarray) -> None:
+    """A decision that was not the tutor's: the percepts learn which signal should have told the wrong
+    agent from the nearest agent with the tutor's action (:meth:`alex.percepts.Percepts.reinforce`)."""
+    store = state.agents
+    rows = store.eligible(situation.present, situation.layout.key).nonzero()[0]
+    if rows.size == 0 or not situation.values:
+        return
+    rows = rows[agrees(state, params, rows, situation, tutor_action, same)]
+    if rows.size == 0:
+        return
+    right = int(nearest(store, rows, situation)[0])
+    spread = state.percepts.spread(situation.scale)
+    state.percepts.reinforce(_gaps(store, decided, situation, spread), _gaps(store, right, situation, spread))
+
+
+def _gaps(store: ContextAgentStore, r: int, situation: Situation, spread: np.ndarray) -> np.ndarray:
+    """Per signal, the gap between the situation and agent ``r``'s box over ``spread`` (0 where absent)."""
+    x, p = situation.x, situation.present
+    with np.errstate(invalid="ignore"):
+        gap = np.maximum(np.maximum(store.lo[r] - x, x - store.hi[r]), 0.0) / spread
+    return np.where(p & np.isfinite(gap), gap, 0.0)
+
+
+def remember(state: LearnerState, situation: Situation, tutor_action: Hashable) -> None:
+    """The labelled situation into the bounded memory (:mod:`alex.memory`)."""
+    table = state.actions
+    value = float(tutor_action) if is_number(tutor_action) else np.nan  # type: ignore[arg-type]
+    index = -1 if is_number(tutor_action) else table.index(tutor_action)  # numbers are compared by value
+    state.memory.add(situation.x, index, value, state.rng)
+
+
+def other_than(state: LearnerState, params: Parameters, r: int, scale: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+    """For rows of the memory: which were labelled with another action than agent ``r`` proposes there
+    (with local models, the model's proposal at each point; ``scale``: the domains' widths)."""
+    table, store, memory = state.actions, state.agents, state.memory
+    mine = table.values[int(store.action[r])]
+    tol = table.tolerance
+    if store.models:
+        coef = local_models.fit(store.gram, store.moment, np.array([r]), state.percepts.spread(scale))
+        origin, space = store.origin[r], params.action_space
+
+        def other_model(rows: np.ndarray) -> np.ndarray:
+            x = memory.x[rows]
+            p = local_models.predict(np.repeat(coef, rows.size, axis=0), x, origin[None], np.isfinite(x))
+            return ~(np.abs(memory.value[rows] - np.clip(p, space.low, space.high)) <= tol)
+
+        return other_model
+    if is_number(mine):
+        v = float(mine)  # type: ignore[arg-type]
+        return lambda rows: ~(np.abs(memory.value[rows] - v) <= tol)
+    same = table.same_as(mine)
+    return lambda rows: ~same[memory.action[rows]]
+
+
+def grow(state: LearnerState, params: Parameters, r: int, situation: Situation, dmin: np.ndarray,
+         dmax: np.ndarray) -> bool:
+    """Agent ``r`` grows to include ``x`` unless its grown ranges would take in a situation the tutor
+    labelled with another action (:mod:`alex.memory`); whether it grew.
+
+    A bound moves exactly to ``x``, not a tracker's step beyond (:func:`alex.avrt.grow` without
+    overshoot): a step past the last demonstrated value claims situations nobody showed, and on the
+    Mountain Car it carried "push left" over the velocity's sign."""
+    store = state.agents
+    rows = np.array([r])
+    b = avrt.include(store.bounds(rows), situation.x, dmin, dmax, overshoot=False)
+    if state.memory.contradicts(b.lo[0], b.hi[0], other_than(state, params, r, situation.scale)):
+        return False
+    store.set_bounds(rows, b)
+    return True
 
 
 def resolve_contradiction(store: ContextAgentStore, rows: np.ndarray, x: np.ndarray, alpha: float, dmin: np.ndarray,
@@ -105,20 +237,25 @@ def resolve_incompetence(state: LearnerState, params: Parameters, situation: Sit
                          tutor_action: Hashable, feedback: Feedback, same: np.ndarray,
                          widths: tuple[np.ndarray, ...], changes: Changes) -> None:
     """NCS (c), no valid agent proposing the tutor's action: grow a validable agent, extend the previous
-    step's agent, or create one. ``same``: which entries of the actions table are the tutor's action;
-    ``widths``: :meth:`Parameters.widths` now."""
-    store, x = state.agents, situation.x
+    step's agent, or create one; no agent grows over what the tutor showed with another action.
+    ``same``: which entries of the actions table are the tutor's action; ``widths``:
+    :meth:`Parameters.widths` now."""
+    store = state.agents
     half, delta0, dmin, dmax = widths
     validable = proposal.rows[~proposal.valid]
-    grow = validable[same[store.action[validable]]] if validable.size else validable
-    if grow.size:
+    pool = validable[agrees(state, params, validable, situation, tutor_action, same)] if validable.size else validable
+    if pool.size:
         w = proposal.winner
         selected = proposal.source == "validable" and feedback is Feedback.GOOD
-        k = w if selected else closest(store, grow, situation)
-        store.include(k, x, dmin, dmax)
-        if k == w:
-            store.judge(k, 1.0, params.alpha)
-    elif not extend_previous(state, params, situation, tutor_action, dmin, dmax, changes):
+        k = w if selected else closest(store, pool, situation)
+        if grow(state, params, k, situation, dmin, dmax):
+            changes.grown = int(store.ids[k])
+            if k == w:
+                store.judge(k, 1.0, params.alpha)
+            if params.continuous:
+                follow_tutor(state, np.array([k]), tutor_action, situation)
+            return
+    if not extend_previous(state, params, situation, tutor_action, dmin, dmax, changes):
         changes.created = create(state, params, situation, tutor_action, half, delta0)
 
 
@@ -129,33 +266,159 @@ def extend_previous(state: LearnerState, params: Parameters, situation: Situatio
     The paper has the previously selected Context agent create the new one. When that agent has the
     tutor's action and ranges on exactly the signals present, the tutor is continuing what it just
     showed there, and the agent's ranges grow along the trajectory (its trackers accelerating on
-    repeated growth) instead of leaving a new agent at every step. The tutor's changes of action cut
+    repeated growth) instead of leaving a new agent at every step, as long as they take in no
+    situation the tutor showed with another action (:func:`grow`). The tutor's changes of action cut
     the ranges back (NCS b), so the ranges come from what the tutor distinguishes: on the Mountain
-    Car a handful of agents whose velocity ranges are cut at the velocity's sign changes, against
+    Car two or three agents whose velocity ranges are cut at the velocity's sign changes, against
     one new agent per step without it. ``extend_previous=False`` always creates.
     """
     store = state.agents
     if not params.extend_previous or state.previous_id is None:
         return False
     r = store.row_of.get(state.previous_id)
-    if r is None or not state.actions.same(state.actions.values[store.action[r]], tutor_action):
+    if r is None:
         return False
     ranged = np.isfinite(store.lo[r]) & np.isfinite(store.hi[r])
     if not np.array_equal(ranged, situation.present):
         return False
-    store.include(r, situation.x, dmin, dmax)
-    changes.extended = int(store.ids[r])
+    if not agrees(state, params, np.array([r]), situation, tutor_action, state.actions.same_as(tutor_action))[0]:
+        return False
+    if not grow(state, params, r, situation, dmin, dmax):
+        return False
+    if params.continuous:
+        follow_tutor(state, np.array([r]), tutor_action, situation)
+    changes.extended = changes.grown = int(store.ids[r])
     return True
+
+
+def absorb(state: LearnerState, params: Parameters, agent_id: int, situation: Situation) -> int | None:
+    """After agent ``agent_id`` grew: the nearest agent with the same action and presence pattern merges
+    into it if the box holding both takes in no situation the tutor showed with another action (RISE's
+    generalisation of a rule by its nearest example, Domingos 1996; agents merging within the tolerance).
+    Without it, two agents of one action left on either side of a trajectory stay apart and the gap
+    between them is guessed by distance. Returns the id of the agent merged away, if any (it counts as
+    destroyed)."""
+    store = state.agents
+    k = store.row_of.get(agent_id)
+    if k is None or store.n < 2:
+        return None
+    pool = store.eligible(situation.present, situation.layout.key).copy()
+    pool[k] = False
+    rows = pool.nonzero()[0]
+    if rows.size == 0:
+        return None
+    table = state.actions
+    mine = table.values[int(store.action[k])]
+    if params.continuous:
+        near = np.abs(table.numeric[store.action[rows]] - float(mine)) <= table.tolerance  # type: ignore[arg-type]
+    else:
+        near = table.same_as(mine)[store.action[rows]]
+    rows = rows[near]
+    if rows.size == 0:
+        return None
+    metric, cols = situation.metric, situation.layout.columns
+    with np.errstate(invalid="ignore"):
+        gap = np.maximum(np.maximum(store.lo[rows] - store.hi[k], store.lo[k] - store.hi[rows]), 0.0) / metric
+    gap = np.where(np.isfinite(gap), gap, 0.0)
+    # Only neighbours that already share ground: ranges meeting on every present signal but at most one.
+    # Boxes apart on several signals (the near-points of an 8-signal lander) would merge over empty space
+    # no demonstration covers, and the memory's sample could not tell (Pendulum and LunarLander lost to it).
+    touching = (gap[:, cols] > 0.0).sum(axis=1) <= 1
+    rows, gap = rows[touching], gap[touching]
+    if rows.size == 0:
+        return None
+    j = int(rows[int(np.argmin((gap * gap).sum(axis=1)))])
+    lo, hi = np.minimum(store.lo[k], store.lo[j]), np.maximum(store.hi[k], store.hi[j])
+    if state.memory.contradicts(lo, hi, other_than(state, params, k, situation.scale)) or (
+            store.models and state.memory.contradicts(lo, hi, other_than(state, params, j, situation.scale))):
+        return None
+    merge(state, k, j, lo, hi, params.continuous)
+    gone = int(store.ids[j])
+    store.remove(np.array([j]))
+    state.destroyed_count += 1
+    if state.previous_id == gone:
+        state.previous_id = agent_id
+    return gone
+
+
+def merge(state: LearnerState, k: int, j: int, lo: np.ndarray, hi: np.ndarray, continuous: bool) -> None:
+    """Agent ``j``'s ranges, support and action merged into agent ``k`` (``j`` is then removed)."""
+    store, table = state.agents, state.actions
+    rows = np.array([k])
+    b = store.bounds(rows)
+    store.set_bounds(rows, avrt.Bounds(lo[None], hi[None], np.maximum(b.dlo, store.dlo[j]),
+                                       np.maximum(b.dhi, store.dhi[j]), b.last_lo, b.last_hi))
+    nk, nj = float(store.support[k]), float(store.support[j])
+    if store.models:  # j's statistics re-centred on k's origin: [1, x - o_j] = [1, x - o_k] + [0, o_k - o_j]
+        with np.errstate(invalid="ignore"):
+            shift = store.origin[k] - store.origin[j]
+        shift = np.where(np.isfinite(shift), shift, 0.0)
+        t = np.eye(shift.size + 1)
+        t[1:, 0] = -shift
+        store.gram[k] += t @ store.gram[j] @ t.T
+        store.moment[k] += t @ store.moment[j]
+        store.span[k] = (min(store.span[k, 0], store.span[j, 0]), max(store.span[k, 1], store.span[j, 1]))
+    if continuous:  # each agent owns its entry: the running means are pooled
+        i = int(store.action[k])
+        v, w = float(table.values[i]), float(table.values[int(store.action[j])])  # type: ignore[arg-type]
+        table.set(i, (v * nk + w * nj) / (nk + nj))
+    store.support[k] += store.support[j]
+    store.selections[k] += store.selections[j]
+    store.confidence[k] = max(store.confidence[k], store.confidence[j])
 
 
 def create(state: LearnerState, params: Parameters, situation: Situation, action: Hashable, half: np.ndarray,
            delta0: np.ndarray) -> int:
-    """A new Context agent around the situation with ``action``; returns its id."""
+    """A new Context agent around the situation with ``action``; returns its id. Its ranges are cut back
+    so that they take in no situation the tutor showed with another action (:func:`clear_of_others`);
+    a continuous action gets its own entry in the actions table, which then follows the tutor."""
     agent_id = state.new_id()
-    state.agents.create(situation.x, half, delta0, state.actions.index(action), agent_id, state.steps,
-                        float(state.rng.random()), params.initial_confidence)
+    table = state.actions
+    index = table.add(float(action)) if params.continuous else table.index(action)  # type: ignore[arg-type]
+    store = state.agents
+    r = store.create(situation.x, half, delta0, index, agent_id, state.steps, float(state.rng.random()),
+                     params.initial_confidence)
+    if store.models:
+        local_models.learn(store.gram, store.moment, r, situation.x, store.origin[r], situation.present,
+                           float(action), store.span)  # type: ignore[arg-type]
+    clear_of_others(state, params, r, situation)
     state.created_count += 1
     return agent_id
+
+
+def clear_of_others(state: LearnerState, params: Parameters, r: int, situation: Situation) -> None:
+    """Cut a new agent's ranges until they hold no kept situation labelled with another action: for each
+    such point, the range of the signal on which it is farthest from the agent's origin (over the metric)
+    stops half-way to it. The origin itself always stays valid."""
+    store, memory = state.agents, state.memory
+    if memory.n == 0 or not situation.values:
+        return
+    lo, hi = store.lo[r].copy(), store.hi[r].copy()
+    x = memory.x[: memory.n]
+    k = memory.inside(lo, hi)
+    if k.size == 0:
+        return
+    k = k[other_than(state, params, r, situation.scale)(k)]
+    if k.size == 0:
+        return
+    origin, present, metric = situation.x, situation.present, situation.metric
+    for q in x[k]:
+        if not ((q >= lo) & (q <= hi)).all():
+            continue  # an earlier cut already left it out
+        with np.errstate(invalid="ignore"):
+            far = np.where(present, np.abs(q - origin) / metric, -1.0)
+        c = int(np.argmax(far))
+        if far[c] <= 0.0:
+            continue  # the same situation shown with two actions: nothing tells them apart
+        mid = 0.5 * (q[c] + origin[c])
+        if q[c] > origin[c]:
+            hi[c] = min(hi[c], mid)
+        else:
+            lo[c] = max(lo[c], mid)
+    if not (np.array_equal(lo, store.lo[r]) and np.array_equal(hi, store.hi[r])):
+        rows = np.array([r])
+        b = store.bounds(rows)
+        store.set_bounds(rows, avrt.Bounds(lo[None], hi[None], *b[2:]))
 
 
 def resolve_conflict_alone(state: LearnerState, params: Parameters, situation: Situation,

@@ -116,18 +116,25 @@ class Alex:
         delta_min: float = Parameters.delta_min,
         delta_max: float = Parameters.delta_max,
         extend_previous: bool = Parameters.extend_previous,
+        condense: bool = Parameters.condense,
         autonomy: str = Parameters.autonomy,
         learn_in_autonomy: bool = Parameters.learn_in_autonomy,
         action_tolerance: float = Parameters.action_tolerance,
         stall_repeats: int = Parameters.stall_repeats,
+        relevance_rate: float = Parameters.relevance_rate,
+        memory: int = Parameters.memory,
+        action_resolution: float = Parameters.action_resolution,
+        action_model: str = Parameters.action_model,
         action_space: Any = Parameters.action_space,
         seed: int | None = Parameters.seed,
     ) -> None:
         self._params = Parameters(
             alpha=alpha, initial_confidence=initial_confidence, death_threshold=death_threshold,
             initial_width=initial_width, delta_init=delta_init, delta_min=delta_min, delta_max=delta_max,
-            extend_previous=extend_previous, autonomy=autonomy, learn_in_autonomy=learn_in_autonomy,
-            action_tolerance=action_tolerance, stall_repeats=stall_repeats, action_space=action_space, seed=seed,
+            extend_previous=extend_previous, condense=condense, autonomy=autonomy, learn_in_autonomy=learn_in_autonomy,
+            action_tolerance=action_tolerance, stall_repeats=stall_repeats, relevance_rate=relevance_rate,
+            memory=memory, action_resolution=action_resolution, action_model=action_model, action_space=action_space,
+            seed=seed,
         )
         self._state = LearnerState(self._params)
         #: With ``autonomy="ask"``: True when the last step met a situation no agent knows, tutor idle.
@@ -199,8 +206,13 @@ class Alex:
         sit, added = st.perception.take_in(sit, observations)
         if added:
             st.agents.add_signals(added)
+            st.percepts.add_signals(added)
+            st.memory.add_signals(added)
         if sit.widens:
             follow_domains(st, p, sit.scale)
+        if tutor_action is not None:
+            st.percepts.observe(sit.x, sit.present)
+        sit.measure(st.percepts.metric(sit.scale))
         store, stalls = st.agents, st.stalls
         if tutor_action is None:
             now = _seen(st.steps, sit)
@@ -212,12 +224,14 @@ class Alex:
         w = prop.winner
         candidates = (store.ids[prop.rows], prop.valid) if prop.rows.size else (_NO_IDS, prop.valid)
         selected = int(store.ids[w]) if w >= 0 else None
-        offered = None if w < 0 else st.actions.values[store.action[w]]
+        offered = None if w < 0 else self._offer(prop, sit)
         applied, feedback = exploit(tutor_action, offered, st.actions.same)
         self.tutor_needed = False
         changes, source, acted = _NO_CHANGES, "tutor", -1  # acted: the action index of an agent acting alone
         if tutor_action is not None:
-            changes = cooperation.learn_from_tutor(st, p, sit, prop, tutor_action, feedback)
+            decided, own = (w, offered) if w >= 0 else self._own_guess(sit)
+            right = own is not None and st.actions.same(own, tutor_action)
+            changes = cooperation.learn_from_tutor(st, p, sit, prop, tutor_action, feedback, decided, right)
         elif w >= 0:
             acted = int(store.action[w])
             store.selections[w] += 1
@@ -229,7 +243,7 @@ class Alex:
             if r >= 0:
                 acted = int(store.action[r])
                 store.selections[r] += 1
-                applied, source, selected = st.actions.values[acted], "guess", int(store.ids[r])
+                applied, source, selected = self._action_of(r, sit), "guess", int(store.ids[r])
             else:
                 if p.autonomy == "ask" and st.last_action is not None:
                     self.tutor_needed = True
@@ -243,7 +257,15 @@ class Alex:
             extended=changes.extended, destroyed=changes.destroyed, set_aside=aside, candidates=candidates,
         )
         # Only a step the tutor showed can be continued by extension (see cooperation.extend_previous).
-        st.previous_id = self._acting_id(changes, selected, applied) if tutor_action is not None else None
+        if tutor_action is None:
+            st.previous_id = None
+        else:
+            acting = self._acting_id(changes, selected, applied)
+            # Nothing acted and the tutor kept the last action (a signal missing for a step): the agent
+            # that was acting goes on, and can go on growing at the next step.
+            kept = acting is None and changes.created is None and st.last_action is not None and \
+                st.actions.same(st.last_action, applied)
+            st.previous_id = st.previous_id if kept else acting
         st.last_action = applied
         st.steps += 1
         return applied
@@ -256,6 +278,7 @@ class Alex:
         """
         st, p = self._state, self._params
         sit = st.perception.perceive(observations)
+        sit.measure(st.percepts.metric(sit.scale))
         validable = None
         if st.agents.n and (sit.new or (sit.widens and clamp_due(st, sit.scale))):
             # The step would first clamp the trackers' steps to the widened domains (state.follow_domains).
@@ -270,7 +293,8 @@ class Alex:
             r = self._guess(sit, aside)
             if r < 0:
                 return st.last_action
-        return st.actions.values[st.agents.action[r]]
+            return self._action_of(r, sit)
+        return self._offer(prop, sit)
 
     def learn_one(self, x: Mapping[str, float], y: Hashable | None) -> None:
         """river-style alias: ``step(x, y)`` without a result."""
@@ -282,12 +306,63 @@ class Alex:
 
     # -- internals ------------------------------------------------------------------------------------
 
+    def _offer(self, prop: proposal.Proposal, sit: Situation) -> Hashable:
+        """The action the proposal offers: its winner's; with continuous actions, every valid agent's
+        proposal here blended by confidence (:func:`alex.proposal.blend`)."""
+        st, p = self._state, self._params
+        if p.continuous:
+            rows = prop.rows[prop.valid] if prop.source == "valid" else np.array([prop.winner])
+            actions = st.proposals(p, rows, sit.x, sit.present, sit.scale)
+            return float(actions[0]) if rows.size == 1 else proposal.blend(st.agents.confidence[rows], actions)
+        return st.actions.values[st.agents.action[prop.winner]]
+
+    def _action_of(self, r: int, sit: Situation) -> Hashable:
+        """Agent ``r``'s action here (a continuous agent's proposal, :mod:`alex.local_models`)."""
+        st, p = self._state, self._params
+        if p.continuous:
+            return float(st.proposals(p, np.array([r]), sit.x, sit.present, sit.scale)[0])
+        return st.actions.values[st.agents.action[r]]
+
+    def _own_guess(self, sit: Situation) -> tuple[int, Hashable | None]:
+        """With the tutor acting and no agent valid or validable: the row the learner would have guessed
+        with (-1: none) and the action it would have applied on its own (the guess's, else the last
+        action kept), to judge whether it needed the tutor (condensing)."""
+        st = self._state
+        r = self._guess(sit, [])
+        if r >= 0:
+            return r, self._action_of(r, sit)
+        return -1, st.last_action
+
     def _guess(self, sit: Situation, aside: list[int]) -> int:
         """The row that acts with the tutor idle and no agent valid or validable (-1: none)."""
-        if self._params.autonomy != "guess":
+        if self._params.autonomy != "guess" or self._keeps(sit):
             return -1
         st = self._state
         return proposal.guess(st.agents, sit, aside, st.stalls, self._params.initial_confidence)
+
+    def _keeps(self, sit: Situation) -> bool:
+        """Whether a guess gives way to the last action because a signal is missing: some agent with a
+        range on a signal absent now, valid on every signal present, proposes the last action. The
+        agents that could tell cannot be asked; what the learner was doing is what they agree with.
+        (On the Mountain Car with the velocity missing at one step in five, guessing by the position
+        alone pushed against the velocity.)"""
+        st = self._state
+        store, last = st.agents, st.last_action
+        if last is None or store.n == 0 or sit.present.all():
+            return False
+        n, x, absent = store.n, sit.x, ~sit.present
+        lo, hi = store.lo[:n], store.hi[:n]
+        knows = (np.isfinite(lo[:, absent])).any(axis=1)
+        if not knows.any():
+            return False
+        cols = sit.layout.columns
+        rows = knows.nonzero()[0]
+        ok = ((lo[rows][:, cols] <= x[cols]) & (x[cols] <= hi[rows][:, cols])).all(axis=1)
+        rows = rows[ok]
+        if rows.size == 0:
+            return False
+        table = st.actions
+        return bool(any(table.same(table.values[i], last) for i in np.unique(store.action[rows]).tolist()))
 
     def _acting_id(self, changes: Changes, selected: int | None, applied: Hashable | None) -> int | None:
         """The agent whose action was applied this step (created, extended or selected), if any."""

@@ -1,7 +1,8 @@
 """Nearness: which Context agents are nearest to a situation, for a guess and among validable agents.
 
 The distance from a situation to an agent is measured to its validity box over the present signals,
-each signal's gap relative to its observed domain: ``sqrt(sum((max(lo - x, x - hi, 0) / scale)^2))``
+each signal's gap divided by its metric (its spread over the labelled situations, over the square root
+of its learnt relevance, :mod:`alex.percepts`): ``sqrt(sum((max(lo - x, x - hi, 0) / metric)^2))``
 (:func:`plain`). The agents nearest are those at the minimal distance; ties go to confidence
 (:func:`alex.proposal.best`).
 
@@ -52,7 +53,7 @@ def plain(store: ContextAgentStore, rows: np.ndarray, situation: Situation) -> n
     xs = situation.x[cols]
     lo = store.lo[rows][:, cols]
     hi = store.hi[rows][:, cols]
-    gap = np.maximum(np.maximum(lo - xs, xs - hi), 0.0) / situation.scale[cols]
+    gap = np.maximum(np.maximum(lo - xs, xs - hi), 0.0) / situation.metric[cols]
     return (gap * gap).sum(axis=1)
 
 
@@ -63,7 +64,7 @@ def plain_floats(store: ContextAgentStore, rows: list[int], situation: Situation
     larger (both are, only for a box whose bounds cross, and then the larger is kept, as numpy does);
     a zero term is not added, and adding it would change nothing."""
     layout = situation.layout
-    values, sc = situation.values, situation.scale.tolist()
+    values, sc = situation.values, situation.metric.tolist()
     columns = layout.columns
     terms = [(values[i], sc[c]) for c, i in zip(columns.tolist(), layout.order)]
     boxes = store.boxes_over(rows, columns, layout.key)
@@ -93,7 +94,7 @@ def nearest(store: ContextAgentStore, rows: np.ndarray, situation: Situation) ->
         return rows[top[0]:top[0] + 1] if len(top) == 1 else rows[top]
     if rows.size <= FEW:
         return nearest_plain(store, rows, situation)
-    centre, half, magnitude = store.scaled_boxes(situation.scale)
+    centre, half, magnitude = store.scaled_boxes(situation.metric)
     gap, other = store.work(centre.shape)
     xs = situation.xs
     np.subtract(xs[:, None], centre, out=gap)  # every agent: cheaper than gathering the columns of ``rows``

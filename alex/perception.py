@@ -75,7 +75,7 @@ class Layout:
 class Situation:
     """The observations of one decision cycle over the learner's columns (see the module docstring)."""
 
-    __slots__ = ("names", "values", "layout", "y", "new", "widens", "scale", "_xs")
+    __slots__ = ("names", "values", "layout", "y", "new", "widens", "scale", "metric", "_xs")
 
     def __init__(self, names: tuple[str, ...], values: list[float], layout: Layout, template: np.ndarray,
                  new: tuple[str, ...], widens: bool, scale: np.ndarray) -> None:
@@ -91,6 +91,9 @@ class Situation:
         self.widens = widens
         #: Each column's domain width as it is once the situation is taken in.
         self.scale = scale
+        #: What each column's gap is divided by in a distance (:meth:`alex.percepts.Percepts.metric`; the
+        #: domain widths until the learner sets it).
+        self.metric = scale
         self._xs: np.ndarray | None = None
 
     @property
@@ -112,11 +115,17 @@ class Situation:
     def any_present(self) -> bool:
         return bool(self.values)
 
+    def measure(self, metric: np.ndarray) -> None:
+        """Distances from here on divide each gap by ``metric``."""
+        if metric is not self.metric:
+            self.metric = metric
+            self._xs = None
+
     @property
     def xs(self) -> np.ndarray:
-        """The observation vector divided by :attr:`scale`, zeros for the absent signals."""
+        """The observation vector divided by :attr:`metric`, zeros for the absent signals."""
         if self._xs is None:
-            sc = self.scale.tolist()
+            sc = self.metric.tolist()
             self._xs = np.zeros(self.layout.s)
             self._xs[self.layout.cols] = [v / sc[c] for c, v in zip(self.layout.colist, self.values)]
         return self._xs

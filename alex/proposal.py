@@ -77,6 +77,12 @@ def best(store: ContextAgentStore, pool: np.ndarray) -> int:
     return int(top[0])
 
 
+def blend(confidence: np.ndarray, actions: np.ndarray) -> float:
+    """Continuous actions: the valid agents' proposals weighted by their confidence."""
+    total = float(confidence.sum())
+    return float((confidence * actions).sum() / total) if total > 0 else float(actions.mean())
+
+
 def closest(store: ContextAgentStore, pool: np.ndarray, situation: Situation) -> int:
     """The row of ``pool`` nearest to the situation (ties: the most confident)."""
     if pool.size == 1 or not situation.values:

@@ -4,6 +4,15 @@ A restored learner proposes exactly what the original proposes and goes on learn
 (the random generator's state is kept too). A snapshot is outside data (the server takes them over
 HTTP and keeps them in its database), so reading one checks that its parts fit together and refuses
 with a ``ValueError`` naming the first misfit, before anything is used.
+
+**Versions.** Version 2 added what the learner keeps besides its agents: the percepts (each signal's
+spread and relevance, :mod:`alex.percepts`), the bounded memory of demonstrated situations
+(:mod:`alex.memory`) and each agent's support (how many tutor actions it was created or confirmed
+on); continuous agents each own their action's entry. A version 1 snapshot is converted
+(:func:`upgrade`): its agents, ranges and confidences are kept as they were, the memory starts from
+the agents' creation points and their actions (each was a situation the tutor labelled), the percepts
+start unknown (distances then use the domains' widths, as version 1 did, until the tutor labels
+again). Any other version is refused with an error naming it.
 """
 
 from __future__ import annotations
@@ -16,14 +25,18 @@ from typing import Any
 
 import numpy as np
 
-from .actions import check_action, space_from_json, space_to_json
+from .actions import check_action, is_number, space_from_json, space_to_json
 from .context_agents import ContextAgentStore
+from .memory import Demonstrations
 from .parameters import Parameters
+from .percepts import Percepts
 from .signals import Signals
 from .stalls import StallMemory
 from .state import LearnerState
 
-VERSION = 1
+VERSION = 2
+#: Versions this module reads: the current one, and those :func:`upgrade` converts.
+READS = (1, 2)
 #: Parameter values renamed since snapshots were first written.
 _RENAMED = {("autonomy", "nearest"): "guess"}
 
@@ -48,6 +61,8 @@ def to_dict(params: Parameters, state: LearnerState) -> dict[str, Any]:
         "clamped_scale": [float(v) if math.isfinite(v) else None for v in state.clamped_scale],
         "previous_id": state.previous_id,
         "stalls": state.stalls.to_dict(),
+        "percepts": state.percepts.to_dict(),
+        "memory": state.memory.to_dict(),
     }
 
 
@@ -68,9 +83,13 @@ def _rng_state(d: Any) -> dict[str, Any]:
 
 def from_dict(d: Mapping[str, Any]) -> tuple[Parameters, LearnerState]:
     """The parameters and state of :func:`to_dict`; ``ValueError`` if ``d`` is not a whole snapshot."""
+    version = d.get("version") if isinstance(d, Mapping) else None
+    if version not in READS or isinstance(version, bool):
+        raise ValueError(f"unsupported snapshot version {version!r}: this ALEX reads versions "
+                         f"{', '.join(map(str, READS))} (1 is converted)")
     try:
-        if d.get("version") != VERSION:
-            raise ValueError(f"unsupported snapshot version {d.get('version')!r}")
+        if version == 1:
+            d = upgrade(d)
         raw = dict(d["params"])
         for (name, old), new in _RENAMED.items():
             if raw.get(name) == old:
@@ -80,8 +99,18 @@ def from_dict(d: Mapping[str, Any]) -> tuple[Parameters, LearnerState]:
         state = LearnerState(params)
         state.set_signals(Signals.from_dict(d["signals"]))
         for a in d["actions"]:
-            state.actions.index(a)
-        state.agents = ContextAgentStore.from_rows(d["agents"], state.signals.names)
+            if params.continuous:
+                state.actions.add(float(a))
+            else:
+                state.actions.index(a)
+        if not params.continuous and len(state.actions.values) != len(d["actions"]):
+            raise ValueError("actions: an action is listed twice")
+        state.agents = ContextAgentStore.from_rows(d["agents"], state.signals.names, state.agents.models)
+        s = len(state.signals.names)
+        state.percepts = Percepts.from_dict(d["percepts"], params.relevance_rate, s)
+        state.memory = Demonstrations.from_dict(d["memory"], s, len(state.actions.values))
+        if state.memory.capacity != params.memory:
+            raise ValueError(f"memory: capacity {state.memory.capacity} is not the memory parameter {params.memory}")
         state.next_id = int(d["next_id"])
         state.steps = int(d["steps"])
         state.last_action = d["last_action"]
@@ -100,6 +129,43 @@ def from_dict(d: Mapping[str, Any]) -> tuple[Parameters, LearnerState]:
     except RecursionError:
         raise ValueError("not an ALEX snapshot: nested too deeply") from None
     return params, state
+
+
+def upgrade(d: Mapping[str, Any]) -> dict[str, Any]:
+    """A version 1 snapshot as version 2 (see the module docstring); what it holds is checked after, as
+    any snapshot's."""
+    out = dict(d)
+    out["version"] = VERSION
+    names = list(d["signals"]["names"])
+    actions = list(d["actions"])
+    agents = [dict(a) for a in d["agents"]]
+    interval = isinstance(d["params"].get("action_space"), Mapping) and "interval" in d["params"]["action_space"]
+    if interval:  # each continuous agent owns its entry
+        out["actions"] = [actions[a["action"]] for a in agents]
+        for i, a in enumerate(agents):
+            a["action"] = i
+    k = len(names) + 1
+    linear = interval and d["params"].get("action_model", Parameters.action_model) == "linear"
+    for a in agents:
+        a["support"] = 1 + int(a.get("selections", 0))
+        if linear:  # a model that proposes the agent's action everywhere, as version 1 did
+            value = float(out["actions"][a["action"]])
+            gram = np.zeros((k, k))
+            gram[0, 0] = a["support"]
+            a["model"] = [gram.ravel().tolist(), [value * a["support"]] + [0.0] * (k - 1), [value, value]]
+    out["agents"] = agents
+    s = len(names)
+    out["percepts"] = {"count": [0.0] * s, "mean": [0.0] * s, "m2": [0.0] * s, "weight": [1.0] * s}
+    capacity = d["params"].get("memory", Parameters.memory)
+    points = [a for a in agents if a.get("origin")][:capacity]
+    numeric = [is_number(out["actions"][a["action"]]) for a in points]
+    out["memory"] = {
+        "capacity": capacity, "seen": len(points),
+        "x": [[a["origin"].get(n) for n in names] for a in points],
+        "action": [-1 if num else a["action"] for a, num in zip(points, numeric)],
+        "value": [float(out["actions"][a["action"]]) if num else None for a, num in zip(points, numeric)],
+    }
+    return out
 
 
 def check(params: Parameters, state: LearnerState) -> None:
@@ -137,6 +203,12 @@ def check(params: Parameters, state: LearnerState) -> None:
         raise ValueError("agents: a tiebreak is not a number in [0, 1)")
     if n and (store.selections[:n].min() < 0 or store.created_at[:n].min() < 0):
         raise ValueError("agents: selections and created_at must be non-negative")
+    if store.models and n:
+        gram, moment, span = store.gram[:n], store.moment[:n], store.span[:n]
+        if not (np.isfinite(gram).all() and np.isfinite(moment).all() and np.isfinite(span).all()):
+            raise ValueError("agents: a local model holds a number that is not finite")
+        if (gram[:, 0, 0] < 1).any() or (span[:, 0] > span[:, 1]).any():
+            raise ValueError("agents: a local model has no point, or its actions' span is reversed")
     if state.clamped_scale.ndim != 1:
         raise ValueError("clamped_scale: must be a list of numbers (or nulls), one per signal")
     if state.clamped_scale.size not in (0, len(sig.names)) or np.isinf(state.clamped_scale).any():

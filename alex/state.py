@@ -11,10 +11,13 @@ from collections.abc import Hashable
 
 import numpy as np
 
+from . import local_models
 from .actions import ActionTable
 from .context_agents import ContextAgentStore
+from .memory import Demonstrations
 from .parameters import Parameters
 from .perception import Perception
+from .percepts import Percepts
 from .signals import Signals
 from .stalls import StallMemory
 
@@ -25,8 +28,12 @@ class LearnerState:
     def __init__(self, params: Parameters) -> None:
         self.signals = Signals()
         self.perception = Perception(self.signals)
-        self.agents = ContextAgentStore()
-        self.actions = ActionTable(params.action_tolerance)
+        self.agents = ContextAgentStore(models=params.continuous and params.action_model == "linear")
+        self.actions = ActionTable(params.same_tolerance)
+        #: Each signal's spread and relevance (:mod:`alex.percepts`).
+        self.percepts = Percepts(params.relevance_rate)
+        #: What the tutor showed, bounded: no agent grows over another action's (:mod:`alex.memory`).
+        self.memory = Demonstrations(params.memory)
         self.stalls = StallMemory(params.stall_repeats)
         self.rng = np.random.default_rng(params.seed)
         #: The next Context agent id (ids are unique for the learner's life).
@@ -44,6 +51,21 @@ class LearnerState:
         #: The domain widths the trackers' steps were last clamped to (:func:`follow_domains`).
         self.clamped_scale = np.empty(0)
         self._widths: tuple[np.ndarray | None, tuple[np.ndarray, ...]] = (None, ())
+
+    def proposals(self, params: Parameters, rows: np.ndarray, x: np.ndarray, present: np.ndarray,
+                  scale: np.ndarray) -> np.ndarray:
+        """Continuous actions: what each agent of ``rows`` proposes at ``x`` (``present``: its signals;
+        ``scale``: the domains' widths), within the action space (:mod:`alex.local_models`)."""
+        store = self.agents
+        values = self.actions.numeric[store.action[rows]]
+        if not store.models or rows.size == 0:
+            return values
+        coef = local_models.fit(store.gram, store.moment, rows, self.percepts.spread(scale))
+        out = local_models.predict(coef, x, store.origin[rows], present)
+        space = params.action_space
+        span = store.span[rows]
+        # An agent only ever shown one value proposes it, exactly (a fit would give it to the last bits).
+        return np.where(span[:, 0] == span[:, 1], values, np.clip(out, space.low, space.high))
 
     def new_id(self) -> int:
         """A fresh agent id."""

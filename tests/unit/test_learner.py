@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 import math
 import pickle
 
@@ -118,8 +119,10 @@ def test_exclusion_cuts_one_signal_only():
 
 
 def overlapping():
-    """Two agents valid at 5: "left" (shown 4 times at 5, then contradicted once at 5.5) and "right"."""
-    a = Alex(seed=0, initial_width=0.3)
+    """Two agents valid at 5: "left" (shown 4 times at 5, then contradicted once at 5.5) and "right".
+    Without the memory of what was shown (``memory=0``) a new agent is created as wide as asked, over
+    where "left" was shown: the overlap NCS (a) is about."""
+    a = Alex(seed=0, initial_width=0.3, memory=0)
     a.step({"x": 0.0}, "low")
     a.step({"x": 10.0}, "high")  # the domain is [0, 10]: new ranges are +-3 wide
     for _ in range(4):
@@ -199,7 +202,10 @@ def test_the_previous_agent_does_not_extend_to_another_action_or_signal_pattern(
     a.step({"x": 5.0}, 2)  # another action: a new agent
     assert a.last_decision.created is not None and len(a.agents) == 2
     a.step({"x": 9.0, "y": 1.0}, 2)  # same action, but a signal the previous agent has no range for
-    assert a.last_decision.created is not None and len(a.agents) == 3
+    # No agent knows (x, y): the learner would have kept 2, the tutor's action, so nothing is created.
+    assert a.last_decision.extended is None and a.last_decision.created is None
+    a.step({"x": 9.5, "y": 1.0}, 1)  # keeping 2 would be wrong: an agent for (x, y)
+    assert a.last_decision.created is not None and set(a.agents[-1].ranges) == {"x", "y"}
 
 
 def test_only_a_step_the_tutor_showed_is_extended():
@@ -207,15 +213,27 @@ def test_only_a_step_the_tutor_showed_is_extended():
     a.step({"x": 0.0}, 1)
     a.step({"x": 0.001})  # the learner acts alone: nothing was shown at this step
     assert a.previous_id is None
-    a.step({"x": 5.0}, 1)
-    assert a.last_decision.created is not None and len(a.agents) == 2
+    a.step({"x": 5.0}, 1)  # the guess was right (condensing): no agent, and no extension either
+    assert a.last_decision.created is None and a.last_decision.extended is None
+    assert a.agents[0].ranges["x"].hi == 0.0
 
 
-def test_without_extend_previous_every_unknown_situation_creates():
-    a = Alex(seed=0, extend_previous=False)
+def test_the_previous_agent_grows_along_a_trajectory_its_guesses_get_right():
+    a = Alex(seed=0)
     for v in np.linspace(0.0, 1.0, 5):
         a.step({"x": float(v)}, 1)
-    assert len(a.agents) == 5 and a.last_decision.extended is None
+    assert len(a.agents) == 1 and a.last_decision.extended == a.agents[0].id
+    assert (a.agents[0].ranges["x"].lo, a.agents[0].ranges["x"].hi) == (0.0, 1.0)
+
+
+def test_without_extend_previous_agents_do_not_grow_along_a_trajectory():
+    a = Alex(seed=0, extend_previous=False)
+    for v in np.linspace(0.0, 1.0, 5):
+        a.step({"x": float(v)}, 1)  # every guess right: one agent, never grown
+    assert len(a.agents) == 1 and a.agents[0].ranges["x"].hi == 0.0
+    for i, v in enumerate(np.linspace(2.0, 3.0, 5)):
+        a.step({"x": float(v)}, 2 + i % 2)  # every guess wrong: an agent each
+    assert len(a.agents) == 6 and a.last_decision.extended is None
 
 
 def test_the_acting_agent_is_remembered_in_snapshots():
@@ -236,7 +254,7 @@ def test_incompetence_without_tutor_guess():
 
 def test_an_agent_the_tutor_contradicted_does_not_guess_while_another_can():
     """A guess carries an agent beyond where the tutor showed it: not one the tutor contradicted there."""
-    a = Alex(seed=0)
+    a = Alex(seed=0, initial_width=0.02)
     for s, act in ((0.0, "e"), (10.0, "z"), (3.0, "a")):
         a.step({"s": s}, act)
         a.step({}, None)
@@ -327,7 +345,7 @@ def test_open_signal_is_accepted_absent_or_present_until_judged():
 
 
 def test_no_observation_at_all():
-    a = Alex(seed=0)
+    a = Alex(seed=0, initial_width=0.02)
     assert a.step({}, 1) == 1
     assert a.propose({}) == 1
     a.step({"x": 1.0}, 2)  # agent 0 is open to the new x: judged, it takes a range on x, then is cut
@@ -455,8 +473,38 @@ def test_snapshot_is_json_and_round_trips():
 def test_from_dict_rejects_garbage():
     with pytest.raises(ValueError, match="snapshot"):
         Alex.from_dict({"version": 1})
-    with pytest.raises(ValueError, match="version"):
-        Alex.from_dict({"version": 99})
+    with pytest.raises(ValueError, match="snapshot"):
+        Alex.from_dict({"version": 2})
+    for version in (99, 0, True, "2", None):
+        with pytest.raises(ValueError, match=f"unsupported snapshot version {version!r}: this ALEX reads versions 1, 2"):
+            Alex.from_dict({"version": version})
+
+
+V1 = Path(__file__).parent.parent / "fixtures" / "snapshots_v1.json"
+
+
+@pytest.mark.parametrize("kind", ["discrete", "continuous"])
+def test_a_version_1_snapshot_is_converted_and_decides_as_it_did(kind):
+    """Snapshots written by the learner before percepts, memory and local models (version 1, kept in
+    ``tests/fixtures``, written with the proposals that learner made) load as version 2: the same agents,
+    and the same proposals (continuous: within the old learner's tolerance, 0.1, since valid agents'
+    proposals are now blended by confidence)."""
+    case = json.loads(V1.read_text())[kind]
+    old = case["snapshot"]
+    a = Alex.from_dict(old)
+    assert a.to_dict()["version"] == 2
+    assert [g.id for g in a.agents] == [g["id"] for g in old["agents"]]
+    assert all(set(g.ranges) == set(o["ranges"]) for g, o in zip(a.agents, old["agents"]))
+    got = [a.propose(x) for x in case["probes"]]
+    if kind == "discrete":
+        assert got == case["proposals"]
+    else:
+        assert max(abs(g - e) for g, e in zip(got, case["proposals"])) <= 0.1
+    # Converted, it round-trips as any version 2 snapshot and goes on learning.
+    b = Alex.from_dict(json.loads(json.dumps(a.to_dict())))
+    assert b.to_dict() == a.to_dict()
+    x, act = case["probes"][0], case["proposals"][0]
+    assert b.step(x, act) == a.step(x, act) and b.to_dict() == a.to_dict()
 
 
 @pytest.mark.parametrize("spoil", [

@@ -57,7 +57,7 @@ def test_the_order_of_the_names_does_not_matter():
 def test_propose_sees_a_widened_domain_as_step_will():
     """A value beyond a domain widens it, which clamps every tracker's step again (to at least delta_min
     of the wider domain): the agent becomes validable there, for propose as for step."""
-    a = Alex(seed=0, delta_min=0.2, delta_max=0.2)
+    a = Alex(seed=0, delta_min=0.2, delta_max=0.2, initial_width=0.02)
     a.step({"x": 0.0}, "a")
     a.step({"x": 1.0}, "b")  # "b": [0.98, 1.02], validable up to 1.22 (20% of the domain [0, 1])
     assert a.agents[1].ranges["x"].validable_hi == pytest.approx(1.22)

@@ -199,7 +199,8 @@ def far_agents(names, gaps_a, gaps_b, x=0.5):
 
     def agent(i, conf, gaps):
         return {"id": i, "action": i, "confidence": conf, "open": [], "selections": 0, "created_at": 0,
-                "tiebreak": 0.5, "origin": {}, "ranges": {n: [-2.0, x - g, 0.001, 0.001, 2, 2] for n, g in zip(names, gaps)}}
+                "tiebreak": 0.5, "origin": {}, "support": 1,
+                "ranges": {n: [-2.0, x - g, 0.001, 0.001, 2, 2] for n, g in zip(names, gaps)}}
 
     snap["agents"] = [agent(0, 0.9, gaps_a), agent(1, 0.8, gaps_b)]
     snap["next_id"], snap["previous_id"] = 2, None

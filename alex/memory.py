@@ -1,0 +1,125 @@
+"""A bounded memory of what the tutor showed: the guard that keeps agents from growing over it.
+
+Boxes that grow freely over situations where the tutor did something else are what made box learners
+worse than a nearest neighbour (Wettschereck & Dietterich's comparison of NGE with k-NN, 1995: forbidding
+a box to cover another class's examples was the largest single gain). A Context agent therefore never
+grows, and is never created wide, over a situation the tutor labelled with another action: before a
+range moves, the learner asks this memory whether the new box would contain such a point
+(:meth:`Demonstrations.contradicts`).
+
+The memory keeps at most ``capacity`` labelled situations (the learner's ``memory`` parameter, 2,048 by
+default): every one while it has room, then a uniform sample of all seen so far (reservoir sampling,
+Vitter's algorithm R, drawn from the learner's seeded generator). Per point it holds the observation
+vector (``-inf`` for an absent signal: presence is checked by the same comparison as a range, see
+:mod:`alex.context_agents`) and the tutor's action (its index in the actions table, and its value when
+numeric: numbers are compared by value, the index is then -1). Its size is ``capacity x (signals + 2)``
+numbers per learner, nothing per agent.
+
+>>> m = Demonstrations(capacity=2)
+>>> m.add_signals(1)
+>>> m.add(np.array([0.5]), 0, 0.0, np.random.default_rng(0))
+>>> bool(m.contradicts(np.array([0.0]), np.array([1.0]), lambda rows: m.action[rows] != 1))
+True
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+CAPACITY = 2048
+
+
+class Demonstrations:
+    """Labelled situations, at most ``capacity`` of them (see the module docstring)."""
+
+    def __init__(self, capacity: int = CAPACITY, s: int = 0) -> None:
+        self.capacity = int(capacity)
+        self.x = np.full((min(self.capacity, 64), s), -np.inf)
+        self.action = np.zeros(self.x.shape[0], dtype=np.intp)
+        self.value = np.full(self.x.shape[0], np.nan)
+        self.n = 0
+        #: Labelled situations offered over the learner's life (the reservoir's denominator).
+        self.seen = 0
+
+    @property
+    def s(self) -> int:
+        return self.x.shape[1]
+
+    def add_signals(self, count: int) -> None:
+        """New columns: every point kept had those signals absent."""
+        if count:
+            self.x = np.concatenate((self.x, np.full((self.x.shape[0], count), -np.inf)), axis=1)
+
+    def add(self, x: np.ndarray, action: int, value: float, rng: np.random.Generator) -> None:
+        """Keep a labelled situation (``action``: its index in the actions table, -1 for a number;
+        ``value``: the numeric action, NaN otherwise)."""
+        if self.capacity == 0:
+            return
+        self.seen += 1
+        if self.n < self.capacity:
+            if self.n == self.x.shape[0]:
+                grow = min(self.capacity, max(64, 2 * self.n))
+                self.x = np.concatenate((self.x, np.full((grow - self.n, self.s), -np.inf)))
+                self.action = np.concatenate((self.action, np.zeros(grow - self.n, dtype=np.intp)))
+                self.value = np.concatenate((self.value, np.full(grow - self.n, np.nan)))
+            r = self.n
+            self.n += 1
+        else:
+            r = int(rng.integers(self.seen))
+            if r >= self.capacity:
+                return
+        self.x[r], self.action[r], self.value[r] = x, action, value
+
+    def contradicts(self, lo: np.ndarray, hi: np.ndarray, other: Callable[[np.ndarray], np.ndarray]) -> bool:
+        """Whether the box ``[lo, hi]`` (an agent's bounds, presence encoded as in the store) contains a
+        kept point for which ``other(rows)`` is true (rows of this memory labelled with another action
+        than the agent's)."""
+        rows = self.inside(lo, hi)
+        return bool(rows.size and np.any(other(rows)))
+
+    def inside(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """The rows of the kept points within ``[lo, hi]``, found a signal at a time: most points fall
+        out at the first one or two, and the others are only looked at for those left."""
+        rows = None
+        for c in range(self.s):
+            col = self.x[: self.n, c] if rows is None else self.x[rows, c]
+            ok = (col >= lo[c]) & (col <= hi[c])
+            rows = np.flatnonzero(ok) if rows is None else rows[ok]
+            if rows.size == 0:
+                return rows
+        return np.arange(self.n) if rows is None else rows
+
+    # -- snapshots -------------------------------------------------------------------------------------
+
+    def to_dict(self) -> dict[str, Any]:
+        x = self.x[: self.n]
+        return {"capacity": self.capacity, "seen": self.seen,
+                "x": [[float(v) if np.isfinite(v) else None for v in row] for row in x.tolist()],
+                "action": self.action[: self.n].tolist(),
+                "value": [float(v) if np.isfinite(v) else None for v in self.value[: self.n].tolist()]}
+
+    @classmethod
+    def from_dict(cls, d: Any, s: int, actions: int) -> Demonstrations:
+        """The inverse of :meth:`to_dict`; ``ValueError`` naming what does not fit."""
+        m = cls(int(d["capacity"]), s)
+        rows, acts, vals = d["x"], d["action"], d["value"]
+        n = len(rows)
+        if not (len(acts) == len(vals) == n) or n > m.capacity or int(d["seen"]) < n:
+            raise ValueError("memory: x, action and value must be as long as each other, within capacity and seen")
+        if n:
+            x = np.array([[-np.inf if v is None else v for v in row] for row in rows], dtype=float)
+            if x.shape != (n, s) or np.isnan(x).any() or np.isposinf(x).any():
+                raise ValueError(f"memory: each point must be {s} numbers (null where absent)")
+            a = np.array(acts, dtype=np.intp)
+            if a.min() < -1 or a.max() >= actions:
+                raise ValueError("memory: an action index is outside the actions table")
+            m.x = x
+            m.action = a
+            m.value = np.array([np.nan if v is None else v for v in vals], dtype=float)
+        else:
+            m.x = np.full((0, s), -np.inf)
+        m.n, m.seen = n, int(d["seen"])
+        return m

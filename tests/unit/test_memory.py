@@ -1,0 +1,60 @@
+"""The bounded memory of demonstrated situations that keeps agents from growing over another action."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from alex import Alex
+from alex.memory import Demonstrations
+
+
+def test_it_keeps_everything_while_it_has_room_then_a_uniform_sample():
+    m = Demonstrations(capacity=100)
+    m.add_signals(1)
+    rng = np.random.default_rng(0)
+    for i in range(1000):
+        m.add(np.array([float(i)]), 0, np.nan, rng)
+    assert m.n == 100 and m.seen == 1000
+    kept = m.x[: m.n, 0]
+    assert kept.mean() > 300  # not only the first hundred
+    assert len(set(kept.tolist())) == 100
+
+
+def test_contradicts_reads_presence_as_the_store_does():
+    m = Demonstrations(capacity=8)
+    m.add_signals(2)
+    rng = np.random.default_rng(0)
+    m.add(np.array([0.5, -np.inf]), 1, np.nan, rng)  # the second signal absent
+    other = lambda rows: m.action[rows] != 0  # noqa: E731
+    assert m.contradicts(np.array([0.0, -np.inf]), np.array([1.0, -np.inf]), other)  # requires it absent
+    assert not m.contradicts(np.array([0.0, 0.0]), np.array([1.0, 1.0]), other)  # requires it present
+    assert m.contradicts(np.array([0.0, -np.inf]), np.array([1.0, np.inf]), other)  # open: either
+
+
+def test_a_learner_without_memory_keeps_none():
+    a = Alex(seed=0, memory=0)
+    a.step({"x": 0.0}, 1)
+    assert a._state.memory.n == 0 and a.to_dict()["memory"]["x"] == []
+
+
+situations = st.lists(st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.sampled_from("abc")), min_size=1, max_size=60)
+
+
+@settings(max_examples=60, deadline=None)
+@given(situations, st.sampled_from([0.0, 0.05, 0.3]))
+def test_no_agent_holds_a_situation_the_tutor_showed_with_another_action(shown, width):
+    """Growth, creation and merging never take in a kept point labelled otherwise (the memory is
+    larger than the demonstration here, so every point shown is kept). Two equal situations shown with
+    two actions are the one exception: nothing tells them apart."""
+    a = Alex(seed=0, initial_width=width)
+    for x, y, act in shown:
+        a.step({"x": x, "y": y}, act)
+    labels: dict[tuple[float, float], set[str]] = {}
+    for x, y, act in shown:
+        labels.setdefault((x, y), set()).add(act)
+    for agent in a.agents:
+        for (x, y), acts in labels.items():
+            if len(acts) == 1 and agent.is_valid({"x": x, "y": y}):
+                assert agent.action in acts, (agent, x, y, acts)
