@@ -121,10 +121,12 @@ def tutor(x: np.ndarray) -> int:
 
 
 def grow(n_agents: int, n_signals: int, seed: int = 0) -> Alex:
-    """A learner taught by a fixed tutor on random situations until it has ``n_agents`` agents."""
+    """A learner taught by a fixed tutor on random situations until it has ``n_agents`` agents
+    (``condense=False``: a condensing learner creates agents only where it errs, and would take
+    millions of situations to reach 10,000 of them)."""
     rng = np.random.default_rng(seed)
     names = [f"s{i}" for i in range(n_signals)]
-    learner = Alex(seed=seed)
+    learner = Alex(seed=seed, condense=False)
     while learner.created_count - learner.destroyed_count < n_agents:  # the living agents, counted cheaply
         for _ in range(max(1, (n_agents - learner.created_count + learner.destroyed_count) // 2)):
             x = rng.uniform(-1, 1, n_signals)

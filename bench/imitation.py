@@ -17,9 +17,12 @@ of them was shown:
 Tasks: Gymnasium's ``MountainCar-v0`` (the tutor pushes in the direction of the velocity; figure: steps
 to the goal and goals reached; also with two pure-noise signals, and with the velocity absent on 20% of
 steps), ``CartPole-v1`` (a linear state-feedback tutor; figure: episode length), ``Pendulum-v1``
-(energy-shaping swing-up and PD at the top, continuous torque; figure: return), and the rover of
-``sim/`` with its two scripted tutors (figure: boxes per 5-minute autonomous window, beside the tutor's
-own windows from :func:`sim.experiments.rover.tutor_reference`).
+(energy-shaping swing-up and PD at the top, continuous torque; figure: return), ``LunarLander-v3``
+with Gymnasium's own heuristic pilot as the tutor (``gymnasium.envs.box2d.lunar_lander.heuristic``;
+figure: return), on its four discrete engines and continuous (``lunar-continuous``: the main and the
+lateral throttle, one learner each, as the paper gives one ALEX to each effector; sizes are both
+learners'), and the rover of ``sim/`` with its two scripted tutors (figure: boxes per 5-minute
+autonomous window, beside the tutor's own windows from :func:`sim.experiments.rover.tutor_reference`).
 
 Protocols: **demonstrations** (1, 3 and 10 tutor episodes; for the rover the 5-minute demonstration)
 and **supervised** correction (DAgger-style, interactive: after one demonstration the learner acts and
@@ -274,6 +277,40 @@ class RiverImitator(Imitator):
         return int(self.model.n_nodes)
 
 
+class JointImitator(Imitator):
+    """One imitator per effector of a task whose action has several parts (a lander's two engines), as
+    the paper gives one ALEX to each effector: an action is a tuple with one entry per effector."""
+
+    def __init__(self, parts: Mapping[str, Imitator]) -> None:
+        self.parts = dict(parts)
+        self.name = next(iter(self.parts.values())).name
+        super().__init__()
+
+    def reset_meter(self) -> None:
+        for part in getattr(self, "parts", {}).values():
+            part.reset_meter()
+
+    seconds = property(lambda self: sum(p.seconds for p in self.parts.values()))
+    calls = property(lambda self: sum(p.calls for p in self.parts.values()))
+    sources = property(lambda self: sum((p.sources for p in self.parts.values()), Counter()))
+
+    def step(self, x: Mapping[str, float], tutor_action: Hashable | None = None) -> Hashable | None:
+        actions = [None] * len(self.parts) if tutor_action is None else list(tutor_action)  # type: ignore[arg-type]
+        out = tuple(p.step(x, a) for p, a in zip(self.parts.values(), actions))
+        return None if any(a is None for a in out) else out
+
+    def propose(self, x: Mapping[str, float]) -> Hashable | None:
+        out = tuple(p.propose(x) for p in self.parts.values())
+        return None if any(a is None for a in out) else out
+
+    def settle(self) -> None:
+        for p in self.parts.values():
+            p.settle()
+
+    def size(self) -> int:
+        return sum(p.size() for p in self.parts.values())
+
+
 Bounds = tuple[float, float] | None
 
 
@@ -347,6 +384,13 @@ class GymTask:
     continuous: bool = False
     noise: tuple[str, ...] = ()  # pure-noise signals, uniform in [-1, 1] at each step
     absent: Mapping[str, float] = field(default_factory=dict)  # signal -> probability it is missing at a step
+    #: A continuous action of several parts: one learner per part (the paper's one ALEX per effector),
+    #: each on ``actions``; the action is then a tuple in this order.
+    effectors: tuple[str, ...] = ()
+    env_kwargs: Mapping[str, Any] = field(default_factory=dict)
+
+    def make_env(self) -> gym.Env:
+        return gym.make(self.env_id, **self.env_kwargs)
 
     @property
     def features(self) -> tuple[str, ...]:
@@ -365,7 +409,9 @@ class GymTask:
         if action is None:
             raise ValueError(f"{self.name}: a learner gave no action after its demonstration")
         if self.continuous:
-            return np.array([min(2.0, max(-2.0, float(action)))], dtype=np.float32)  # type: ignore[arg-type]
+            lo, hi = self.actions.low, self.actions.high
+            parts = action if self.effectors else (action,)
+            return np.array([min(hi, max(lo, float(a))) for a in parts], dtype=np.float32)  # type: ignore[union-attr]
         return int(action)  # type: ignore[call-overload]
 
     def disagree(self, proposal: Hashable | None, action: Hashable) -> bool:
@@ -374,11 +420,35 @@ class GymTask:
             return True
         if self.continuous:
             span = self.actions.high - self.actions.low
-            return abs(float(proposal) - float(action)) > CONTINUOUS_TOLERANCE * span  # type: ignore[arg-type]
+            pairs = zip(proposal, action) if self.effectors else ((proposal, action),)  # type: ignore[call-overload]
+            return any(abs(float(p) - float(a)) > CONTINUOUS_TOLERANCE * span for p, a in pairs)
         return proposal != action
 
 
+class _Lander:
+    """What Gymnasium's lander heuristic reads of its environment: whether the engines are throttled."""
+
+    def __init__(self, continuous: bool) -> None:
+        self.continuous = continuous
+
+    @property
+    def unwrapped(self) -> _Lander:
+        return self
+
+
+def lunar_tutor(continuous: bool) -> Callable[[np.ndarray], Hashable]:
+    """Gymnasium's own heuristic lander pilot (``gymnasium.envs.box2d.lunar_lander.heuristic``): an
+    engine (0 none, 1 left, 2 main, 3 right), or the two engines' throttles in [-1, 1] (main, lateral)."""
+    from gymnasium.envs.box2d.lunar_lander import heuristic
+
+    lander = _Lander(continuous)
+    if continuous:
+        return lambda state: tuple(float(a) for a in heuristic(lander, state))
+    return lambda state: int(heuristic(lander, state))
+
+
 MC_SIGNALS = ("position", "velocity")
+LUNAR_SIGNALS = ("x", "y", "vx", "vy", "angle", "angular_velocity", "left_leg", "right_leg")
 GYM_TASKS = {
     t.name: t
     for t in (
@@ -391,6 +461,9 @@ GYM_TASKS = {
                 cartpole_tutor, {0, 1}, "length"),
         GymTask("pendulum", "Pendulum-v1", ("cos_theta", "sin_theta", "angular_velocity"), pendulum_tutor,
                 Interval(-2.0, 2.0), "return", continuous=True),
+        GymTask("lunar", "LunarLander-v3", LUNAR_SIGNALS, lunar_tutor(False), {0, 1, 2, 3}, "return"),
+        GymTask("lunar-continuous", "LunarLander-v3", LUNAR_SIGNALS, lunar_tutor(True), Interval(-1.0, 1.0), "return",
+                continuous=True, effectors=("main", "lateral"), env_kwargs={"continuous": True}),
     )
 }
 ROVER_TASKS = {f"rover-{kind}": kind for kind in rover.TUTORS}
@@ -398,12 +471,20 @@ TASKS = tuple(GYM_TASKS) + tuple(ROVER_TASKS)
 
 
 def gym_learners(task: GymTask, seed: int) -> dict[str, Imitator]:
-    """Fresh imitators for ``task``, seeded by the training draw."""
+    """Fresh imitators for ``task``, seeded by the training draw (one per effector where it has several)."""
     continuous, features = task.continuous, task.features
     bounds = (task.actions.low, task.actions.high) if continuous else None
-    imitators = (AlexImitator(Alex(seed=seed, action_space=task.actions)), make_tree(continuous, features, seed, bounds),
-                 make_nearest(continuous, features, bool(task.absent), bounds), make_hoeffding(continuous, bounds))
-    return {i.name: i for i in imitators}
+
+    def each(k: int) -> tuple[Imitator, ...]:
+        return (AlexImitator(Alex(seed=seed * 8 + k, action_space=task.actions)),
+                make_tree(continuous, features, seed * 8 + k, bounds),
+                make_nearest(continuous, features, bool(task.absent), bounds), make_hoeffding(continuous, bounds))
+
+    if not task.effectors:
+        return {i.name: i for i in each(0)}
+    parts = [each(k) for k in range(len(task.effectors))]
+    joint = [JointImitator(dict(zip(task.effectors, column))) for column in zip(*parts)]
+    return {i.name: i for i in joint}
 
 
 # -- episodes ---------------------------------------------------------------------------------------------
@@ -574,7 +655,7 @@ def run_gym(task: GymTask, tests: int, repeats: int, demos: Sequence[int] = DEMO
             = gym_learners, log: Callable[[str], None] = lambda _m: None) -> TaskResult:
     """Both protocols on ``tests`` test starts, for ``repeats`` training draws."""
     start = time.perf_counter()
-    env = gym.make(task.env_id)
+    env = task.make_env()
     test_seeds = range(TEST_SEED0, TEST_SEED0 + tests)
     tutor = Cell()
     for seed in test_seeds:

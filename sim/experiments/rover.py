@@ -27,12 +27,17 @@ from ..tutors import CollectorTutor, HumanTutor
 
 STEPS_PER_MINUTE = round(60 / Arena.STEP_S)
 WINDOW_MINUTES = 5
-#: The effector, not the learning: the learning parameters are the library's defaults, the same ones
-#: that pass the Mountain Car.
+#: The effector, and one learning choice: otherwise the learning parameters are the library's defaults,
+#: the same ones that pass the Mountain Car.
 #: Wheel commands within ``ACTION_TOLERANCE`` percent are the same action (a person's stick is never
 #: twice at the same place: the human-like tutor's imprecision is +-10).
 ACTION_TOLERANCE = 20.0
-LEARNER_PARAMS: Mapping[str, Any] = {"action_space": Interval(-100.0, 100.0), "action_tolerance": ACTION_TOLERANCE}
+#: ``condense=False``: the two wheels learn independently, and condensing (an agent only where a wheel's
+#: own guess was wrong) gave each wheel other decision boundaries, so their guesses paired into commands
+#: the tutor never gave (half speed ahead on 12% of autonomous steps, seed 0; 0.5% without condensing,
+#: boxes per window 17.5 against 18.4 on seeds 0-4).
+LEARNER_PARAMS: Mapping[str, Any] = {"action_space": Interval(-100.0, 100.0), "action_tolerance": ACTION_TOLERANCE,
+                                     "condense": False}
 TUTORS = ("collector", "human")
 
 

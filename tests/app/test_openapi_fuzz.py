@@ -184,7 +184,7 @@ def test_api(case: schemathesis.Case) -> None:
 @pytest.fixture
 def fresh(tmp_path: Path) -> Iterator[tuple[Any, str, dict[str, Any]]]:
     """A client of an application of its own, with a taught Mountain Car: (client, world id, motor's snapshot)."""
-    app = create_app(Settings(db=str(tmp_path / "x.db"), token=None, ui=False, default_worlds=False, max_body=4096))
+    app = create_app(Settings(db=str(tmp_path / "x.db"), token=None, ui=False, default_worlds=False, max_body=16384))
     with asgi.get_client(app) as client:
         world_id = client.post("/api/worlds", json={"kind": "mountain_car", "seed": 0}).json()["id"]
         _teach(client, world_id, "mountain_car", steps=30)
@@ -211,12 +211,12 @@ def test_a_chunked_body_past_the_limit_is_a_413(fresh: tuple[Any, str, dict[str,
 
     def chunks() -> Iterator[bytes]:  # no content-length: the limit is found while reading
         yield b'{"kind": "arena"'
-        for _ in range(40):
+        for _ in range(100):
             yield b" " * 200
         yield b"}"
 
     r = client.post("/api/worlds", data=chunks(), headers=JSON)
-    assert r.status_code == 413 and "larger than 4096 bytes" in r.json()["detail"], r.text
+    assert r.status_code == 413 and "larger than 16384 bytes" in r.json()["detail"], r.text
     assert [w["kind"] for w in client.get("/api/worlds").json()] == ["mountain_car"]
 
 

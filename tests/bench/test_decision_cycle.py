@@ -27,7 +27,8 @@ def test_the_mountain_car_contenders_hold_the_same_demonstrated_samples():
     # The timed observations are ALEX's own runs with the velocity absent on about a fifth of them.
     absent = sum("velocity" not in o for o in observations) / len(observations)
     assert 0.1 < absent < 0.3
-    assert len(learner.agents) > 3  # presence changes start new agents: what makes this row heavy
+    # With the velocity missing the learner keeps its last action: no agent is needed for position alone.
+    assert 0 < len(learner.agents) <= 6
 
 
 def test_what_the_large_table_times_as_guesses_are_guesses_and_it_prints_a_row_per_size(capsys):

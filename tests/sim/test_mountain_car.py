@@ -65,10 +65,21 @@ def test_tutor_takes_126_steps_with_the_update_as_written():
 
 
 @pytest.mark.parametrize("seed", [0, 1])
-def test_one_demonstration_then_alone_within_two_steps_of_the_tutor(seed):
+def test_one_demonstration_then_alone_within_two_steps_of_the_tutor_with_few_agents(seed):
     result = exp.run(seed)
     assert result.tutor_steps == 126
     assert result.alex_reached and result.alex_steps <= result.tutor_steps + 2
+    assert 0 < result.agents <= 6
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_agents_are_cut_at_the_velocity_sign(seed):
+    """The paper's Figure 6: what the tutor distinguishes is the velocity's sign, and the agents' velocity
+    ranges stop there: no agent's range holds velocities of both signs."""
+    _, learner, _, _ = exp.run_full(seed)
+    for agent in learner.agents:
+        v = agent.ranges["velocity"]
+        assert v.hi < 0.0 or v.lo >= 0.0, agent
 
 
 def test_learnt_agents_are_more_sensitive_to_velocity_than_to_position():
