@@ -145,7 +145,8 @@ def follow_tutor(state: LearnerState, rows: np.ndarray, tutor_action: Hashable, 
         store.support[r] += 1
         i = int(store.action[r])
         v = float(table.values[i])
-        table.set(i, v + (a - v) / float(store.support[r]))
+        # Between the two, as a mean is: rounding must not carry it past an end of the interval.
+        table.set(i, min(max(v + (a - v) / float(store.support[r]), min(v, a)), max(v, a)))
         if store.models:
             local_models.learn(store.gram, store.moment, r, situation.x, store.origin[r], situation.present, a,
                                store.span)
@@ -361,7 +362,7 @@ def merge(state: LearnerState, k: int, j: int, lo: np.ndarray, hi: np.ndarray, c
     if continuous:  # each agent owns its entry: the running means are pooled
         i = int(store.action[k])
         v, w = float(table.values[i]), float(table.values[int(store.action[j])])  # type: ignore[arg-type]
-        table.set(i, (v * nk + w * nj) / (nk + nj))
+        table.set(i, min(max((v * nk + w * nj) / (nk + nj), min(v, w)), max(v, w)))
     store.support[k] += store.support[j]
     store.selections[k] += store.selections[j]
     store.confidence[k] = max(store.confidence[k], store.confidence[j])

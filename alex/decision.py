@@ -26,9 +26,9 @@ class Decision:
     (``maintain``), or nothing at all yet (``none``). ``selected`` is the proposing (or guessing) agent,
     ``valid`` and ``validable`` the agents valid or only validable for the situation, ``created`` the
     agent created, ``extended`` the previous step's agent grown to include the situation instead,
-    ``destroyed`` the agents that destroyed themselves, ``set_aside`` the agents that could not guess
-    here because their guesses kept leading back (:mod:`alex.stalls`; they still act where valid or
-    validable).
+    ``destroyed`` the agents that destroyed themselves (or merged into a grown neighbour), ``set_aside``
+    the agents that could not guess here because their guesses kept leading back (:mod:`alex.stalls`;
+    they still act where valid or validable).
     """
 
     __slots__ = ("_step", "_action", "_tutor_action", "_feedback", "_source", "_selected", "_created",

@@ -37,11 +37,19 @@ signals (``extend_previous``, :func:`alex.cooperation.extend_previous`); otherwi
 created. Ranges then come from what the tutor distinguishes, not from how fast the trajectory moved:
 on the Mountain Car three agents cut at the velocity's sign changes.
 
-**Widths.** A new agent's ranges have half-width ``initial_width`` (2%) of each signal's observed
-domain; each bound's tracker starts with the step ``delta_init`` (2%) of the domain, clamped to
-``[delta_min, delta_max]`` (0.1% to 20%) of the domain at each feedback. Small agents are what made
-the rover work (half-widths of 2-3% were best there, nothing passed at 10% or more) and the guess gives
-them the generalisation that wide agents give a learner that only maintains its last action.
+**Widths.** A new agent's ranges have half-width ``initial_width`` (0: the point it was made at) of
+each signal's observed domain; each bound's tracker starts with the step ``delta_init`` (2%) of the
+domain, clamped to ``[delta_min, delta_max]`` (0.1% to 20%) of the domain at each feedback. Ranges grow
+from what the tutor shows (extension, validable growth, merging), never over a situation it showed
+with another action (:mod:`alex.memory`); the guess gives them the generalisation that wide agents give
+a learner that only maintains its last action.
+
+**Condensing** (``condense``): with the tutor acting, the learner first judges its own decision (the
+valid or validable agents' proposal, else its guess, else the last action kept): where it was the
+tutor's action nothing is created (Hart's condensed nearest neighbour), and agents stay few (the
+Mountain Car: 2 after a demonstration of 126 steps). The percepts (:mod:`alex.percepts`) learn from
+the decisions that were wrong which signals to weigh in a distance; continuous agents carry a model of
+the tutor's actions (:mod:`alex.local_models`).
 
 >>> learner = Alex(seed=0)
 >>> learner.step({"velocity": -0.01}, tutor_action=-1)
@@ -92,14 +100,19 @@ class Alex:
     ``alpha``                  0.8     weight of a feedback in the confidence (paper 3.3.4)
     ``initial_confidence``     0.5     a new agent's confidence
     ``death_threshold``        0.1     an agent whose confidence falls below it destroys itself
-    ``initial_width``          0.02    half-width of a new agent's ranges, fraction of each domain
+    ``initial_width``          0       half-width of a new agent's ranges, fraction of each domain
     ``delta_init``             0.02    a new range tracker's step, fraction of the domain
     ``delta_min``, ``delta_max`` 0.001, 0.2 clamps of every tracker's step, fractions of the domain
     ``extend_previous``        True    the previous step's agent grows along a demonstrated trajectory
+    ``condense``               True    agents only where the learner's own decision was not the tutor's
     ``autonomy``               guess   tutor idle, no agent valid or validable: guess, maintain, ask
     ``learn_in_autonomy``      False   the paper's growth and exclusion with the tutor idle
     ``action_tolerance``       0       numeric actions within it are the same action
     ``stall_repeats``          2       returns after which a guess is set aside there (0: off)
+    ``relevance_rate``         0.05    how fast each signal's relevance in distances is learnt (0: off)
+    ``memory``                 2048    demonstrated situations kept so no range grows over another action's
+    ``action_resolution``      0.05    Interval: tutor actions this share of it apart confirm an agent
+    ``action_model``           linear  Interval: an agent's action is a local linear model, or ``mean``
     ``action_space``           None    allowed actions: a set, or :class:`alex.Interval`
     ``seed``                   None    makes every choice deterministic
     ========================== ======= ===============================================================
@@ -192,7 +205,7 @@ class Alex:
                            doc="The agent that acted at the last step if the tutor acted then, else ``None``.")
     created_count = property(lambda self: self._state.created_count, doc="Agents created over the learner's life.")
     destroyed_count = property(lambda self: self._state.destroyed_count,
-                               doc="Agents destroyed over the learner's life.")
+                               doc="Agents destroyed (or merged into a neighbour) over the learner's life.")
 
     # -- the decision cycle ---------------------------------------------------------------------------
 

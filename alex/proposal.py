@@ -80,7 +80,8 @@ def best(store: ContextAgentStore, pool: np.ndarray) -> int:
 def blend(confidence: np.ndarray, actions: np.ndarray) -> float:
     """Continuous actions: the valid agents' proposals weighted by their confidence."""
     total = float(confidence.sum())
-    return float((confidence * actions).sum() / total) if total > 0 else float(actions.mean())
+    mean = float((confidence * actions).sum() / total) if total > 0 else float(actions.mean())
+    return min(max(mean, float(actions.min())), float(actions.max()))  # rounding stays within them
 
 
 def closest(store: ContextAgentStore, pool: np.ndarray, situation: Situation) -> int:

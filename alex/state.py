@@ -56,13 +56,13 @@ class LearnerState:
                   scale: np.ndarray) -> np.ndarray:
         """Continuous actions: what each agent of ``rows`` proposes at ``x`` (``present``: its signals;
         ``scale``: the domains' widths), within the action space (:mod:`alex.local_models`)."""
-        store = self.agents
-        values = self.actions.numeric[store.action[rows]]
+        store, space = self.agents, params.action_space
+        # A running mean of actions within the interval can land a rounding beyond its end.
+        values = np.clip(self.actions.numeric[store.action[rows]], space.low, space.high)
         if not store.models or rows.size == 0:
             return values
         coef = local_models.fit(store.gram, store.moment, rows, self.percepts.spread(scale))
         out = local_models.predict(coef, x, store.origin[rows], present)
-        space = params.action_space
         span = store.span[rows]
         # An agent only ever shown one value proposes it, exactly (a fit would give it to the last bits).
         return np.where(span[:, 0] == span[:, 1], values, np.clip(out, space.low, space.high))

@@ -121,9 +121,10 @@ def tutor(x: np.ndarray) -> int:
 
 
 def grow(n_agents: int, n_signals: int, seed: int = 0) -> Alex:
-    """A learner taught by a fixed tutor on random situations until it has ``n_agents`` agents
-    (``condense=False``: a condensing learner creates agents only where it errs, and would take
-    millions of situations to reach 10,000 of them)."""
+    """A learner with the library's defaults and ``n_agents`` agents, taught by a fixed tutor on random
+    situations. It is grown with ``condense=False`` (a condensing learner creates agents only where it
+    errs, and would take millions of situations to reach 10,000 of them), then read back from its
+    snapshot with ``condense=True``: what is timed decides and learns as the default learner does."""
     rng = np.random.default_rng(seed)
     names = [f"s{i}" for i in range(n_signals)]
     learner = Alex(seed=seed, condense=False)
@@ -131,7 +132,9 @@ def grow(n_agents: int, n_signals: int, seed: int = 0) -> Alex:
         for _ in range(max(1, (n_agents - learner.created_count + learner.destroyed_count) // 2)):
             x = rng.uniform(-1, 1, n_signals)
             learner.step(dict(zip(names, x.tolist())), tutor(x))
-    return learner
+    snapshot = learner.to_dict()
+    snapshot["params"]["condense"] = True
+    return Alex.from_dict(snapshot)
 
 
 def large_table(sizes: Sequence[tuple[int, int]], calls: int, rounds: int) -> None:

@@ -32,12 +32,17 @@ WINDOW_MINUTES = 5
 #: Wheel commands within ``ACTION_TOLERANCE`` percent are the same action (a person's stick is never
 #: twice at the same place: the human-like tutor's imprecision is +-10).
 ACTION_TOLERANCE = 20.0
-#: ``condense=False``: the two wheels learn independently, and condensing (an agent only where a wheel's
-#: own guess was wrong) gave each wheel other decision boundaries, so their guesses paired into commands
-#: the tutor never gave (half speed ahead on 12% of autonomous steps, seed 0; 0.5% without condensing,
-#: boxes per window 17.5 against 18.4 on seeds 0-4).
+#: Three learning choices for the wheels, measured against the library's defaults:
+#:
+#: - ``condense=False``: the two wheels learn independently, and condensing (an agent only where a
+#:   wheel's own guess was wrong) gave each wheel other decision boundaries, so their guesses paired into
+#:   commands the tutor never gave (half speed ahead on 12% of autonomous steps, seed 0; 0.5% without
+#:   condensing; boxes per window after the collector's demonstration 17.5 against 18.4, seeds 0-4);
+#: - ``initial_width=0.02`` and ``action_model="mean"``: the human-like tutor's sticks are off by up to
+#:   10 and late; with point-sized new agents and local linear models fitted on such commands ALEX
+#:   collected 9.3 boxes per window after its demonstration (seeds 0-2) against 16.7 with these.
 LEARNER_PARAMS: Mapping[str, Any] = {"action_space": Interval(-100.0, 100.0), "action_tolerance": ACTION_TOLERANCE,
-                                     "condense": False}
+                                     "condense": False, "initial_width": 0.02, "action_model": "mean"}
 TUTORS = ("collector", "human")
 
 
