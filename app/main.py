@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from fastapi import FastAPI, Request, Response
 from fastapi.exception_handlers import http_exception_handler
 from fastapi.exceptions import RequestValidationError
+from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
@@ -28,12 +29,18 @@ from .routes import router
 from .kinds import RATES
 from .owner import WorldOwner
 from .registry import Registry
-from .security import MAX_BODY_BYTES, BodyLimit, FiniteJSON, LocalOnly, OriginGuard, TokenGate, is_loopback, own_origins
+from .security import (MAX_BODY_BYTES, BodyLimit, FiniteJSON, KnownHosts, LocalOnly, OriginGuard, TokenGate, hostname,
+                       is_loopback, normal_origin, own_origins)
 from .store import Store, StoreFailing
 
 DEFAULT_DB = "alex.db"
 #: The browser assets (the drive page), served at ``/static``.
 STATIC = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "static")
+
+
+def _listed(variable: str) -> tuple[str, ...]:
+    """A comma-separated environment variable's items (empty ones left out)."""
+    return tuple(v.strip() for v in os.environ.get(variable, "").split(",") if v.strip())
 
 
 @dataclass
@@ -52,8 +59,11 @@ class Settings:
     rates: dict[str, float] = field(default_factory=lambda: dict(RATES))
     #: Web pages, beyond the server's own, whose requests and WebSockets are served (``ALEX_ORIGINS``,
     #: comma-separated, e.g. ``https://teach.example.org``); see :class:`app.security.OriginGuard`.
-    origins: tuple[str, ...] = field(default_factory=lambda: tuple(
-        o.strip() for o in os.environ.get("ALEX_ORIGINS", "").split(",") if o.strip()))
+    origins: tuple[str, ...] = field(default_factory=lambda: _listed("ALEX_ORIGINS"))
+    #: Beyond loopback, the names the server answers under besides its address (``ALEX_HOSTS``,
+    #: comma-separated, e.g. ``rover.lab``): a request naming another ``Host`` is a 421 (DNS rebinding;
+    #: :class:`app.security.KnownHosts`).
+    hosts: tuple[str, ...] = field(default_factory=lambda: tuple(hostname(h) for h in _listed("ALEX_HOSTS")))
     #: An MQTT broker (``ALEX_BROKER``, ``mqtt://[user[:password]@]host[:port]``) for worlds created with
     #: ``devices: true``: their learners are ``alex-device`` processes on it (:mod:`app.device_learners`).
     #: None (the default): every learner is in the server, and no broker is needed.
@@ -119,9 +129,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(FiniteJSON)
     app.add_middleware(BodyLimit, limit=settings.max_body)  # added after FiniteJSON: outside it, bounds what it reads
     app.add_middleware(TokenGate, token=settings.token)  # no body is read for someone without the token
+    if settings.origins:  # outside the token: a browser's preflight carries none; its answers carry CORS headers
+        app.add_middleware(CORSMiddleware, allow_origins=[normal_origin(o) for o in settings.origins],
+                           allow_methods=["GET", "POST", "PUT", "DELETE"],
+                           allow_headers=["authorization", "content-type"], max_age=600)
     app.add_middleware(OriginGuard, allowed=own_origins(settings.host, settings.port) | set(settings.origins))
     if is_loopback(settings.host):
         app.add_middleware(LocalOnly, names={settings.host})  # outermost: no other name
+    else:
+        app.add_middleware(KnownHosts, bound=settings.host, names=set(settings.hosts))
     app.include_router(router)
 
     @app.exception_handler(RequestValidationError)

@@ -1,4 +1,5 @@
-"""Safe defaults: loopback binding, a bearer token off loopback, bounded request bodies, finite JSON numbers."""
+"""Safe defaults: loopback binding, a bearer token off loopback (on every route that reads or changes a world, a
+learner or the record), known ``Host`` names, bounded request bodies, finite JSON numbers."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import json
 import math
 import re
 import secrets
+import socket
 from typing import Any
 
 from fastapi import HTTPException, Request, WebSocket
@@ -27,11 +29,14 @@ def is_loopback(host: str) -> bool:
 
 
 def token_ok(expected: str | None, authorization: str | None, query_token: str | None = None) -> bool:
+    """Whether ``Authorization: Bearer <token>`` (the scheme in any case, RFC 9110; the token exactly), or
+    else ``query_token``, is the ``expected`` token; always, when the server has none."""
     if not expected:
         return True
     given = None
-    if authorization and authorization.startswith("Bearer "):
-        given = authorization[len("Bearer "):]
+    scheme, _, credentials = (authorization or "").partition(" ")
+    if scheme.lower() == "bearer" and credentials:
+        given = credentials.strip()
     elif query_token:
         given = query_token
     return given is not None and secrets.compare_digest(given.encode(), expected.encode())
@@ -188,23 +193,26 @@ def _non_finite(body: bytes) -> str | None:
 
 
 class TokenGate:
-    """ASGI middleware: with a token, a mutating request without it is refused (401) before its body is read.
+    """ASGI middleware: with a token, a request to ``/api/`` without it is refused (401) before its body is read.
 
-    (The routes' own :func:`require_token` dependency runs only after the body is parsed, so a bad body
-    would otherwise answer 422 to someone who may not write at all.)
+    Every route that reads or changes a world, a learner or the record needs it: the learners' snapshots
+    are the trained models, and the record is every demonstration. Open without it: ``GET /api/health``
+    (for a load balancer or a supervisor), and the pages (``/``, ``/static``, ``/docs``), which hold nothing
+    of a world; a CORS preflight (``OPTIONS``, which browsers send without credentials) is answered outside
+    this gate. The WebSocket checks the same token itself (it can be given as ``?token=``, which browsers
+    need). The routes' own :func:`require_token` dependency stays on every change as a second check.
     """
 
-    MUTATING = {"POST", "PUT", "PATCH", "DELETE"}
+    OPEN = {"/api/health"}
 
     def __init__(self, app: ASGIApp, token: str | None) -> None:
         self.app = app
         self.token = token
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if (self.token and scope["type"] == "http" and scope.get("method") in self.MUTATING
-                and scope.get("path", "").startswith("/api/")):
-            auth = dict(scope.get("headers") or []).get(b"authorization", b"").decode("latin-1")
-            if not token_ok(self.token, auth):
+        if (self.token and scope["type"] == "http" and scope.get("path", "").startswith("/api/")
+                and scope.get("path") not in self.OPEN):
+            if not token_ok(self.token, _header(scope, b"authorization")):
                 body = b'{"detail": "this server needs its access token: send \'Authorization: Bearer <token>\'"}'
                 await send({"type": "http.response.start", "status": 401,
                             "headers": [(b"content-type", b"application/json"), (b"www-authenticate", b"Bearer"),
@@ -242,6 +250,54 @@ class LocalOnly:
             host = hostname(_header(scope, b"host"))
             if host and host not in self.names:
                 await _forbid(scope, send, "this server only answers this machine (Host must be local)")
+                return
+        await self.app(scope, receive, send)
+
+
+def is_ip_address(name: str) -> bool:
+    """Whether a ``Host`` name (as :func:`hostname` gives it) is an IP address literal."""
+    try:
+        ipaddress.ip_address(name.strip("[]"))
+    except ValueError:
+        return False
+    return True
+
+
+def wildcard(host: str) -> bool:
+    """Whether a bind address is every address of the machine (``0.0.0.0``, ``::``)."""
+    return is_ip_address(host) and ipaddress.ip_address(host.strip("[]")).is_unspecified
+
+
+class KnownHosts:
+    """ASGI middleware for a server bound beyond loopback: a request is served only under a name the server
+    was told it has, else 421 (Misdirected Request; a WebSocket: closed with 4421).
+
+    The names: those in ``ALEX_HOSTS`` (``names``), the bound address, this machine's own names
+    (``localhost``, its host name) and, bound to every address (``0.0.0.0``, ``::``), any IP address: a
+    client that reaches the server by one of its addresses names it so, while DNS rebinding (a web page
+    that made its own name point at the server, to read the trained models through its visitors'
+    browsers) always sends the attacker's name. The token is required as well (:class:`TokenGate`); this
+    check does not rely on it.
+    """
+
+    def __init__(self, app: ASGIApp, bound: str, names: set[str] | None = None) -> None:
+        self.app = app
+        self.any_address = wildcard(bound)
+        self.names = LOCAL_NAMES | {hostname(n) for n in (names or set())} | {socket.gethostname().lower()}
+        if not self.any_address:
+            self.names |= {hostname(bound), f"[{bound.lower()}]" if ":" in bound else bound.lower()}
+
+    def known(self, host: str) -> bool:
+        name = hostname(host)
+        return not name or name in self.names or (self.any_address and is_ip_address(name))
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] in ("http", "websocket"):
+            host = _header(scope, b"host")
+            if not self.known(host):
+                detail = (f"this server is not {hostname(host)[:100]!r}: it answers only under the names it was "
+                          "given (ALEX_HOSTS) or its own address")
+                await _refuse(scope, send, 421, detail)
                 return
         await self.app(scope, receive, send)
 
@@ -307,10 +363,15 @@ def _header(scope: Scope, name: bytes) -> str:
 
 
 async def _forbid(scope: Scope, send: Send, detail: str) -> None:
+    await _refuse(scope, send, 403, detail)
+
+
+async def _refuse(scope: Scope, send: Send, status: int, detail: str) -> None:
+    """An HTTP ``status`` with a JSON ``detail``; a WebSocket is closed with ``4000 + status`` instead."""
     if scope["type"] == "websocket":
-        await send({"type": "websocket.close", "code": 4403, "reason": detail[:120]})
+        await send({"type": "websocket.close", "code": 4000 + status, "reason": detail[:120]})
         return
     body = json.dumps({"detail": detail}).encode()
-    await send({"type": "http.response.start", "status": 403,
+    await send({"type": "http.response.start", "status": status,
                 "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())]})
     await send({"type": "http.response.body", "body": body})

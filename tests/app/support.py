@@ -84,17 +84,18 @@ def teach_mountain_car(client: TestClient, world_id: str, steps: int) -> dict[st
     return state
 
 
-def everything(client: TestClient, world_id: str) -> tuple[bytes, dict[str, bytes], bytes]:
+def everything(client: TestClient, world_id: str,
+               headers: dict[str, str] | None = None) -> tuple[bytes, dict[str, bytes], bytes]:
     """What a refused request must leave alone, byte for byte: the world's state, every learner's snapshot
-    and the first page of its record."""
-    state = client.get(f"/api/worlds/{world_id}")
+    and the first page of its record (``headers``: the token, on a server that has one)."""
+    state = client.get(f"/api/worlds/{world_id}", headers=headers)
     assert state.status_code == 200, state.text
     snapshots = {}
     for name in state.json()["learners"]:
-        r = client.get(f"/api/worlds/{world_id}/learners/{name}/snapshot")
+        r = client.get(f"/api/worlds/{world_id}/learners/{name}/snapshot", headers=headers)
         assert r.status_code == 200, r.text
         snapshots[name] = r.content
-    record = client.get(f"/api/worlds/{world_id}/demonstrations", params={"limit": 1000})
+    record = client.get(f"/api/worlds/{world_id}/demonstrations", params={"limit": 1000}, headers=headers)
     assert record.status_code == 200, record.text
     return state.content, snapshots, record.content
 

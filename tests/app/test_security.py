@@ -49,7 +49,7 @@ def guarded_server(tmp_path: Path) -> Iterator[tuple[TestClient, str]]:
     """A server with a token, and a taught Mountain Car world on it."""
     with serve(tmp_path, token=TOKEN) as client:
         wid = create(client, "mountain_car", headers=AUTH)["id"]
-        state = client.get(f"/api/worlds/{wid}").json()
+        state = client.get(f"/api/worlds/{wid}", headers=AUTH).json()
         for _ in range(20):
             state = step(client, wid, {"motor": -1 if state["velocity"] < 0 else 1}, headers=AUTH)
         yield client, wid
@@ -75,35 +75,62 @@ def test_a_change_without_the_token_is_a_401(guarded: tuple[TestClient, str], me
                                               options: dict[str, Any], authorization: str | None) -> None:
     client, wid = guarded
     if options.get("json") == "<its own snapshot>":
-        options = {"json": client.get(f"/api/worlds/{wid}/learners/motor/snapshot").json()}
+        options = {"json": client.get(f"/api/worlds/{wid}/learners/motor/snapshot", headers=AUTH).json()}
     headers = {} if authorization is None else {"Authorization": authorization}
-    before, listed = everything(client, wid), client.get("/api/worlds").content
+    before, listed = everything(client, wid, AUTH), client.get("/api/worlds", headers=AUTH).content
     r = client.request(method, "/api/worlds" + path.format(id=wid), headers=headers, **options)
     assert r.status_code == 401, r.text
     assert "token" in r.json()["detail"]
-    assert everything(client, wid) == before and client.get("/api/worlds").content == listed
+    assert everything(client, wid, AUTH) == before and client.get("/api/worlds", headers=AUTH).content == listed
 
 
 def test_a_change_with_the_token_goes_through(tmp_path: Path) -> None:
     with guarded_server(tmp_path) as (client, wid):
         for method, path, options in sorted(CHANGES, key=lambda change: change[0] == "DELETE"):  # delete last
             if options.get("json") == "<its own snapshot>":
-                options = {"json": client.get(f"/api/worlds/{wid}/learners/motor/snapshot").json()}
+                options = {"json": client.get(f"/api/worlds/{wid}/learners/motor/snapshot", headers=AUTH).json()}
             r = client.request(method, "/api/worlds" + path.format(id=wid), headers=AUTH, **options)
             assert r.status_code in (200, 201, 204), (method, path, r.text)
-        assert client.get(f"/api/worlds/{wid}").status_code == 404
-        assert [w["kind"] for w in client.get("/api/worlds").json()] == ["arena"]
+        assert client.get(f"/api/worlds/{wid}", headers=AUTH).status_code == 404
+        assert [w["kind"] for w in client.get("/api/worlds", headers=AUTH).json()] == ["arena"]
 
 
-def test_reading_needs_no_token(guarded: tuple[TestClient, str]) -> None:
+READS = [("/api/worlds", {}), ("/api/worlds/{id}", {}), ("/api/worlds/{id}/learners/motor/agents", {}),
+         ("/api/worlds/{id}/learners/motor/policy", {"x": "position", "y": "velocity"}),
+         ("/api/worlds/{id}/learners/motor/snapshot", {}), ("/api/worlds/{id}/demonstrations", {}),
+         ("/api/worlds/{id}/episodes", {}), ("/api/clock", {}), ("/api/kinds", {})]
+
+
+@pytest.mark.parametrize(("url", "params"), READS, ids=[u for u, _ in READS])
+def test_with_a_token_reading_needs_it_too(guarded: tuple[TestClient, str], url: str, params: dict[str, str]) -> None:
+    """The trained model, the record and the worlds are what a token protects as much as the changes."""
     client, wid = guarded
-    for url, params in (("/api/health", {}), ("/api/worlds", {}), (f"/api/worlds/{wid}", {}),
-                        (f"/api/worlds/{wid}/learners/motor/agents", {}),
-                        (f"/api/worlds/{wid}/learners/motor/policy", {"x": "position", "y": "velocity"}),
-                        (f"/api/worlds/{wid}/learners/motor/snapshot", {}), (f"/api/worlds/{wid}/demonstrations", {})):
-        r = client.get(url, params=params)
-        assert r.status_code == 200, (url, r.text)
-    assert client.get(f"/api/worlds/{wid}/demonstrations").json()["total"] == 20
+    url = url.format(id=wid)
+    for authorization in (None, "Bearer wrong", TOKEN):
+        headers = {} if authorization is None else {"Authorization": authorization}
+        r = client.get(url, params=params, headers=headers)
+        assert r.status_code == 401, (url, authorization, r.text)
+        assert "token" in r.json()["detail"] and "snapshot" not in r.text
+    r = client.get(url, params=params, headers=AUTH)
+    assert r.status_code == 200, (url, r.text)
+
+
+def test_with_a_token_the_health_check_and_the_pages_stay_open(guarded: tuple[TestClient, str]) -> None:
+    client, wid = guarded
+    assert client.get("/api/health").json() == {"status": "ok"}
+    for page in ("/", "/static/drive.html", "/docs", "/openapi.json"):
+        assert client.get(page).status_code == 200, page
+    assert client.get(f"/api/worlds/{wid}/demonstrations", headers=AUTH).json()["total"] == 20
+
+
+@pytest.mark.parametrize("scheme", ["bearer", "BEARER", "Bearer", "bEaReR"])
+def test_the_bearer_scheme_is_read_in_any_case(guarded: tuple[TestClient, str], scheme: str) -> None:
+    """RFC 9110: the authentication scheme is case-insensitive (the token itself is not)."""
+    client, wid = guarded
+    assert client.get(f"/api/worlds/{wid}", headers={"Authorization": f"{scheme} {TOKEN}"}).status_code == 200
+    assert client.get(f"/api/worlds/{wid}", headers={"Authorization": f"{scheme} {TOKEN.upper()}"}).status_code == 401
+    with client.websocket_connect(f"/api/worlds/{wid}/live", headers={"Authorization": f"{scheme} {TOKEN}"}) as ws:
+        assert ws.receive_json()["id"] == wid
 
 
 @pytest.mark.parametrize("url", ["/api/worlds/{id}/live", "/api/worlds/{id}/live?token=wrong",
@@ -118,7 +145,7 @@ def test_the_live_socket_without_the_token_closes_with_4401(guarded: tuple[TestC
 
 def test_the_live_socket_with_the_token(guarded: tuple[TestClient, str]) -> None:
     client, wid = guarded
-    state = client.get(f"/api/worlds/{wid}").json()
+    state = client.get(f"/api/worlds/{wid}", headers=AUTH).json()
     with client.websocket_connect(f"/api/worlds/{wid}/live?token={TOKEN}") as ws:
         assert pushed(ws) == state
         ws.send_json({"tutor": {"motor": 9}})
@@ -130,10 +157,11 @@ def test_the_live_socket_with_the_token(guarded: tuple[TestClient, str]) -> None
 def test_a_token_in_the_query_is_only_for_the_socket(guarded: tuple[TestClient, str]) -> None:
     """Browsers cannot set a WebSocket's headers; REST clients can, and a URL ends up in logs."""
     client, wid = guarded
-    before = everything(client, wid)
+    before = everything(client, wid, AUTH)
     r = client.post(f"/api/worlds/{wid}/step?token={TOKEN}", json={})
     assert r.status_code == 401
-    assert everything(client, wid) == before
+    assert client.get(f"/api/worlds/{wid}?token={TOKEN}").status_code == 401
+    assert everything(client, wid, AUTH) == before
 
 
 @pytest.fixture
@@ -207,7 +235,7 @@ def test_without_the_token_a_bad_body_is_refused_as_unauthorised_before_it_is_re
     with TestClient(app) as client:
         r = client.post("/api/worlds", content=b"{not json", headers={"content-type": "application/json"})
         assert r.status_code == 401 and "token" in r.json()["detail"]
-        assert client.get("/api/worlds").json() == []
+        assert client.get("/api/worlds", headers={"Authorization": "Bearer s3cret"}).json() == []
 
 
 def test_a_loopback_server_refuses_other_sites_and_other_names(tmp_path):
@@ -269,7 +297,8 @@ def test_the_servers_own_pages_are_served(tmp_path: Path, origin: str) -> None:
 def test_a_token_server_refuses_foreign_pages_even_with_the_token(tmp_path: Path) -> None:
     """Off loopback the token is not enough: a page of another site holding it (say, pasted in by its user) is
     refused too; the server's own pages, named by the Host they were sent to, and ALEX_ORIGINS are served."""
-    with serve(tmp_path, host="0.0.0.0", token=TOKEN, origins=("https://teach.example.org",)) as client:
+    with serve(tmp_path, host="0.0.0.0", token=TOKEN, origins=("https://teach.example.org",),
+               hosts=("rover.lab",)) as client:
         mine = {**AUTH, "Host": "rover.lab:8000", "Origin": "http://rover.lab:8000"}
         wid = create(client, "mountain_car", headers=mine)["id"]
         added = {**AUTH, "Origin": "https://teach.example.org"}
@@ -287,3 +316,55 @@ def test_a_token_server_refuses_foreign_pages_even_with_the_token(tmp_path: Path
 def test_extra_origins_come_from_the_environment(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("ALEX_ORIGINS", "https://a.example, https://b.example:8443,")
     assert Settings().origins == ("https://a.example", "https://b.example:8443")
+
+
+@pytest.mark.parametrize("bind", ["0.0.0.0", "192.168.1.20"])
+def test_beyond_loopback_an_unknown_host_is_a_421(tmp_path: Path, bind: str) -> None:
+    """DNS rebinding on a network address: a page whose own name points at the server reads nothing, even
+    with the token, unless the name is one the server was told it has (``ALEX_HOSTS``) or its bound address."""
+    with serve(tmp_path, host=bind, token=TOKEN, hosts=("rover.lab",)) as client:
+        wid = create(client, "mountain_car", headers=AUTH)["id"]
+        before = everything(client, wid, AUTH)
+        for host in ("evil.example", "evil.example:8000", "rover.lab.evil.example", "localhost.evil.example"):
+            for method, path in (("GET", f"/api/worlds/{wid}/learners/motor/snapshot"), ("GET", "/api/worlds"),
+                                 ("POST", f"/api/worlds/{wid}/reset"), ("GET", "/api/health")):
+                r = client.request(method, path, headers={**AUTH, "Host": host}, json={} if method == "POST" else None)
+                assert r.status_code == 421, (host, path, r.text)
+                assert host.split(":")[0] in r.json()["detail"] and "ALEX_HOSTS" in r.json()["detail"]
+            with pytest.raises(WebSocketDisconnect) as refused:
+                with client.websocket_connect(f"/api/worlds/{wid}/live?token={TOKEN}", headers={"Host": host}) as ws:
+                    ws.receive_json()
+            assert refused.value.code == 4421
+        assert everything(client, wid, AUTH) == before
+        for host in ("rover.lab", "ROVER.LAB:8000", "127.0.0.1:8000", "localhost"):
+            assert client.get(f"/api/worlds/{wid}", headers={**AUTH, "Host": host}).status_code == 200, host
+        if bind != "0.0.0.0":
+            assert client.get("/api/worlds", headers={**AUTH, "Host": f"{bind}:8000"}).status_code == 200
+
+
+def test_known_hosts_come_from_the_environment(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("ALEX_HOSTS", "rover.lab, Teach.Example.org:8000,")
+    assert Settings().hosts == ("rover.lab", "teach.example.org")
+
+
+def test_pages_of_alex_origins_get_cors_answers(tmp_path: Path) -> None:
+    """A page in ``ALEX_ORIGINS`` calls the API across sites: the browser's preflight is answered, and so is
+    the request after it, with the headers that let the page read the answer; another site gets neither."""
+    page = "https://teach.example.org"
+    with serve(tmp_path, host="0.0.0.0", token=TOKEN, origins=(page,)) as client:
+        wid = create(client, "mountain_car", headers=AUTH)["id"]
+        preflight = client.options(f"/api/worlds/{wid}/step", headers={
+            "Origin": page, "Access-Control-Request-Method": "POST",
+            "Access-Control-Request-Headers": "authorization, content-type"})
+        assert preflight.status_code == 200, preflight.text
+        assert preflight.headers["access-control-allow-origin"] == page
+        assert "POST" in preflight.headers["access-control-allow-methods"]
+        assert "authorization" in preflight.headers["access-control-allow-headers"].lower()
+        r = client.post(f"/api/worlds/{wid}/step", json={"tutor": {"motor": 1}}, headers={**AUTH, "Origin": page})
+        assert r.status_code == 200 and r.headers["access-control-allow-origin"] == page
+        refused = client.get(f"/api/worlds/{wid}", headers={"Origin": page})  # no token: the page may read why
+        assert refused.status_code == 401 and refused.headers["access-control-allow-origin"] == page
+        other = client.options(f"/api/worlds/{wid}/step", headers={
+            "Origin": "https://evil.example", "Access-Control-Request-Method": "POST"})
+        assert other.status_code == 403 and "access-control-allow-origin" not in other.headers
+        assert client.get(f"/api/worlds/{wid}", headers=AUTH).json()["step"] == 1
