@@ -9,6 +9,17 @@ Each step also carries, in columns of its own (so that a world's episodes are su
 by reading every record), its episode (:meth:`app.owner.WorldOwner.end_episode`), whether a tutor acted
 and the mode it was taken in. A database from before these columns gets them at opening, filled from the
 records.
+
+**A database removed or replaced under a running server.** SQLite keeps writing to the file it has open,
+even when that file is no longer at its path: what it acknowledged would be gone at the next start. So the
+store checks, before every write and whenever it is asked whether it can write (:meth:`Store.failing`),
+that the file at its path is the one it opened. If it is not, the store reports failing (the API's 503,
+with the reason), refuses every write (the batches wait in memory, as for a read-only database), and at
+every probe (:data:`PROBE_S`) tries to put its database back: when nothing is at the path any more, it
+writes a copy of the file it still has open there (SQLite's backup API: everything acknowledged before the
+removal), reopens it and carries on, the waiting batches going with the next flush. Another file at the
+path is never overwritten: the store waits until it is moved away (a clean stop then saves its copy
+beside it, as ``<path>.kept-<time>``). To start afresh, stop the server before removing the database.
 """
 
 from __future__ import annotations
@@ -16,6 +27,7 @@ from __future__ import annotations
 import contextlib
 import json
 import logging
+import os
 import sqlite3
 import threading
 import time
@@ -90,27 +102,46 @@ class SavedWorld:
     devices: bool = False
 
 
-class Store:
-    """One SQLite database; thread-safe (one connection, one lock)."""
+def _file_identity(path: str) -> tuple[int, int] | None:
+    """Which file is at ``path`` (device and inode); ``None``: none is."""
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        return None
+    return st.st_dev, st.st_ino
 
-    def __init__(self, path: str) -> None:
+
+class Store:
+    """One SQLite database; thread-safe (one connection, one lock). ``clock`` (monotonic seconds) paces
+    the probes of a database that cannot be written."""
+
+    def __init__(self, path: str, clock: Callable[[], float] = time.monotonic) -> None:
         self.path = path
-        self._db = sqlite3.connect(path, check_same_thread=False, isolation_level=None)
+        self.clock = clock
         self._lock = threading.Lock()
         # Reentrant, and always taken before any world's lock (the flusher holds it while it collects).
         self._flush_lock = threading.RLock()
         with self._lock:
-            self._db.execute("PRAGMA journal_mode=WAL")
-            self._db.execute("PRAGMA synchronous=NORMAL")
-            self._db.execute("PRAGMA foreign_keys=ON")
-            self._db.executescript(SCHEMA)
+            self._db = self._open(path)
             self._add_columns()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         #: Why the last write failed (``None``: it went through), and when writing was last tried.
         self._failure: str | None = None
         self._tried = 0.0
+        #: Whether the file at the path is not the one open (said once in the log, until it is back).
+        self._lost = False
         self._probe()
+
+    def _open(self, path: str) -> sqlite3.Connection:
+        db = sqlite3.connect(path, check_same_thread=False, isolation_level=None)
+        db.execute("PRAGMA journal_mode=WAL")
+        db.execute("PRAGMA synchronous=NORMAL")
+        db.execute("PRAGMA foreign_keys=ON")
+        db.executescript(SCHEMA)
+        #: The file this connection has open (``None`` in memory): what must still be at the path.
+        self._identity = None if path == ":memory:" else _file_identity(path)
+        return db
 
     def _add_columns(self) -> None:
         """Columns added since a database was made: filled for what it already holds."""
@@ -128,13 +159,29 @@ class Store:
 
     def failing(self) -> str | None:
         """Why the database cannot be written now (``None``: it can). While it cannot, a small write is
-        tried again at most every :data:`PROBE_S` seconds, so that a fixed disk is noticed."""
-        if self._failure is not None and time.monotonic() - self._tried >= PROBE_S:
+        tried again at most every :data:`PROBE_S` seconds, so that a fixed disk is noticed (and a removed
+        database is written back: the module docstring)."""
+        if self._failure is None and self._moved() is not None:
+            with contextlib.suppress(StoreFailing), self._writing():
+                pass  # a write that finds it: the failure said, the time of the try kept
+        elif self._failure is not None and self.clock() - self._tried >= PROBE_S:
             self._probe()
         return self._failure
 
+    def _moved(self) -> str | None:
+        """How the file at the path is not the one open, if it is not: ``"removed"``, ``"replaced"``."""
+        if self._identity is None:
+            return None
+        now = _file_identity(self.path)
+        return None if now == self._identity else "removed" if now is None else "replaced"
+
     def _probe(self) -> None:
-        """A real, committed write that changes nothing we keep: the database header's ``user_version``."""
+        """A real, committed write that changes nothing we keep: the database header's ``user_version``;
+        first, a database no longer at its path is put back if it can be."""
+        with self._lock:
+            if self._moved() == "removed":
+                with contextlib.suppress(sqlite3.Error, OSError):
+                    self._put_back(self.path)
         with contextlib.suppress(StoreFailing), self._writing():
             db = self._db
             (v,) = db.execute("PRAGMA user_version").fetchone()
@@ -149,15 +196,49 @@ class Store:
     @contextlib.contextmanager
     def _writing(self) -> Iterator[None]:
         """One write under the lock: its failure is remembered (and raised as :class:`StoreFailing`), its
-        success clears the last one."""
+        success clears the last one. Nothing is written to a file that is no longer at the path."""
         with self._lock:
-            self._tried = time.monotonic()
+            moved = self._moved()
+            if moved is not None:  # not a try: the probe's pace is kept from when it was found
+                self._failure = (f"the database {self.path} cannot be written: the file was {moved} while the "
+                                 "server had it open; nothing is written until the server's own is back there"
+                                 + (" (move the other file away)" if moved == "replaced" else ""))
+                if not self._lost:
+                    log.error("%s; what was acknowledged is kept and written back as soon as it can be",
+                              self._failure)
+                    self._tried = self.clock()
+                self._lost = True
+                raise StoreFailing(self._failure)
+            self._tried = self.clock()
             try:
                 yield
             except sqlite3.Error as e:
                 self._failure = f"the database {self.path} cannot be written ({type(e).__name__}: {e})"
                 raise StoreFailing(self._failure) from e
             self._failure = None
+
+    def _put_back(self, target: str) -> None:
+        """Under the lock: a copy of the open database (read from the file still open, wherever its path
+        went) written to ``target``, which then becomes the store's database. ``sqlite3.Error`` or
+        ``OSError`` (the folder is gone too, the disk is full): nothing changed, tried again later."""
+        folder = os.path.dirname(os.path.abspath(target))
+        partial = os.path.join(folder, f".{os.path.basename(target)}.restoring")
+        copy = sqlite3.connect(partial)
+        try:
+            self._db.backup(copy)
+        finally:
+            copy.close()
+        self._db.close()
+        for suffix in ("-wal", "-shm"):  # the removed database's own, if they were left at its path
+            with contextlib.suppress(FileNotFoundError):
+                os.remove(target + suffix)
+        os.replace(partial, target)
+        self._db = self._open(target)
+        self.path = target
+        if self._lost:
+            log.warning("the database %s is back, with everything acknowledged; what waited is written next",
+                        target)
+        self._lost = False
 
     # -- the flusher ------------------------------------------------------------------------------------
 
@@ -175,6 +256,7 @@ class Store:
                     if not failed:
                         log.error("%s: the server keeps its worlds in memory and tries again", e)
                     failed = True
+                    self.failing()  # the probe: a fixed disk, or a removed database written back
                     continue
                 except Exception:  # keep flushing: a failed batch must not end persistence
                     log.exception("could not write a batch to %s", self.path)
@@ -184,8 +266,22 @@ class Store:
         self._thread.start()
 
     def close(self) -> None:
-        """Stop the flusher after a last flush and close the database."""
+        """Stop the flusher after a last flush and close the database. A database removed meanwhile is
+        written back first (beside the file that replaced it, if one did: ``<path>.kept-<time>``)."""
         self._stop.set()
+        with self._lock:
+            moved = self._moved()
+            if moved is not None:
+                target = self.path if moved == "removed" else f"{self.path}.kept-{int(time.time())}"
+                try:
+                    self._put_back(target)
+                except (sqlite3.Error, OSError) as e:
+                    log.error("the database %s was %s and cannot be written back (%s): what was not saved "
+                              "before is lost", self.path, moved, e)
+                else:
+                    if moved == "replaced":
+                        log.error("the database %s was replaced by another file: the server's is saved as %s",
+                                  self.path, target)
         if self._thread is not None:
             self._thread.join()
             self.flush(self._collect, self._requeue)

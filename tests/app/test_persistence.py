@@ -380,3 +380,90 @@ def test_learners_that_only_act_are_not_rewritten_at_every_flush(tmp_path: Path,
         again = client.get(f"/api/worlds/{car}").json()
         assert again["step"] == state["step"]
         assert client.get(f"/api/worlds/{car}/learners/motor/snapshot").json()["steps"] == state["step"]
+
+
+class FakeClock:
+    """A monotonic clock a test moves by hand."""
+
+    def __init__(self, now: float = 1000.0) -> None:
+        self.now = now
+
+    def __call__(self) -> float:
+        return self.now
+
+
+def _remove_database(db: Path) -> None:
+    for suffix in ("", "-wal", "-shm"):
+        Path(f"{db}{suffix}").unlink(missing_ok=True)
+
+
+@pytest.mark.parametrize("back", ["while it runs", "at the stop"])
+def test_a_database_deleted_under_a_running_server_is_reported_and_nothing_acknowledged_is_lost(
+        tmp_path: Path, back: str) -> None:
+    """Removing the database files while a world was taught: health said ok, steps and new worlds were
+    acknowledged, and a restart found a fresh, empty database. Now the store notices that the file it has
+    open is no longer at its path, reports it (503, as for a read-only database), refuses changes, and
+    writes what it holds (read from the file it still has open) back to the path: on its next probe, or
+    at the clean stop; a restart finds everything that was acknowledged."""
+    db = tmp_path / "t.db"
+    with serve(tmp_path) as client:
+        store = client.app.state.registry.store
+        store.clock = clock = FakeClock()
+        car = create(client, "mountain_car")["id"]
+        teach_mountain_car(client, car, 30)
+        assert len(record(client, car)) == 30  # written: reading the record flushes
+        _remove_database(db)
+        health = client.get("/api/health")
+        assert health.status_code == 503, health.text
+        assert health.json()["status"] == "failing" and "removed" in health.json()["detail"]
+        assert str(db) in health.json()["detail"]
+        before = client.get(f"/api/worlds/{car}").json()
+        for method, path, body in [("POST", f"/api/worlds/{car}/step", {"tutor": {"motor": 1}}),
+                                   ("POST", "/api/worlds", {"kind": "arena"}), ("DELETE", f"/api/worlds/{car}", None),
+                                   ("POST", f"/api/worlds/{car}/reset", {})]:
+            r = client.request(method, path, json=body)
+            assert r.status_code == 503 and "removed" in r.json()["detail"], (method, path, r.text)
+        assert client.get(f"/api/worlds/{car}").json() == before
+        assert [w["id"] for w in client.get("/api/worlds").json()] == [car]
+        assert not db.exists()  # nothing is written to nowhere, nor yet anywhere
+        if back == "while it runs":
+            clock.now += app.store.PROBE_S  # the store's next probe writes its copy back to the path
+            assert client.get("/api/health").json() == {"status": "ok"}
+            assert db.exists()
+            teach_mountain_car(client, car, 10)
+            assert len(record(client, car)) == 40
+        taught = learned(client, car)
+    with serve(tmp_path) as client:
+        assert [w["id"] for w in client.get("/api/worlds").json()] == [car]
+        assert learned(client, car) == taught
+        assert len(record(client, car)) == (40 if back == "while it runs" else 30)
+
+
+def test_a_database_replaced_under_a_running_server_is_left_alone(tmp_path: Path) -> None:
+    """Another file at the path (a backup copied back, a fresh database) is not the server's to overwrite:
+    changes are refused until it is moved away, and then the server writes its own back."""
+    db = tmp_path / "t.db"
+    with serve(tmp_path) as client:
+        store = client.app.state.registry.store
+        store.clock = clock = FakeClock()
+        car = create(client, "mountain_car")["id"]
+        teach_mountain_car(client, car, 12)
+        assert len(record(client, car)) == 12
+        _remove_database(db)
+        other = sqlite3.connect(db)
+        other.execute("CREATE TABLE mine (x)")
+        other.commit()
+        other.close()
+        clock.now += app.store.PROBE_S
+        health = client.get("/api/health")
+        assert health.status_code == 503 and "replaced" in health.json()["detail"], health.text
+        assert client.post(f"/api/worlds/{car}/step", json={}).status_code == 503
+        with sqlite3.connect(db) as other:  # left as it was
+            assert [r[0] for r in other.execute("SELECT name FROM sqlite_master")] == ["mine"]
+        db.rename(tmp_path / "someone-elses.db")
+        clock.now += app.store.PROBE_S
+        assert client.get("/api/health").json() == {"status": "ok"}
+        step(client, car, {"motor": 1})
+        taught = learned(client, car)
+    with serve(tmp_path) as client:
+        assert learned(client, car) == taught and len(record(client, car)) == 13
