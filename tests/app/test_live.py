@@ -8,10 +8,13 @@ is bounded.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import socket
 import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -20,6 +23,7 @@ import httpx
 import pytest
 import uvicorn
 import websockets
+from websockets.sync.client import connect as ws_connect
 from fastapi.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
 
@@ -36,7 +40,9 @@ RATE = 50.0
 
 
 @pytest.fixture
-def client(tmp_path: Path):
+def client(tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
+    # :func:`sync` waits for the answer to a bad message: here every one is answered, not one a second.
+    monkeypatch.setattr("app.routes.live.TELL_EVERY_S", 0.0)
     with serve(tmp_path, rates={"mountain_car": RATE, "arena": 4.0}) as c:
         yield c
 
@@ -359,3 +365,127 @@ def _closed_with(ws: Any) -> int | None:
             return None
         if message["type"] == "websocket.close":
             return message["code"]
+
+
+@contextmanager
+def real_server(application: Any) -> Iterator[int]:
+    """``application`` served by uvicorn on 127.0.0.1 (a free port) in a thread; yields the port."""
+    sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    sock.bind(("127.0.0.1", 0))
+    server = uvicorn.Server(uvicorn.Config(application, log_level="warning", lifespan="on"))
+    thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, daemon=True)
+    thread.start()
+    try:
+        assert _until(lambda: server.started or not thread.is_alive()) and server.started, "uvicorn did not start"
+        yield sock.getsockname()[1]
+    finally:
+        server.should_exit = True
+        thread.join(10)
+        sock.close()
+    assert not thread.is_alive()
+
+
+FLOOD = 100_000  # valid live messages (about 3.5 MB), written at once
+
+
+def frames(text: str, n: int) -> bytes:
+    """``n`` copies of a client's WebSocket text frame holding ``text`` (short: under 126 bytes; masked, as a
+    client's must be, with a zero key, so the payload reads as it is)."""
+    data = text.encode()
+    assert len(data) < 126
+    return (bytes([0x81, 0x80 | len(data)]) + b"\0\0\0\0" + data) * n
+
+
+def flood_beside_a_watched_stream(port: int, flooded: str, watched: str) -> tuple[list[int], int | None, str]:
+    """Writes :data:`FLOOD` valid messages at once on ``flooded``'s live socket, then an invalid one, while
+    another connection reads ``watched``'s stream; returns the watched states' steps from the flood's start
+    until the flooded socket is done with (the server closed it, or answered the invalid message: it had
+    read every message before it), and the flooded socket's close code and reason (``None``: not closed)."""
+    base = f"ws://127.0.0.1:{port}/api/worlds"
+    steps: list[int] = []
+    done = threading.Event()
+    with ws_connect(f"{base}/{watched}/live") as watcher, ws_connect(f"{base}/{flooded}/live") as flooder:
+        watcher.recv(timeout=10)
+        flooder.recv(timeout=10)
+
+        def watch() -> None:
+            while not done.is_set():
+                with contextlib.suppress(TimeoutError):
+                    steps.append(json.loads(watcher.recv(timeout=0.5))["step"])
+
+        watching = threading.Thread(target=watch, daemon=True)
+        watching.start()
+        code, reason = None, ""
+        try:
+            flooder.socket.sendall(frames(json.dumps({"tutor": {"motor": 1}}), FLOOD) + frames("{not json", 1))
+            while "error" not in json.loads(flooder.recv(timeout=60)):
+                pass  # states of the flooded world
+        except websockets.ConnectionClosed as closed:
+            code, reason = (closed.rcvd.code, closed.rcvd.reason) if closed.rcvd else (None, "")
+        except OSError:  # closed while the flood was being written: the close is read next
+            with contextlib.suppress(websockets.ConnectionClosed, TimeoutError):
+                flooder.recv(timeout=10)
+            rcvd = flooder.close_rcvd
+            code, reason = (rcvd.code, rcvd.reason) if rcvd else (None, "")
+        done.set()
+        watching.join(10)
+    return steps, code, reason
+
+
+def test_a_flooding_socket_neither_stalls_another_worlds_stream_nor_goes_unbounded(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """One client sending valid messages as fast as it could took the whole server: its receive loop never
+    gave the event loop back while messages were waiting (thousands a read), and another world's stream got
+    nothing meanwhile. Now the loop yields after each message: no two of the flood's messages are acted on
+    in the same turn of the event loop (a callback that re-arms itself counts the turns), and the watched
+    world's stream goes on; and past :data:`app.routes.live.MESSAGES_PER_S` (bursts of
+    :data:`app.routes.live.BURST`) the flooding connection is closed, 1008, saying why."""
+    application = make_app(tmp_path, rates={"mountain_car": 10.0})
+    with real_server(application) as port, httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=10) as client:
+        flooded, watched = (client.post("/api/worlds", json={"kind": "mountain_car", "realtime": True}).json()["id"]
+                            for _ in range(2))
+        client.put(f"/api/worlds/{watched}/mode", json={"mode": "autonomy"})  # it decides, step by step
+        owner = application.state.registry.get(flooded)
+        turns, seen = [0], []
+
+        def turn(loop: asyncio.AbstractEventLoop) -> None:
+            turns[0] += 1
+            loop.call_soon(turn, loop)  # runs again at the loop's next turn, not in this one
+
+        def counted(tutor: Any, who: str = "api", source: str | None = None) -> bool:
+            if not seen:
+                turn(asyncio.get_running_loop())
+            seen.append(turns[0])
+            return type(owner).live_input(owner, tutor, who, source)
+
+        monkeypatch.setattr(owner, "live_input", counted)
+        monkeypatch.setattr("app.routes.live.MESSAGES_PER_S", 10 ** 9)  # unbounded: is it read fairly?
+        monkeypatch.setattr("app.routes.live.BURST", 10 ** 9)
+        steps, code, _ = flood_beside_a_watched_stream(port, flooded, watched)
+        assert code is None, "the flood was answered by a close"
+        assert len(seen) == FLOOD
+        shared = len(seen) - len(set(seen))
+        assert shared == 0, f"{shared} of the flood's {FLOOD} messages were acted on in a turn of the loop taken"
+        assert len(steps) >= 2, steps
+
+        monkeypatch.undo()
+        steps, code, reason = flood_beside_a_watched_stream(port, flooded, watched)
+        assert code == 1008 and "messages a second" in reason, (code, reason)
+        assert steps and client.get(f"/api/worlds/{watched}").json()["step"] >= steps[-1]
+        assert client.get("/api/health").json() == {"status": "ok"}
+
+
+def test_a_live_connections_budget_and_what_it_is_told_sparingly() -> None:
+    """The bounds of the live loop, on a clock of the test's own: 100 messages a second on average, bursts
+    of 200; a refusal said at most once a second, with how many went unsaid."""
+    from app.routes.live import Budget, Sparingly
+
+    budget = Budget(rate=100, burst=200, now=0.0)
+    assert all(budget.take(0.0) for _ in range(200)) and not budget.take(0.0)
+    assert budget.take(0.01) and not budget.take(0.01)  # 1 more after 10 ms
+    # 99 saved up over the 0.99 s since, then one every 10 ms as they come back
+    assert sum(budget.take(1.0 + i / 1000) for i in range(1000)) == 99 + 99
+    errors = Sparingly(1.0)
+    said = [errors.say(t / 100) for t in range(250)]  # 250 errors in 2.5 s
+    assert [i for i, held in enumerate(said) if held is not None] == [0, 100, 200]
+    assert [said[0], said[100], said[200]] == [0, 99, 99]
