@@ -29,6 +29,7 @@ from .routes import router
 from .kinds import RATES
 from .owner import WorldOwner
 from .registry import Registry
+from .serving import HEADER_TIMEOUT_S, Connections, connection_cap
 from .security import (MAX_BODY_BYTES, BodyLimit, FiniteJSON, KnownHosts, LocalOnly, OriginGuard, TokenGate, hostname,
                        is_loopback, normal_origin, own_origins)
 from .store import Store, StoreFailing
@@ -36,6 +37,20 @@ from .store import Store, StoreFailing
 DEFAULT_DB = "alex.db"
 #: The browser assets (the drive page), served at ``/static``.
 STATIC = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "static")
+
+
+def _number(variable: str, default: float) -> float:
+    """A positive number from the environment (``default`` when unset); a bad one stops the server, naming it."""
+    raw = os.environ.get(variable, "").strip()
+    if not raw:
+        return default
+    try:
+        value = float(raw)
+    except ValueError:
+        value = float("nan")
+    if not value > 0 or value == float("inf"):
+        raise SystemExit(f"{variable} must be a positive number, not {raw!r}")
+    return value
 
 
 def _listed(variable: str) -> tuple[str, ...]:
@@ -70,6 +85,10 @@ class Settings:
     broker: str | None = field(default_factory=lambda: os.environ.get("ALEX_BROKER") or None)
     #: Device worlds' devices are started by the user, not by the server.
     external_devices: bool = False
+    #: Seconds a connection has to send a complete request head (``ALEX_HEADER_TIMEOUT``; :mod:`app.serving`).
+    header_timeout: float = field(default_factory=lambda: _number("ALEX_HEADER_TIMEOUT", HEADER_TIMEOUT_S))
+    #: Connections served at once (``ALEX_MAX_CONNECTIONS``); by default the descriptor limit less a quarter.
+    max_connections: int = field(default_factory=lambda: int(_number("ALEX_MAX_CONNECTIONS", connection_cap())))
 
     def devices_folder(self) -> str | None:
         """Where the devices the server starts keep their snapshots: beside the database."""
@@ -227,13 +246,13 @@ def main(argv: list[str] | None = None) -> int:
                         broker=args.broker, external_devices=args.external_devices)
     app = create_app(settings)
 
-    import uvicorn
+    from . import serving
 
     base = f"http://{args.host}:{args.port}"
     print(f"ALEX server on {base} (API docs at {base}/docs, drive page at {base}/static/drive.html)"
           + ("" if args.no_ui else f"; teaching UI on http://{args.host}:{args.viser_port}"), file=sys.stderr,
           flush=True)
-    uvicorn.run(app, host=args.host, port=args.port, log_level="warning", ws_max_size=1 << 20)
+    serving.run(app, args.host, args.port, connections=Connections(settings.max_connections, settings.header_timeout))
     return 0
 
 
