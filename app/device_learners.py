@@ -23,7 +23,7 @@ import logging
 import shutil
 import subprocess
 import time
-from collections.abc import Hashable, Mapping
+from collections.abc import Hashable, Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -115,6 +115,13 @@ class DeviceLearner:
         return f"DeviceLearner({self._wiring.world}/{self._name}, {self.agent_count} agents)"
 
 
+def online(status: Mapping[str, Mapping[str, Any]], learners: Iterable[str], connected: bool) -> dict[str, bool]:
+    """Per learner, whether its device is online as far as the server knows: its last status said so and
+    the server is connected to the broker now (away from it, the last status it heard is not news, and
+    its decisions are late: a device is not online for a server that cannot reach it)."""
+    return {n: connected and status.get(n, {}).get("online") is True for n in learners}
+
+
 class DeviceWiring:
     """A world's link to its learners' devices, and the device processes it started (see the module)."""
 
@@ -181,10 +188,10 @@ class DeviceWiring:
 
     def status(self) -> dict[str, Any]:
         """What the world's state says of its devices."""
+        connected = self.link.client.is_connected()
         return {"broker": self.broker.url(), "world": self.world, "deadline_s": self.link.deadline,
                 "late": dict(self.link.late), "offline_steps": self.link.offline_steps,
-                "online": {n: bool(self.link.status.get(n, {}).get("online")) for n in self.learners},
-                "connected": self.link.client.is_connected()}
+                "online": online(self.link.status, self.learners, connected), "connected": connected}
 
     def close(self, remove: bool = False) -> None:
         """Stop the devices it started (each saves its snapshot), disconnect; ``remove`` deletes their files."""

@@ -180,3 +180,17 @@ def test_devices_left_by_a_killed_server_are_taken_back_not_started_twice(tmp_pa
     finally:
         second.close()
     assert orphans["motor"].wait(10) == 0  # stopped with the world's other devices, its file saved
+
+
+def test_a_device_is_not_online_for_a_server_away_from_the_broker() -> None:
+    """The world's state said ``online: true`` for devices whose broker the server had lost
+    (``connected: false``): the last status it heard was taken as news. Both now agree. No broker needed:
+    the link below never connects."""
+    from devices.topics import Broker
+
+    wiring = DeviceWiring(Broker.parse("mqtt://127.0.0.1:1"), "w", {"left": Alex(), "right": Alex()}, None)
+    wiring.link.status.update({"left": {"online": True}, "right": {"online": False}})
+    status = wiring.status()
+    assert status["connected"] is False
+    assert status["online"] == {"left": False, "right": False}
+    wiring.link.close()
