@@ -35,6 +35,8 @@ from .security import (MAX_BODY_BYTES, BodyLimit, FiniteJSON, KnownHosts, LocalO
 from .store import Store, StoreFailing
 
 DEFAULT_DB = "alex.db"
+#: The default bound on one world's record: a real-time car in autonomy for 14 hours, about 300 MB.
+MAX_RECORDS = 1_000_000
 #: The browser assets (the drive page), served at ``/static``.
 STATIC = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "static")
 
@@ -85,6 +87,9 @@ class Settings:
     broker: str | None = field(default_factory=lambda: os.environ.get("ALEX_BROKER") or None)
     #: Device worlds' devices are started by the user, not by the server.
     external_devices: bool = False
+    #: Steps one world's record may hold (``ALEX_MAX_RECORDS``; a record is about 300 bytes in the database):
+    #: past it, steps are refused (409) and a real-time world pauses, until episodes are discarded.
+    max_records: int = field(default_factory=lambda: int(_number("ALEX_MAX_RECORDS", MAX_RECORDS)))
     #: Seconds a connection has to send a complete request head (``ALEX_HEADER_TIMEOUT``; :mod:`app.serving`).
     header_timeout: float = field(default_factory=lambda: _number("ALEX_HEADER_TIMEOUT", HEADER_TIMEOUT_S))
     #: Connections served at once (``ALEX_MAX_CONNECTIONS``); by default the descriptor limit less a quarter.
@@ -121,7 +126,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         store = Store(settings.db)
         registry = Registry(store, max_worlds=settings.max_worlds, rates=settings.rates,
                             broker=Broker.parse(settings.broker) if settings.broker else None,
-                            devices_folder=settings.devices_folder(), spawn_devices=not settings.external_devices)
+                            devices_folder=settings.devices_folder(), spawn_devices=not settings.external_devices,
+                            max_records=settings.max_records)
         app.state.registry = registry
         if registry.restore() == 0 and settings.default_worlds:
             for kind in DEFAULT_KINDS:

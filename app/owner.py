@@ -29,9 +29,14 @@ from .store import Batch, Store
 from .tutoring import LiveTutor
 from .worlds import MODES, World, WorldDone
 
-__all__ = ["GONE", "WorldOwner", "usable_learner"]
+__all__ = ["GONE", "RecordFull", "WorldOwner", "usable_learner"]
 #: How long the flusher waits for a busy world before leaving it for the next flush.
 COLLECT_WAIT_S = 0.1
+
+
+class RecordFull(Exception):
+    """The world's record holds as many steps as a world may keep: nothing more can be recorded (the API's
+    409) until episodes are discarded or the world is deleted."""
 
 
 def usable_learner(world: World, name: str, snapshot: Mapping[str, Any]) -> Alex:
@@ -60,8 +65,11 @@ class WorldOwner:
     """The single owner of one world (see the module docstring)."""
 
     def __init__(self, world: World, store: Store | None, next_seq: int = 0, rate: float | None = None,
-                 clock: Clock | None = None) -> None:
+                 clock: Clock | None = None, max_records: int | None = None, records: int = 0) -> None:
         self.world = world
+        #: The steps its record may hold (``None``: no bound), and holds (what waits to be written too).
+        self.max_records = max_records
+        self.records = records
         self.store = store
         self.lock = threading.RLock()
         self.rate = rate or world.rate
@@ -127,6 +135,7 @@ class WorldOwner:
             checked = self.world.check_tutor(tutor)
             if self.world.done:
                 raise WorldDone(f"world {self.world.id} is done: reset it to go on")
+            self._room_for(steps)
             self._end_partial_period()
             for _ in range(steps):
                 if self.world.done:
@@ -177,6 +186,8 @@ class WorldOwner:
         """Pause or resume a real-time world; a pause ends the episode."""
 
         def run() -> None:
+            if not paused and self.paused and self.world.realtime:
+                self._room_for(1)
             if paused and not self.paused:
                 self.end_episode()
             self.paused = bool(paused)
@@ -217,8 +228,10 @@ class WorldOwner:
             raise KeyError(f"world {self.world.id} keeps no record (the server runs without a database)")
         with self.store.flushing(), self.lock:
             self.flush()  # the episode's records still pending go first, to be removed with the rest
-            if not self.store.discard(self.world.id, episode):
+            removed = self.store.discard(self.world.id, episode)
+            if not removed:
                 raise KeyError(f"world {self.world.id} has no episode {episode}")
+            self.records -= removed
             if episode == self.episode:  # what comes next is not the discarded episode's
                 self.end_episode()
         return self.replay()
@@ -324,7 +337,11 @@ class WorldOwner:
                 return True
             live = self.live_tutor()
             # In demonstration with nobody at the controls, the world waits for its tutor (:attr:`waiting`).
-            if not (self._part == 0 and live is None and w.mode == "demonstration"):
+            if self._part == 0 and self.max_records is not None and self.records >= self.max_records:
+                self.paused = True  # its record is full: it stops, as a pause, rather than forget what it does
+                self.end_episode()
+                self.pending.mark()
+            elif not (self._part == 0 and live is None and w.mode == "demonstration"):
                 if self._part == 0:
                     self._record(w.decide(w.check_tutor(live)))
                 command = dict(w.actions)
@@ -384,7 +401,15 @@ class WorldOwner:
 
     # -- persistence ------------------------------------------------------------------------------------
 
+    def _room_for(self, steps: int) -> None:
+        """``RecordFull`` if the record cannot take ``steps`` more (under :attr:`lock`)."""
+        if self.max_records is not None and self.records + steps > self.max_records:
+            raise RecordFull(f"world {self.world.id}'s record holds {self.records} steps and may hold "
+                             f"{self.max_records} (ALEX_MAX_RECORDS): discard episodes, or delete the world, to "
+                             f"record {steps} more")
+
     def _record(self, record: dict[str, Any]) -> None:
+        self.records += 1
         record["episode"] = self.episode
         self._episode_used = True
         self.pending.record(record, self.world)

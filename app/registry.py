@@ -30,9 +30,11 @@ class Registry:
 
     def __init__(self, store: Store | None, max_worlds: int = 16, rates: dict[str, float] | None = None,
                  broker: Broker | None = None, devices_folder: str | Path | None = None,
-                 spawn_devices: bool = True) -> None:
+                 spawn_devices: bool = True, max_records: int | None = None) -> None:
         """``broker``: where worlds created with ``devices=True`` find their learners' devices (started
-        by the server in ``devices_folder``, one folder per world, unless ``spawn_devices`` is False)."""
+        by the server in ``devices_folder``, one folder per world, unless ``spawn_devices`` is False);
+        ``max_records``: the steps one world's record may hold (:class:`app.owner.RecordFull`)."""
+        self.max_records = max_records
         self.store = store
         self.broker = broker
         self.devices_folder = Path(devices_folder) if devices_folder is not None else None
@@ -72,7 +74,8 @@ class Registry:
             world = make_world(kind, world_id, seed, realtime)
             if devices:
                 self._wire(world, world.learners)
-            owner = WorldOwner(world, self.store, rate=self.rates.get(kind), clock=self.clock)
+            owner = WorldOwner(world, self.store, rate=self.rates.get(kind), clock=self.clock,
+                               max_records=self.max_records)
             if self.store is not None:
                 try:
                     self.store.add_world(world.meta(), world.mode, time.time())
@@ -127,7 +130,8 @@ class Registry:
                 except (ConnectionError, TimeoutError) as e:
                     raise SystemExit(f"world {s.id}'s learners are devices on {self.broker.url()}, which cannot be"
                                      f" reached: {e}") from None
-            owner = WorldOwner(world, self.store, next_seq=s.next_seq, rate=self.rates.get(s.kind), clock=self.clock)
+            owner = WorldOwner(world, self.store, next_seq=s.next_seq, rate=self.rates.get(s.kind), clock=self.clock,
+                               max_records=self.max_records, records=s.records)
             owner.restore(s.mode, s.steps, s.env, s.snapshots)
             with self._lock:
                 self._owners[s.id] = owner

@@ -100,6 +100,8 @@ class SavedWorld:
     snapshots: dict[str, dict[str, Any]]
     next_seq: int
     devices: bool = False
+    #: Steps its record holds (fewer than ``next_seq`` once episodes were discarded).
+    records: int = 0
 
 
 def _file_identity(path: str) -> tuple[int, int] | None:
@@ -357,10 +359,10 @@ class Store:
             for wid, kind, seed, realtime, mode, steps, env, devices in rows:
                 snaps = {n: json.loads(s) for n, s in self._db.execute(
                     "SELECT learner, snapshot FROM snapshots WHERE world_id = ?", (wid,))}
-                (count,) = self._db.execute("SELECT COALESCE(MAX(seq) + 1, 0) FROM steps WHERE world_id = ?",
-                                            (wid,)).fetchone()
+                (count, held) = self._db.execute("SELECT COALESCE(MAX(seq) + 1, 0), COUNT(*) FROM steps "
+                                                 "WHERE world_id = ?", (wid,)).fetchone()
                 out.append(SavedWorld(wid, kind, seed, bool(realtime), mode, steps,
-                                      None if env is None else json.loads(env), snaps, count, bool(devices)))
+                                      None if env is None else json.loads(env), snaps, count, bool(devices), held))
         return out
 
     # -- the record -------------------------------------------------------------------------------------

@@ -9,7 +9,7 @@ from fastapi import Depends, HTTPException, Request
 from fastapi.responses import JSONResponse
 
 from .. import schemas as s
-from ..owner import WorldOwner
+from ..owner import RecordFull, WorldOwner
 from ..registry import Registry, TooManyWorlds
 from ..security import require_token
 from ..worlds import WorldDone
@@ -85,6 +85,6 @@ MUTATING = [Depends(require_token), Depends(writable), Depends(clock_first)]
 
 def refused(e: Exception) -> HTTPException:
     """A command's refusal as its answer: 409 for what the world cannot take now, else 422."""
-    if isinstance(e, (WorldDone, TooManyWorlds)):
+    if isinstance(e, (WorldDone, TooManyWorlds, RecordFull)):
         return HTTPException(409, detail=str(e))
     return HTTPException(422, detail=str(e))

@@ -8,6 +8,7 @@ from typing import Any
 from fastapi import APIRouter, HTTPException, Response
 
 from .. import schemas as s
+from ..owner import RecordFull
 from ..registry import TooManyWorlds
 from ..worlds import WorldDone
 from .deps import ERRORS, MUTATING, READ_ERRORS, STATE, Reg, World, as_json, refused
@@ -45,7 +46,7 @@ def step_world(owner: World, body: s.StepRequest | None = None) -> Any:
     body = body or s.StepRequest()
     try:
         return as_json(owner.step(body.steps, body.tutor))
-    except (ValueError, WorldDone) as e:
+    except (ValueError, WorldDone, RecordFull) as e:
         raise refused(e) from None
 
 
@@ -57,8 +58,12 @@ def set_mode(owner: World, body: s.ModeRequest) -> dict[str, Any]:
 
 @router.put("/worlds/{world_id}/paused", **STATE, responses=ERRORS, dependencies=MUTATING)
 def set_paused(owner: World, body: s.PausedRequest) -> dict[str, Any]:
-    """Pause or resume a real-time world (a paused world is still stepped by ``step``)."""
-    return owner.set_paused(body.paused)
+    """Pause or resume a real-time world (a paused world is still stepped by ``step``); a world whose record
+    is full cannot resume (409)."""
+    try:
+        return owner.set_paused(body.paused)
+    except RecordFull as e:
+        raise refused(e) from None
 
 
 @router.post("/worlds/{world_id}/reset", **STATE, responses=ERRORS, dependencies=MUTATING)

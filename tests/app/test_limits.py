@@ -11,7 +11,7 @@ import pytest
 
 from alex import Alex
 
-from .support import JSON, create, serve, step
+from .support import JSON, create, everything, record, serve, step
 
 def _grown(snap: dict[str, Any], agents: int = 0, signals: int = 0, actions: int = 0) -> dict[str, Any]:
     """``snap`` with more agents (copies of its first, under new ids), signals or distinct actions."""
@@ -85,3 +85,39 @@ def taught(tmp_path: Path) -> Any:
         for _ in range(40):
             state = step(client, wid, {"motor": -1 if state["velocity"] < 0 else 1})
         yield client, wid, client.get(f"/api/worlds/{wid}/learners/motor/snapshot").json()
+
+
+def test_a_worlds_record_is_bounded_and_a_full_one_refuses_clearly(tmp_path: Path) -> None:
+    """``steps: 1000`` in a loop added 3 MB a second to the database with no end. Now a world's record holds at
+    most ``max_records`` steps (``ALEX_MAX_RECORDS``): a step that would go past it is a 409 naming the bound,
+    changing nothing; a discarded episode makes room again; a real-time world whose record fills pauses
+    (it does not go on unrecorded) and cannot resume while it is full; and the count survives a restart."""
+    with serve(tmp_path, max_records=50) as client:
+        car = create(client, "mountain_car")["id"]
+        step(client, car, {"motor": 1}, steps=30)
+        before = everything(client, car)
+        r = client.post(f"/api/worlds/{car}/step", json={"steps": 21, "tutor": {"motor": 1}})
+        assert r.status_code == 409, r.text
+        assert "50" in r.json()["detail"] and "ALEX_MAX_RECORDS" in r.json()["detail"] and "30" in r.json()["detail"]
+        assert everything(client, car) == before
+        step(client, car, {"motor": 1}, steps=20)
+        assert client.post(f"/api/worlds/{car}/step", json={}).status_code == 409
+        assert len(record(client, car)) == 50
+    with serve(tmp_path, max_records=50) as client:
+        assert client.post(f"/api/worlds/{car}/step", json={}).status_code == 409  # still full after a restart
+        client.post(f"/api/worlds/{car}/reset", json={})  # episode 0 ends: 50 steps
+        assert client.delete(f"/api/worlds/{car}/episodes/0").status_code == 200
+        step(client, car, {"motor": 1}, steps=50)
+
+        live = create(client, "mountain_car", realtime=True)["id"]
+        owner = client.app.state.registry.get(live)
+        owner.max_records = 5
+        owner.live_input({"motor": 1}, "test")  # held: the world records a decision at every tick
+        for _ in range(1000):
+            if owner.tick():  # the clock's tick, run here (the clock's own ticks may come between)
+                if owner.state()["paused"]:
+                    break
+        assert owner.state()["paused"] and len(record(client, live)) == 5
+        r = client.put(f"/api/worlds/{live}/paused", json={"paused": False})
+        assert r.status_code == 409 and "ALEX_MAX_RECORDS" in r.json()["detail"]
+        assert client.get(f"/api/worlds/{live}").json()["paused"] is True
