@@ -7,8 +7,8 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-import uvicorn
 
+import app.serving
 from app.main import Settings, main
 
 
@@ -16,7 +16,8 @@ from app.main import Settings, main
 def served(monkeypatch: pytest.MonkeyPatch) -> dict[str, Any]:
     """What ``main`` would serve, without serving it."""
     seen: dict[str, Any] = {}
-    monkeypatch.setattr(uvicorn, "run", lambda app, **kw: seen.update(settings=app.state.settings, **kw))
+    monkeypatch.setattr(app.serving, "run", lambda application, host, port, **kw: seen.update(
+        settings=application.state.settings, host=host, port=port, **kw))
     return seen
 
 
@@ -30,6 +31,7 @@ def test_the_defaults_are_the_settings_and_the_environment(served: dict[str, Any
         (want.host, want.port, want.viser_port, want.max_worlds, want.rates)
     assert got.db == str(tmp_path / "env.db") and got.origins == ("https://teach.example.org",)
     assert (served["host"], served["port"]) == ("127.0.0.1", 8000)
+    assert served["connections"].cap == want.max_connections
 
 
 def test_the_flags_override_them(served: dict[str, Any], tmp_path: Path) -> None:
