@@ -27,6 +27,7 @@ bench: $(STAMP)
 	$(PY) bench/decision_cycle.py
 	$(PY) bench/rover_speed.py
 	$(PY) bench/server_load.py
+	$(PY) bench/server_faults.py
 	$(PY) bench/ui_latency.py
 	$(PY) bench/devices.py
 	$(PY) bench/imitation.py

@@ -219,8 +219,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 def main(argv: list[str] | None = None) -> int:
     """``alex-server``: serve the API (and the viser UI) until interrupted.
 
-    Every default is :class:`Settings`' own (the environment's ``ALEX_DB``, ``ALEX_TOKEN`` and
-    ``ALEX_ORIGINS`` included); the flags override them.
+    Every default is :class:`Settings`' own (the environment's ``ALEX_DB``, ``ALEX_TOKEN``, ``ALEX_ORIGINS``,
+    ``ALEX_HOSTS``, ``ALEX_HEADER_TIMEOUT``, ``ALEX_MAX_CONNECTIONS`` and ``ALEX_MAX_RECORDS`` included); the
+    flags override them.
     """
     d = Settings()
     parser = argparse.ArgumentParser(prog="alex-server", description="The ALEX teaching server.")

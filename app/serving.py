@@ -52,7 +52,7 @@ SWEEP_S = 0.25
 #: uvicorn's own settings: an idle kept-alive connection is closed after this; a live message (a few
 #: hundred bytes) may not be larger than this, and a request head neither.
 KEEP_ALIVE_S = 5
-WS_MAX_BYTES = 64 * 1024
+WS_MAX_BYTES = 16 * 1024
 MAX_HEAD_BYTES = 64 * 1024
 
 
