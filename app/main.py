@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from fastapi import FastAPI, Request, Response
 from fastapi.exception_handlers import http_exception_handler
 from fastapi.exceptions import RequestValidationError
+from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
@@ -28,12 +29,35 @@ from .routes import router
 from .kinds import RATES
 from .owner import WorldOwner
 from .registry import Registry
-from .security import MAX_BODY_BYTES, BodyLimit, FiniteJSON, LocalOnly, OriginGuard, TokenGate, is_loopback, own_origins
+from .serving import HEADER_TIMEOUT_S, Connections, connection_cap
+from .security import (MAX_BODY_BYTES, BodyLimit, FiniteJSON, KnownHosts, LocalOnly, OriginGuard, TokenGate, hostname,
+                       is_loopback, normal_origin, own_origins)
 from .store import Store, StoreFailing
 
 DEFAULT_DB = "alex.db"
+#: The default bound on one world's record: a real-time car in autonomy for 14 hours, about 300 MB.
+MAX_RECORDS = 1_000_000
 #: The browser assets (the drive page), served at ``/static``.
 STATIC = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "static")
+
+
+def _number(variable: str, default: float) -> float:
+    """A positive number from the environment (``default`` when unset); a bad one stops the server, naming it."""
+    raw = os.environ.get(variable, "").strip()
+    if not raw:
+        return default
+    try:
+        value = float(raw)
+    except ValueError:
+        value = float("nan")
+    if not value > 0 or value == float("inf"):
+        raise SystemExit(f"{variable} must be a positive number, not {raw!r}")
+    return value
+
+
+def _listed(variable: str) -> tuple[str, ...]:
+    """A comma-separated environment variable's items (empty ones left out)."""
+    return tuple(v.strip() for v in os.environ.get(variable, "").split(",") if v.strip())
 
 
 @dataclass
@@ -52,14 +76,24 @@ class Settings:
     rates: dict[str, float] = field(default_factory=lambda: dict(RATES))
     #: Web pages, beyond the server's own, whose requests and WebSockets are served (``ALEX_ORIGINS``,
     #: comma-separated, e.g. ``https://teach.example.org``); see :class:`app.security.OriginGuard`.
-    origins: tuple[str, ...] = field(default_factory=lambda: tuple(
-        o.strip() for o in os.environ.get("ALEX_ORIGINS", "").split(",") if o.strip()))
+    origins: tuple[str, ...] = field(default_factory=lambda: _listed("ALEX_ORIGINS"))
+    #: Beyond loopback, the names the server answers under besides its address (``ALEX_HOSTS``,
+    #: comma-separated, e.g. ``rover.lab``): a request naming another ``Host`` is a 421 (DNS rebinding;
+    #: :class:`app.security.KnownHosts`).
+    hosts: tuple[str, ...] = field(default_factory=lambda: tuple(hostname(h) for h in _listed("ALEX_HOSTS")))
     #: An MQTT broker (``ALEX_BROKER``, ``mqtt://[user[:password]@]host[:port]``) for worlds created with
     #: ``devices: true``: their learners are ``alex-device`` processes on it (:mod:`app.device_learners`).
     #: None (the default): every learner is in the server, and no broker is needed.
     broker: str | None = field(default_factory=lambda: os.environ.get("ALEX_BROKER") or None)
     #: Device worlds' devices are started by the user, not by the server.
     external_devices: bool = False
+    #: Steps one world's record may hold (``ALEX_MAX_RECORDS``; a record is about 300 bytes in the database):
+    #: past it, steps are refused (409) and a real-time world pauses, until episodes are discarded.
+    max_records: int = field(default_factory=lambda: int(_number("ALEX_MAX_RECORDS", MAX_RECORDS)))
+    #: Seconds a connection has to send a complete request head (``ALEX_HEADER_TIMEOUT``; :mod:`app.serving`).
+    header_timeout: float = field(default_factory=lambda: _number("ALEX_HEADER_TIMEOUT", HEADER_TIMEOUT_S))
+    #: Connections served at once (``ALEX_MAX_CONNECTIONS``); by default the descriptor limit less a quarter.
+    max_connections: int = field(default_factory=lambda: int(_number("ALEX_MAX_CONNECTIONS", connection_cap())))
 
     def devices_folder(self) -> str | None:
         """Where the devices the server starts keep their snapshots: beside the database."""
@@ -92,7 +126,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         store = Store(settings.db)
         registry = Registry(store, max_worlds=settings.max_worlds, rates=settings.rates,
                             broker=Broker.parse(settings.broker) if settings.broker else None,
-                            devices_folder=settings.devices_folder(), spawn_devices=not settings.external_devices)
+                            devices_folder=settings.devices_folder(), spawn_devices=not settings.external_devices,
+                            max_records=settings.max_records)
         app.state.registry = registry
         if registry.restore() == 0 and settings.default_worlds:
             for kind in DEFAULT_KINDS:
@@ -119,9 +154,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(FiniteJSON)
     app.add_middleware(BodyLimit, limit=settings.max_body)  # added after FiniteJSON: outside it, bounds what it reads
     app.add_middleware(TokenGate, token=settings.token)  # no body is read for someone without the token
+    if settings.origins:  # outside the token: a browser's preflight carries none; its answers carry CORS headers
+        app.add_middleware(CORSMiddleware, allow_origins=[normal_origin(o) for o in settings.origins],
+                           allow_methods=["GET", "POST", "PUT", "DELETE"],
+                           allow_headers=["authorization", "content-type"], max_age=600)
     app.add_middleware(OriginGuard, allowed=own_origins(settings.host, settings.port) | set(settings.origins))
     if is_loopback(settings.host):
         app.add_middleware(LocalOnly, names={settings.host})  # outermost: no other name
+    else:
+        app.add_middleware(KnownHosts, bound=settings.host, names=set(settings.hosts))
     app.include_router(router)
 
     @app.exception_handler(RequestValidationError)
@@ -178,8 +219,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 def main(argv: list[str] | None = None) -> int:
     """``alex-server``: serve the API (and the viser UI) until interrupted.
 
-    Every default is :class:`Settings`' own (the environment's ``ALEX_DB``, ``ALEX_TOKEN`` and
-    ``ALEX_ORIGINS`` included); the flags override them.
+    Every default is :class:`Settings`' own (the environment's ``ALEX_DB``, ``ALEX_TOKEN``, ``ALEX_ORIGINS``,
+    ``ALEX_HOSTS``, ``ALEX_HEADER_TIMEOUT``, ``ALEX_MAX_CONNECTIONS`` and ``ALEX_MAX_RECORDS`` included); the
+    flags override them.
     """
     d = Settings()
     parser = argparse.ArgumentParser(prog="alex-server", description="The ALEX teaching server.")
@@ -211,13 +253,13 @@ def main(argv: list[str] | None = None) -> int:
                         broker=args.broker, external_devices=args.external_devices)
     app = create_app(settings)
 
-    import uvicorn
+    from . import serving
 
     base = f"http://{args.host}:{args.port}"
     print(f"ALEX server on {base} (API docs at {base}/docs, drive page at {base}/static/drive.html)"
           + ("" if args.no_ui else f"; teaching UI on http://{args.host}:{args.viser_port}"), file=sys.stderr,
           flush=True)
-    uvicorn.run(app, host=args.host, port=args.port, log_level="warning", ws_max_size=1 << 20)
+    serving.run(app, args.host, args.port, connections=Connections(settings.max_connections, settings.header_timeout))
     return 0
 
 
