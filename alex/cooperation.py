@@ -3,16 +3,23 @@
 With the tutor acting (:func:`learn_from_tutor`), in this order:
 
 * **agreement** (the nominal behaviour, :func:`reward_agreement`): a valid agent proposing the tutor's
-  action gets F = 1 (its confidence rises) and its trackers a "good";
+  action gets F = 1 (its confidence rises) and its trackers a "good"; a continuous agent's action takes
+  the tutor's in (:func:`follow_tutor`, :mod:`alex.local_models`);
 * **(b) contradiction** (:func:`resolve_contradiction`): a valid agent whose action is not the tutor's
-  gets F = 0 and cuts one bound to exclude the situation; a validable agent that won with another
-  action gets F = 0;
-* **(c) incompetence** (:func:`resolve_incompetence`), when no valid agent proposed the tutor's action:
-  the selected validable agent grows to include the situation if it proposed the tutor's action, else
-  the nearest validable agent with that action; else the agent that acted at the previous step grows
-  to include it, if it has the tutor's action and ranges on exactly the present signals (the tutor is
-  going on with what it just showed, ``extend_previous``); else a new agent is created around the
-  situation with the tutor's action;
+  gets F = 0 and cuts one bound to exclude the situation (the signal cut gains relevance,
+  :mod:`alex.percepts`); a validable agent that won with another action narrows its margin there;
+* **the learner's own decision** (the proposal, else its guess, else the last action kept) was not the
+  tutor's: the percepts learn which signal should have told the agents apart
+  (:func:`reinforce_percepts`). Where it *was* the tutor's and no agent was valid or validable, nothing is
+  created (**condensing**, ``condense``); the previous step's agent grows along (``extend_previous``);
+* **(c) incompetence** (:func:`resolve_incompetence`), otherwise, when no valid agent proposed the
+  tutor's action: the selected validable agent grows to include the situation if it proposed the
+  tutor's action, else the nearest validable agent with that action; else the agent that acted at the
+  previous step grows to include it, if it has the tutor's action and ranges on exactly the present
+  signals (``extend_previous``); else a new agent is created at the situation with the tutor's action.
+  No range ever grows, and no agent is made wide, over a situation the tutor showed with another action
+  (:func:`grow`, :func:`clear_of_others`, :mod:`alex.memory`); a grown agent may absorb its nearest
+  neighbour of the same action (:func:`absorb`);
 * **self-destruction** (:func:`self_destroy`): an agent whose confidence fell below the death threshold,
   or whose range inverted, destroys itself.
 
