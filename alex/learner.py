@@ -106,6 +106,7 @@ class Alex:
     ``extend_previous``        True    the previous step's agent grows along a demonstrated trajectory
     ``condense``               True    agents only where the learner's own decision was not the tutor's
     ``autonomy``               guess   tutor idle, no agent valid or validable: guess, maintain, ask
+    ``guess_neighbours``       3       the nearest agents that vote on a guess (1: the nearest alone)
     ``learn_in_autonomy``      False   the paper's growth and exclusion with the tutor idle
     ``action_tolerance``       0       numeric actions within it are the same action
     ``stall_repeats``          2       returns after which a guess is set aside there (0: off)
@@ -131,6 +132,7 @@ class Alex:
         extend_previous: bool = Parameters.extend_previous,
         condense: bool = Parameters.condense,
         autonomy: str = Parameters.autonomy,
+        guess_neighbours: int = Parameters.guess_neighbours,
         learn_in_autonomy: bool = Parameters.learn_in_autonomy,
         action_tolerance: float = Parameters.action_tolerance,
         stall_repeats: int = Parameters.stall_repeats,
@@ -144,7 +146,8 @@ class Alex:
         self._params = Parameters(
             alpha=alpha, initial_confidence=initial_confidence, death_threshold=death_threshold,
             initial_width=initial_width, delta_init=delta_init, delta_min=delta_min, delta_max=delta_max,
-            extend_previous=extend_previous, condense=condense, autonomy=autonomy, learn_in_autonomy=learn_in_autonomy,
+            extend_previous=extend_previous, condense=condense, autonomy=autonomy, guess_neighbours=guess_neighbours,
+            learn_in_autonomy=learn_in_autonomy,
             action_tolerance=action_tolerance, stall_repeats=stall_repeats, relevance_rate=relevance_rate,
             memory=memory, action_resolution=action_resolution, action_model=action_model, action_space=action_space,
             seed=seed,
@@ -351,7 +354,8 @@ class Alex:
         if self._params.autonomy != "guess" or self._keeps(sit):
             return -1
         st = self._state
-        return proposal.guess(st.agents, sit, aside, st.stalls, self._params.initial_confidence)
+        return proposal.guess(st.agents, sit, aside, st.stalls, self._params.initial_confidence,
+                              self._params.guess_neighbours)
 
     def _keeps(self, sit: Situation) -> bool:
         """Whether a guess gives way to the last action because a signal is missing: some agent with a

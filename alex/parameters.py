@@ -35,6 +35,7 @@ class Parameters:
     extend_previous: bool = True
     condense: bool = True
     autonomy: str = "guess"
+    guess_neighbours: int = 3
     learn_in_autonomy: bool = False
     action_tolerance: float = 0.0
     stall_repeats: int = 2
@@ -60,6 +61,9 @@ class Parameters:
             r = getattr(self, name)
             if isinstance(r, bool) or not isinstance(r, int) or r < 0:
                 raise ValueError(f"{name} must be a non-negative int (0: off), not {r!r}")
+        k = self.guess_neighbours
+        if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+            raise ValueError(f"guess_neighbours must be a positive int (1: the nearest agent alone), not {k!r}")
         if self.action_model not in ACTION_MODELS:
             raise ValueError(f"action_model must be one of {ACTION_MODELS}, not {self.action_model!r}")
         if self.autonomy not in AUTONOMY_MODES:

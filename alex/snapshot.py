@@ -9,7 +9,8 @@ with a ``ValueError`` naming the first misfit, before anything is used.
 spread and relevance, :mod:`alex.percepts`), the bounded memory of demonstrated situations
 (:mod:`alex.memory`) and each agent's support (how many tutor actions it was created or confirmed
 on); continuous agents each own their action's entry. A version 1 snapshot is converted
-(:func:`upgrade`): its agents, ranges and confidences are kept as they were, the memory starts from
+(:func:`upgrade`): its agents, ranges and confidences are kept as they were (and its guess by the nearest
+agent alone, ``guess_neighbours=1``), the memory starts from
 the agents' creation points and their actions (each was a situation the tutor labelled), the percepts
 start unknown (distances then use the domains' widths, as version 1 did, until the tutor labels
 again). Any other version is refused with an error naming it.
@@ -136,6 +137,8 @@ def upgrade(d: Mapping[str, Any]) -> dict[str, Any]:
     any snapshot's."""
     out = dict(d)
     out["version"] = VERSION
+    # Version 1 guessed with the nearest agent alone: it goes on deciding as it did.
+    out["params"] = {**d["params"], "guess_neighbours": 1}
     names = list(d["signals"]["names"])
     actions = list(d["actions"])
     agents = [dict(a) for a in d["agents"]]

@@ -234,3 +234,18 @@ def test_propose_is_what_step_does_when_a_new_signal_comes_with_many(cells, monk
     probe = {**{n: 0.5 for n in names}, "new": 0.3}
     before = a.to_dict()
     assert a.propose(probe) == a.clone_state().step(probe) and a.to_dict() == before
+
+
+def test_a_guess_is_the_vote_of_the_three_nearest_agents_by_inverse_distance():
+    """One "a" agent nearest, two "b" agents a little farther: three vote and "b" guesses (its nearer
+    agent acts); with ``guess_neighbours=1`` the nearest alone does, as before."""
+    shown = [(0.0, "c"), (10.0, "c"), (4.0, "a"), (5.3, "b"), (6.5, "b")]
+    for k, expected in ((3, "b"), (1, "a")):
+        learner = Alex(seed=0, guess_neighbours=k, extend_previous=False, condense=False)
+        for x, act in shown:
+            learner.step({"x": x}, act)
+        assert len(learner.agents) == 5
+        assert learner.step({"x": 4.6}) == expected and learner.last_decision.source == "guess"
+        if k == 3:
+            chosen = next(g for g in learner.agents if g.id == learner.last_decision.selected)
+            assert chosen.origin == {"x": 5.3}
