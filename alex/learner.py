@@ -106,7 +106,7 @@ class Alex:
     ``extend_previous``        True    the previous step's agent grows along a demonstrated trajectory
     ``condense``               True    agents only where the learner's own decision was not the tutor's
     ``autonomy``               guess   tutor idle, no agent valid or validable: guess, maintain, ask
-    ``guess_neighbours``       3       the nearest agents that vote on a guess (1: the nearest alone)
+    ``guess_neighbours``       3       the nearest agents that vote on a guess (1: the nearest alone; discrete)
     ``learn_in_autonomy``      False   the paper's growth and exclusion with the tutor idle
     ``action_tolerance``       0       numeric actions within it are the same action
     ``stall_repeats``          2       returns after which a guess is set aside there (0: off)
@@ -354,8 +354,10 @@ class Alex:
         if self._params.autonomy != "guess" or self._keeps(sit):
             return -1
         st = self._state
-        return proposal.guess(st.agents, sit, aside, st.stalls, self._params.initial_confidence,
-                              self._params.guess_neighbours)
+        p = self._params
+        # Continuous agents each own their action: a vote among them is the nearest agent's.
+        return proposal.guess(st.agents, sit, aside, st.stalls, p.initial_confidence,
+                              1 if p.continuous else p.guess_neighbours)
 
     def _keeps(self, sit: Situation) -> bool:
         """Whether a guess gives way to the last action because a signal is missing: some agent with a
