@@ -117,6 +117,33 @@ def nearest(store: ContextAgentStore, rows: np.ndarray, situation: Situation) ->
     return nearest_plain(store, near if near.size else rows, situation)
 
 
+def nearest_k(store: ContextAgentStore, rows: np.ndarray, situation: Situation, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """The ``k`` rows of ``rows`` nearest the situation and their squared distances (:func:`plain`), nearest
+    first, ties in the order of ``rows``. With many agents the estimate of :func:`nearest` first keeps
+    those within its rounding margin of the ``k``-th smallest, and :func:`plain` runs on those alone."""
+    if rows.size > FEW:
+        centre, half, magnitude = store.scaled_boxes(situation.metric)
+        gap, other = store.work(centre.shape)
+        xs = situation.xs
+        np.subtract(xs[:, None], centre, out=gap)
+        np.abs(gap, out=gap)
+        gap -= half
+        np.abs(gap, out=other)
+        gap += other
+        gap *= gap
+        estimate = np.add.reduce(gap, axis=0)
+        if rows.size != estimate.size:
+            estimate = estimate[rows]
+        kth = float(np.partition(estimate, k - 1)[k - 1])
+        if math.isfinite(kth):
+            cols = situation.layout.columns.size
+            margin = 4.0 * math.sqrt(cols) * ROUNDING * (1.0 + magnitude + float(np.abs(xs).max(initial=0.0)))
+            rows = rows[estimate <= (math.sqrt(kth) + margin) ** 2]
+    d = plain(store, rows, situation)
+    order = np.argsort(d, kind="stable")[:k]
+    return rows[order], d[order]
+
+
 def nearest_plain(store: ContextAgentStore, rows: np.ndarray, situation: Situation) -> np.ndarray:
     """:func:`nearest` by :func:`plain` alone."""
     d = plain(store, rows, situation)

@@ -120,9 +120,8 @@ def vote(store: ContextAgentStore, rows: np.ndarray, situation: Situation, k: in
     condensed learner's boundary agents far beyond where the tutor showed them; three, as several
     proposers do for a valid situation, raised CartPole-v1 after 1/3 demonstrations from 350/384 to
     435/482 and LunarLander-v3 after 3 from -226 to -71 (10 starts x 2 draws)."""
-    d = np.sqrt(nearness.plain(store, rows, situation))
-    order = np.argsort(d, kind="stable")[:k]
-    near, dist = rows[order], d[order]
+    near, d2 = nearness.nearest_k(store, rows, situation, k)
+    dist = np.sqrt(d2)
     weight = 1.0 / (dist + 1e-3 * (float(dist.max()) + 1e-12))
     actions = store.action[near]
     score: dict[int, float] = {}

@@ -249,3 +249,23 @@ def test_a_guess_is_the_vote_of_the_three_nearest_agents_by_inverse_distance():
         if k == 3:
             chosen = next(g for g in learner.agents if g.id == learner.last_decision.selected)
             assert chosen.origin == {"x": 5.3}
+
+
+def test_the_k_nearest_are_those_a_full_sort_of_the_exact_distances_finds():
+    """:func:`alex.nearness.nearest_k` prunes by the estimate with many agents: the same rows, distances
+    and order as sorting every exact distance."""
+    rng = np.random.default_rng(0)
+    a = Alex(seed=0, condense=False)
+    for _ in range(1500):
+        x = rng.uniform(-1, 1, 4)
+        a.step({f"s{j}": float(v) for j, v in enumerate(x)}, int(x[0] + x[1] > 0))
+    st = a._state
+    rows = np.arange(st.agents.n)
+    assert rows.size > nearness.FEW
+    for _ in range(100):
+        sit = st.perception.perceive({f"s{j}": float(v) for j, v in enumerate(rng.uniform(-3, 3, 4))})
+        sit.measure(st.percepts.metric(sit.scale))
+        near, d = nearness.nearest_k(st.agents, rows, sit, 3)
+        every = nearness.plain(st.agents, rows, sit)
+        order = np.argsort(every, kind="stable")[:3]
+        assert near.tolist() == rows[order].tolist() and d.tolist() == every[order].tolist()
