@@ -29,9 +29,7 @@ import argparse
 import asyncio
 import json
 import os
-import resource
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -44,43 +42,16 @@ import numpy as np
 from websockets.asyncio.client import connect
 from websockets.exceptions import ConnectionClosed
 
+import server_load  # noqa: E402  (a sibling script: bench/ is on the path when it runs)
+
 ROOT = Path(__file__).resolve().parents[1]
-START_TIMEOUT_S = 30.0
 HEALTH_TIMEOUT_S = 5.0
 
 
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def start_server(db: Path, log: Path, fds: int | None = None) -> tuple[subprocess.Popen, str]:
-    """``alex-server --no-ui`` on a free loopback port (its descriptor limit ``fds``), once health answers."""
-    port = free_port()
-    env = {k: v for k, v in os.environ.items() if k not in ("ALEX_TOKEN", "ALEX_DB")}
-
-    def limit() -> None:
-        if fds is not None:
-            resource.setrlimit(resource.RLIMIT_NOFILE, (fds, fds))
-
-    with log.open("ab") as out:
-        proc = subprocess.Popen([sys.executable, "-m", "app.main", "--host", "127.0.0.1", "--port", str(port),
-                                 "--no-ui", "--db", str(db)], cwd=ROOT, env=env, stdout=out,
-                                stderr=subprocess.STDOUT, preexec_fn=limit)
-    url = f"http://127.0.0.1:{port}"
-    deadline = time.monotonic() + START_TIMEOUT_S
-    while time.monotonic() < deadline:
-        if proc.poll() is not None:
-            raise SystemExit(f"alex-server exited with {proc.returncode}:\n{log.read_text(errors='replace')}")
-        try:
-            if httpx.get(f"{url}/api/health", timeout=1.0).status_code == 200:
-                return proc, url
-        except httpx.HTTPError:
-            pass
-        time.sleep(0.1)
-    proc.kill()
-    raise SystemExit("alex-server did not start")
+    """``alex-server --no-ui`` on a free loopback port (its descriptor limit ``fds``), once health answers;
+    the log appended to (the deleted-database part starts a second server on it)."""
+    return server_load.start_server(db, log, max_worlds=None, fds=fds, append=True)
 
 
 def stop(proc: subprocess.Popen) -> None:

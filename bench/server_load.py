@@ -40,6 +40,7 @@ import asyncio
 import contextlib
 import json
 import os
+import resource
 import socket
 import subprocess
 import sys
@@ -65,14 +66,23 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def start_server(db: Path, log: Path, max_worlds: int = 16) -> tuple[subprocess.Popen, str]:
-    """``alex-server --no-ui`` on a free loopback port, once ``/api/health`` answers."""
+def start_server(db: Path, log: Path, max_worlds: int | None = 16, fds: int | None = None,
+                 append: bool = False) -> tuple[subprocess.Popen, str]:
+    """``alex-server --no-ui`` on a free loopback port, once ``/api/health`` answers. ``max_worlds``: its
+    ``--max-worlds`` (None: the server's default); ``fds``: its descriptor limit, set in its own process;
+    ``append``: the log goes on after what an earlier server wrote there."""
     port = free_port()
     env = {k: v for k, v in os.environ.items() if k not in ("ALEX_TOKEN", "ALEX_DB")}
-    with log.open("wb") as out:
+    extra = [] if max_worlds is None else ["--max-worlds", str(max_worlds)]
+
+    def limit() -> None:
+        if fds is not None:
+            resource.setrlimit(resource.RLIMIT_NOFILE, (fds, fds))
+
+    with log.open("ab" if append else "wb") as out:
         proc = subprocess.Popen([sys.executable, "-m", "app.main", "--host", "127.0.0.1", "--port", str(port),
-                                 "--no-ui", "--db", str(db), "--max-worlds", str(max_worlds)], cwd=ROOT, env=env,
-                                stdout=out, stderr=subprocess.STDOUT)
+                                 "--no-ui", "--db", str(db), *extra], cwd=ROOT, env=env,
+                                stdout=out, stderr=subprocess.STDOUT, preexec_fn=limit)
     url = f"http://127.0.0.1:{port}"
     deadline = time.monotonic() + START_TIMEOUT_S
     while time.monotonic() < deadline:
