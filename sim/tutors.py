@@ -125,6 +125,8 @@ class HumanTutor:
         self._mistake: Command | None = None
         self._mistake_left = 0
         self.mistaken = False
+        #: What the person meant to command at the last step (before imprecision and any mistake).
+        self.intended: Command | None = None
         #: Steps on which the person was making a mistake.
         self.mistakes = 0
 
@@ -143,6 +145,7 @@ class HumanTutor:
 
     def __call__(self, obs: Mapping[str, float]) -> Command:
         intended = self.intent(obs)
+        self.intended = intended
         if self._mistake_left == 0 and self._rng.random() < self.mistake_rate:
             wrong = [c for c in COMMANDS if c != intended]
             self._mistake = wrong[int(self._rng.integers(len(wrong)))]

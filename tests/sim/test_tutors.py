@@ -204,3 +204,15 @@ def test_human_bad_parameters():
     for kw in ({"reaction": -1}, {"delay": 1.5}, {"jitter": -1.0}, {"mistake_rate": 2.0}):
         with pytest.raises(ValueError):
             HumanTutor(seed=0, **kw)
+
+
+def test_human_tells_what_it_meant_at_each_step():
+    """``intended`` is the command before imprecision and mistakes: the rover counts a wheel's agent as
+    born on a mistake only where that wheel's command is not the meant one."""
+    human = HumanTutor(seed=3, jitter=10.0, mistake_rate=0.1, delay=0)
+    assert human.intended is None
+    for _ in range(500):
+        command = human({})
+        assert human.intended == SPIN_LEFT  # a constant frame: the meant command never changes
+        off = max(abs(c - i) for c, i in zip(command, human.intended))
+        assert off > 10.0 if human.mistaken else off <= 10.0
