@@ -68,7 +68,9 @@ class Result:
     created: dict[str, int]
     destroyed: dict[str, int]
     mistakes: int  # steps of the human-like tutor's mistakes during the demonstration (0 for the collector)
-    mistake_agents: dict[str, dict[str, int]]  # per learner: agents born on a mistake, created / destroyed / surviving
+    #: Per learner: agents born on a step where its wheel's command was a mistake (not the one the person
+    #: meant: a wrong arc can leave one wheel's command right), created / destroyed / surviving.
+    mistake_agents: dict[str, dict[str, int]]
     unshown_pairs: float  # fraction of autonomous steps whose joint command the tutor never gave (within the tolerance)
     seed: int
     tutor: str
@@ -171,7 +173,9 @@ class Session:
             decision = getattr(learner, "last_decision", None)  # only ALEX tells where its action came from
             created = decision.created if decision else None
             if created is not None:
-                if mistaken:
+                # A mistake for this wheel: its command is not the one the person meant (a wrong arc can
+                # leave one wheel's command right).
+                if mistaken and abs(command[i] - self.tutor.intended[i]) > ACTION_TOLERANCE:
                     self.mistake_born[w].add(created)
                 if trace is not None:
                     p = self.arena.pose
