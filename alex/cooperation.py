@@ -183,12 +183,13 @@ def _gaps(store: ContextAgentStore, r: int, situation: Situation, spread: np.nda
     return np.where(p & np.isfinite(gap), gap, 0.0)
 
 
-def remember(state: LearnerState, situation: Situation, tutor_action: Hashable) -> None:
-    """The labelled situation into the bounded memory (:mod:`alex.memory`)."""
+def remember(state: LearnerState, situation: Situation, tutor_action: Hashable, doubted: bool = False) -> None:
+    """The labelled situation into the bounded memory (:mod:`alex.memory`; ``doubted``: a step taken
+    for a slip of the tutor, :mod:`alex.doubt`)."""
     table = state.actions
     value = float(tutor_action) if is_number(tutor_action) else np.nan  # type: ignore[arg-type]
     index = -1 if is_number(tutor_action) else table.index(tutor_action)  # numbers are compared by value
-    state.memory.add(situation.x, index, value, state.rng)
+    state.memory.add(situation.x, index, value, state.rng, state.steps, doubted)
 
 
 def other_than(state: LearnerState, params: Parameters, r: int, scale: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:

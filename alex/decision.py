@@ -15,14 +15,15 @@ import numpy as np
 from .feedback import Feedback
 
 #: Where the applied action came from.
-SOURCES = ("tutor", "valid", "validable", "guess", "maintain", "none")
+SOURCES = ("tutor", "doubted", "valid", "validable", "guess", "maintain", "none")
 
 
 class Decision:
     """What happened in one decision cycle (ids are Context agent ids). Read-only.
 
-    ``source`` is one of :data:`SOURCES`: the tutor's action, a valid or a validable agent's proposal, a
-    guess (no agent valid or validable, the tutor idle: the nearest agent acted), the last action kept
+    ``source`` is one of :data:`SOURCES`: the tutor's action (``doubted``: applied, but taken for a
+    slip of the tutor and learnt from only by the memory, see ``Alex``'s ``doubt``), a valid or a
+    validable agent's proposal, a guess (no agent valid or validable, the tutor idle: the nearest agent acted), the last action kept
     (``maintain``), or nothing at all yet (``none``). ``selected`` is the proposing (or guessing) agent,
     ``valid`` and ``validable`` the agents valid or only validable for the situation, ``created`` the
     agent created, ``extended`` the previous step's agent grown to include the situation instead,

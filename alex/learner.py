@@ -70,7 +70,7 @@ from typing import Any
 
 import numpy as np
 
-from . import cooperation, proposal, snapshot
+from . import cooperation, doubt, proposal, snapshot
 from .actions import check_action
 from .context_agents import ContextAgent
 from .cooperation import Changes
@@ -112,6 +112,7 @@ class Alex:
     ``stall_repeats``          2       returns after which a guess is set aside there (0: off)
     ``relevance_rate``         0.05    how fast each signal's relevance in distances is learnt (0: off)
     ``memory``                 2048    demonstrated situations kept so no range grows over another action's
+    ``doubt``                  0       a tutor's action that all of this many past visits contradict is doubted (0: off)
     ``action_resolution``      0.05    Interval: tutor actions this share of it apart confirm an agent
     ``action_model``           linear  Interval: an agent's action is a local linear model, or ``mean``
     ``action_space``           None    allowed actions: a set, or :class:`alex.Interval`
@@ -138,6 +139,7 @@ class Alex:
         stall_repeats: int = Parameters.stall_repeats,
         relevance_rate: float = Parameters.relevance_rate,
         memory: int = Parameters.memory,
+        doubt: int = Parameters.doubt,
         action_resolution: float = Parameters.action_resolution,
         action_model: str = Parameters.action_model,
         action_space: Any = Parameters.action_space,
@@ -149,8 +151,8 @@ class Alex:
             extend_previous=extend_previous, condense=condense, autonomy=autonomy, guess_neighbours=guess_neighbours,
             learn_in_autonomy=learn_in_autonomy,
             action_tolerance=action_tolerance, stall_repeats=stall_repeats, relevance_rate=relevance_rate,
-            memory=memory, action_resolution=action_resolution, action_model=action_model, action_space=action_space,
-            seed=seed,
+            memory=memory, doubt=doubt, action_resolution=action_resolution, action_model=action_model,
+            action_space=action_space, seed=seed,
         )
         self._state = LearnerState(self._params)
         #: With ``autonomy="ask"``: True when the last step met a situation no agent knows, tutor idle.
@@ -247,7 +249,13 @@ class Alex:
         if tutor_action is not None:
             decided, own = (w, offered) if w >= 0 else self._own_guess(sit)
             right = own is not None and st.actions.same(own, tutor_action)
-            changes = cooperation.learn_from_tutor(st, p, sit, prop, tutor_action, feedback, decided, right)
+            if not right and w >= 0 and p.doubt and doubt.doubted(st, p, sit, tutor_action):
+                # A probable mistake of the tutor: kept in the memory (where, repeated on later visits,
+                # it stops being doubted), but nothing else learns from it.
+                cooperation.remember(st, sit, tutor_action, doubted=True)
+                source = "doubted"
+            else:
+                changes = cooperation.learn_from_tutor(st, p, sit, prop, tutor_action, feedback, decided, right)
         elif w >= 0:
             acted = int(store.action[w])
             store.selections[w] += 1
@@ -281,7 +289,7 @@ class Alex:
             # that was acting goes on, and can go on growing at the next step.
             kept = acting is None and changes.created is None and st.last_action is not None and \
                 st.actions.same(st.last_action, applied)
-            st.previous_id = st.previous_id if kept else acting
+            st.previous_id = None if source == "doubted" else st.previous_id if kept else acting
         st.last_action = applied
         st.steps += 1
         return applied

@@ -40,6 +40,10 @@ class Demonstrations:
         self.x = np.full((min(self.capacity, 64), s), -np.inf)
         self.action = np.zeros(self.x.shape[0], dtype=np.intp)
         self.value = np.full(self.x.shape[0], np.nan)
+        #: The learner's step at which each point was shown (for :meth:`doubts`: other visits only).
+        self.when = np.zeros(self.x.shape[0], dtype=np.int64)
+        #: Whether each point was a doubted step (:mod:`alex.doubt`), for whoever inspects the memory.
+        self.doubted = np.zeros(self.x.shape[0], dtype=bool)
         self.n = 0
         #: Labelled situations offered over the learner's life (the reservoir's denominator).
         self.seen = 0
@@ -53,9 +57,11 @@ class Demonstrations:
         if count:
             self.x = np.concatenate((self.x, np.full((self.x.shape[0], count), -np.inf)), axis=1)
 
-    def add(self, x: np.ndarray, action: int, value: float, rng: np.random.Generator) -> None:
+    def add(self, x: np.ndarray, action: int, value: float, rng: np.random.Generator, when: int = 0,
+            doubted: bool = False) -> None:
         """Keep a labelled situation (``action``: its index in the actions table, -1 for a number;
-        ``value``: the numeric action, NaN otherwise)."""
+        ``value``: the numeric action, NaN otherwise; ``when``: the learner's step; ``doubted``: taken
+        for a slip of the tutor)."""
         if self.capacity == 0:
             return
         self.seen += 1
@@ -65,13 +71,34 @@ class Demonstrations:
                 self.x = np.concatenate((self.x, np.full((grow - self.n, self.s), -np.inf)))
                 self.action = np.concatenate((self.action, np.zeros(grow - self.n, dtype=np.intp)))
                 self.value = np.concatenate((self.value, np.full(grow - self.n, np.nan)))
+                self.when = np.concatenate((self.when, np.zeros(grow - self.n, dtype=np.int64)))
+                self.doubted = np.concatenate((self.doubted, np.zeros(grow - self.n, dtype=bool)))
             r = self.n
             self.n += 1
         else:
             r = int(rng.integers(self.seen))
             if r >= self.capacity:
                 return
-        self.x[r], self.action[r], self.value[r] = x, action, value
+        self.x[r], self.action[r], self.value[r], self.when[r], self.doubted[r] = x, action, value, when, doubted
+
+    def nearest(self, x: np.ndarray, metric: np.ndarray, k: int, exclude: tuple[int, int]) -> np.ndarray:
+        """The rows of the ``k`` kept points nearest to ``x`` with the same signals present, leaving out
+        those shown at steps ``exclude[0]`` to ``exclude[1]`` (fewer rows if there are not so many),
+        nearest first. Distances divide each gap by ``metric``, as the agents' do."""
+        n = self.n
+        if n == 0 or k == 0:
+            return np.zeros(0, dtype=np.intp)
+        px, when = self.x[:n], self.when[:n]
+        present = np.isfinite(x)
+        ok = ((when < exclude[0]) | (when > exclude[1])) & (np.isfinite(px) == present).all(axis=1)
+        rows = np.flatnonzero(ok)
+        if rows.size <= k:
+            return rows
+        cols = np.flatnonzero(present)
+        gaps = (px[np.ix_(rows, cols)] - x[cols]) / metric[cols]
+        d = np.einsum("ij,ij->i", gaps, gaps)
+        near = np.argpartition(d, k - 1)[:k]
+        return rows[near[np.argsort(d[near], kind="stable")]]
 
     def contradicts(self, lo: np.ndarray, hi: np.ndarray, other: Callable[[np.ndarray], np.ndarray]) -> bool:
         """Whether the box ``[lo, hi]`` (an agent's bounds, presence encoded as in the store) contains a
@@ -99,7 +126,8 @@ class Demonstrations:
         return {"capacity": self.capacity, "seen": self.seen,
                 "x": [[float(v) if np.isfinite(v) else None for v in row] for row in x.tolist()],
                 "action": self.action[: self.n].tolist(),
-                "value": [float(v) if np.isfinite(v) else None for v in self.value[: self.n].tolist()]}
+                "value": [float(v) if np.isfinite(v) else None for v in self.value[: self.n].tolist()],
+                "when": self.when[: self.n].tolist(), "doubted": self.doubted[: self.n].tolist()}
 
     @classmethod
     def from_dict(cls, d: Any, s: int, actions: int) -> Demonstrations:
@@ -119,6 +147,15 @@ class Demonstrations:
             m.x = x
             m.action = a
             m.value = np.array([np.nan if v is None else v for v in vals], dtype=float)
+            # Snapshots before the time stamps: every point counts as shown at step 0.
+            when = d.get("when", [0] * n)
+            if len(when) != n or any(isinstance(t, bool) or not isinstance(t, int) or t < 0 for t in when):
+                raise ValueError("memory: when must be one step number (a non-negative int) per point")
+            m.when = np.array(when, dtype=np.int64)
+            doubted = d.get("doubted", [False] * n)
+            if len(doubted) != n or any(not isinstance(b, bool) for b in doubted):
+                raise ValueError("memory: doubted must be one boolean per point")
+            m.doubted = np.array(doubted, dtype=bool)
         else:
             m.x = np.full((0, s), -np.inf)
         m.n, m.seen = n, int(d["seen"])

@@ -41,6 +41,7 @@ class Parameters:
     stall_repeats: int = 2
     relevance_rate: float = 0.05
     memory: int = 2048
+    doubt: int = 0
     action_resolution: float = 0.05
     action_model: str = "linear"
     action_space: Any = None
@@ -57,7 +58,7 @@ class Parameters:
             object.__setattr__(self, name, float(v))
         if self.delta_min > self.delta_max:
             raise ValueError(f"delta_min {self.delta_min} must not exceed delta_max {self.delta_max}")
-        for name in ("stall_repeats", "memory"):
+        for name in ("stall_repeats", "memory", "doubt"):
             r = getattr(self, name)
             if isinstance(r, bool) or not isinstance(r, int) or r < 0:
                 raise ValueError(f"{name} must be a non-negative int (0: off), not {r!r}")

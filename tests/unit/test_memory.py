@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -58,3 +59,31 @@ def test_no_agent_holds_a_situation_the_tutor_showed_with_another_action(shown, 
         for (x, y), acts in labels.items():
             if len(acts) == 1 and agent.is_valid({"x": x, "y": y}):
                 assert agent.action in acts, (agent, x, y, acts)
+
+
+def test_nearest_leaves_out_a_window_of_steps_and_other_presence_patterns():
+    m = Demonstrations(capacity=16)
+    m.add_signals(2)
+    rng = np.random.default_rng(0)
+    for t, x in enumerate([0.0, 0.1, 0.2, 0.3, 0.4]):
+        m.add(np.array([x, 0.0]), 0, np.nan, rng, when=t)
+    m.add(np.array([0.05, -np.inf]), 0, np.nan, rng, when=5)  # the second signal absent
+    metric = np.ones(2)
+    rows = m.nearest(np.array([0.0, 0.0]), metric, 3, (-1, -1))
+    assert rows.tolist() == [0, 1, 2]  # nearest first; the point with a signal absent is not a neighbour
+    assert m.nearest(np.array([0.0, 0.0]), metric, 3, (0, 1)).tolist() == [2, 3, 4]
+    assert m.nearest(np.array([0.0, -np.inf]), metric, 3, (-1, -1)).tolist() == [5]
+
+
+def test_the_steps_and_doubts_of_the_points_survive_a_snapshot_and_old_ones_load():
+    a = Alex(seed=0, doubt=3)
+    for t in range(5):
+        a.step({"x": float(t)}, "a")
+    d = a.to_dict()
+    assert d["memory"]["when"] == [0, 1, 2, 3, 4] and d["memory"]["doubted"] == [False] * 5
+    assert Alex.from_dict(d).to_dict() == d
+    old = {**d, "memory": {k: v for k, v in d["memory"].items() if k not in ("when", "doubted")}}
+    assert Alex.from_dict(old).to_dict()["memory"]["when"] == [0] * 5  # written before the steps were kept
+    bad = {**d, "memory": {**d["memory"], "when": [0, 1]}}
+    with pytest.raises(ValueError, match="when"):
+        Alex.from_dict(bad)
