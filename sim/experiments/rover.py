@@ -32,7 +32,7 @@ WINDOW_MINUTES = 5
 #: Wheel commands within ``ACTION_TOLERANCE`` percent are the same action (a person's stick is never
 #: twice at the same place: the human-like tutor's imprecision is +-10).
 ACTION_TOLERANCE = 20.0
-#: Three learning choices for the wheels, measured against the library's defaults:
+#: Four learning choices for the wheels, measured against the library's defaults:
 #:
 #: - ``condense=False``: the two wheels learn independently, and condensing (an agent only where a
 #:   wheel's own guess was wrong) gave each wheel other decision boundaries, so their guesses paired into
@@ -41,8 +41,12 @@ ACTION_TOLERANCE = 20.0
 #: - ``initial_width=0.02`` and ``action_model="mean"``: the human-like tutor's sticks are off by up to
 #:   10 and late; with point-sized new agents and local linear models fitted on such commands ALEX
 #:   collected 9.3 boxes per window after its demonstration (seeds 0-2) against 16.7 with these.
+#: - ``doubt=5``: a command that the five nearest situations of earlier visits contradict, against an
+#:   agent that knows the place, is taken for a slip (:mod:`alex.doubt`): with the human-like tutor
+#:   ALEX's windows went from 0.72 to 0.93 of the tutor's own (seeds 0-19 and 20-39), with the collector
+#:   from 0.975 to 0.985.
 LEARNER_PARAMS: Mapping[str, Any] = {"action_space": Interval(-100.0, 100.0), "action_tolerance": ACTION_TOLERANCE,
-                                     "condense": False, "initial_width": 0.02, "action_model": "mean"}
+                                     "condense": False, "initial_width": 0.02, "action_model": "mean", "doubt": 5}
 TUTORS = ("collector", "human")
 
 

@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from sim.arena import OBSERVATIONS
+from sim.arena import OBSERVATIONS, WHEELS
 from sim.experiments import rover
 
 SEEDS = range(5)
@@ -121,3 +121,21 @@ def test_command_line_prints_the_contract_fields_and_draws_the_figures(tmp_path)
 def test_command_line_rejects_bad_flags():
     out = subprocess.run([sys.executable, "-m", "sim", "rover", "--supervise", "-3"], capture_output=True, text=True)
     assert out.returncode == 2 and "minutes" in out.stderr
+
+
+def test_the_wheels_doubt_the_human_like_tutors_slips_and_little_else():
+    """A wheel's command that the situations of earlier visits contradict is a slip (alex.doubt): in a
+    5-minute demonstration a third or more of the mistaken commands are doubted, and under 2% of the
+    others."""
+    s = rover.Session(0, "human")
+    counts = {(m, d): 0 for m in (False, True) for d in (False, True)}
+    for _ in range(rover.WINDOW_MINUTES * rover.STEPS_PER_MINUTE):
+        command = s.tutor(s.obs)
+        mistaken = [s.tutor.mistaken and abs(c - i) > rover.ACTION_TOLERANCE for c, i in zip(command, s.tutor.intended)]
+        s._step(command, None)
+        for m, w in zip(mistaken, WHEELS):
+            counts[(m, s.learners[w].last_decision.source == "doubted")] += 1
+    slips, others = counts[(True, True)] + counts[(True, False)], counts[(False, True)] + counts[(False, False)]
+    assert slips > 50
+    assert counts[(True, True)] / slips > 0.3
+    assert counts[(False, True)] / others < 0.02
