@@ -112,7 +112,8 @@ class Alex:
     ``stall_repeats``          2       returns after which a guess is set aside there (0: off)
     ``relevance_rate``         0.05    how fast each signal's relevance in distances is learnt (0: off)
     ``memory``                 2048    demonstrated situations kept so no range grows over another action's
-    ``doubt``                  0       a tutor's action that all of this many past visits contradict is doubted (0: off)
+    ``doubt``                  0       against a knowing agent, a tutor's action that at most 1 of this many
+                                       earlier neighbours carries is a slip, not learnt (0: off)
     ``action_resolution``      0.05    Interval: tutor actions this share of it apart confirm an agent
     ``action_model``           linear  Interval: an agent's action is a local linear model, or ``mean``
     ``action_space``           None    allowed actions: a set, or :class:`alex.Interval`
