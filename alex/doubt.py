@@ -15,10 +15,11 @@ tutor acts against a valid or validable agent (a situation the learner knows: a 
 the person has shown what to do, and a new situation needs no such check), the learner asks its memory
 of demonstrated situations (:mod:`alex.memory`) for the ``k`` nearest ones with the same signals
 present, shown more than :data:`GAP` steps ago (a trajectory's own last points are its nearest, and a
-switch of action along it is no mistake). If at most :data:`AGREE` of them carry the tutor's action, the step is **doubted**: the tutor's action is applied,
-it goes into the memory marked doubted, and nothing else learns from it (no agent created, grown,
-confirmed or blamed; the decision's ``source`` is ``"doubted"``). A tutor who changes their mind for good is followed once the doubted steps, kept in the
-memory, are among the neighbours of the next visits.
+switch of action along it is no mistake). If at most :data:`AGREE` of them carry the tutor's action,
+the step is **doubted**: the tutor's action is applied, it goes into the memory marked doubted, and
+nothing else learns from it (no agent created, grown, confirmed or blamed; the decision's ``source``
+is ``"doubted"``). A tutor who changes their mind for good is followed once the doubted steps, kept in
+the memory, are among the neighbours of the next visits.
 
 What was tried and left out (rover, both tutors): the same check where no agent knew the situation
 (a guess) doubted 232 of a perfect tutor's 9,900 wheel commands there (seeds 0-3), in exactly the places

@@ -11,8 +11,9 @@ The memory keeps at most ``capacity`` labelled situations (the learner's ``memor
 default): every one while it has room, then a uniform sample of all seen so far (reservoir sampling,
 Vitter's algorithm R, drawn from the learner's seeded generator). Per point it holds the observation
 vector (``-inf`` for an absent signal: presence is checked by the same comparison as a range, see
-:mod:`alex.context_agents`) and the tutor's action (its index in the actions table, and its value when
-numeric: numbers are compared by value, the index is then -1). Its size is ``capacity x (signals + 2)``
+:mod:`alex.context_agents`), the tutor's action (its index in the actions table, and its value when
+numeric: numbers are compared by value, the index is then -1), the step it was shown at and whether it
+was doubted as a slip (:mod:`alex.doubt`). Its size is ``capacity x (signals + 4)``
 numbers per learner, nothing per agent.
 
 >>> m = Demonstrations(capacity=2)
@@ -40,7 +41,7 @@ class Demonstrations:
         self.x = np.full((min(self.capacity, 64), s), -np.inf)
         self.action = np.zeros(self.x.shape[0], dtype=np.intp)
         self.value = np.full(self.x.shape[0], np.nan)
-        #: The learner's step at which each point was shown (for :meth:`doubts`: other visits only).
+        #: The learner's step at which each point was shown (so that :meth:`nearest` can leave out the visit under way).
         self.when = np.zeros(self.x.shape[0], dtype=np.int64)
         #: Whether each point was a doubted step (:mod:`alex.doubt`), for whoever inspects the memory.
         self.doubted = np.zeros(self.x.shape[0], dtype=bool)
