@@ -91,11 +91,12 @@ def make_learners(seed: int) -> dict[str, Alex]:
     return {w: Alex(seed=seed * 2 + i, **LEARNER_PARAMS) for i, w in enumerate(WHEELS)}
 
 
-def make_tutor(kind: str, seed: int) -> CollectorTutor | HumanTutor:
+def make_tutor(kind: str, seed: int, delay: int = 0) -> CollectorTutor | HumanTutor:
+    """A scripted tutor; ``delay``: it decides on the frame of that many decisions ago."""
     if kind == "collector":
-        return CollectorTutor()
+        return CollectorTutor(delay=delay)
     if kind == "human":
-        return HumanTutor(seed=seed)
+        return HumanTutor(seed=seed, delay=delay)
     raise ValueError(f"tutor must be one of {TUTORS}, not {kind!r}")
 
 
@@ -107,10 +108,22 @@ def agree(proposal: list[float | None], command: tuple[float, float]) -> bool:
 class Session:
     """An arena, its two learners and a tutor, stepped through the phases of the experiment."""
 
-    def __init__(self, seed: int = 0, tutor: str = "collector", learners: Mapping[str, Any] | None = None) -> None:
+    def __init__(self, seed: int = 0, tutor: str = "collector", learners: Mapping[str, Any] | None = None,
+                 delay: int = 0, lag: int = 0) -> None:
         """``learners`` (default: :func:`make_learners`, two ALEX) maps each wheel to a learner with
         :class:`alex.Alex`'s ``step(observations, tutor_action)`` and ``propose(observations)``, so that
-        other imitators can go through exactly the same phases (``bench/imitation.py``)."""
+        other imitators can go through exactly the same phases (``bench/imitation.py``).
+
+        ``delay``: the tutor decides on the frame of that many decisions ago (a person late by a fixed
+        time: a reaction and a display's latency); ``lag``: the learners take each command the tutor
+        gives in with the frame of that many decisions ago, the one it answered if ``lag`` is the
+        tutor's delay. Measured (collector, seeds 0-9, 5 supervised minutes, 3 windows): with a delay
+        of one decision, paired with the current frame 562 agents and 433 boxes, paired with the frame
+        it answered 134 agents and 524 boxes (the late tutor itself: 323); with a delay of two, 918 and
+        271 against 150 and 507 (the tutor: 365). The learners always decide on the current frame."""
+        for name, v in (("delay", delay), ("lag", lag)):
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise ValueError(f"{name} must be a non-negative int of decisions, not {v!r}")
         if learners is not None and set(learners) != set(WHEELS):
             raise ValueError(f"learners must map exactly the wheels {WHEELS}, not {sorted(learners)}")
         self.seed = seed
@@ -118,7 +131,10 @@ class Session:
         self.obs, _ = self.arena.reset(seed=seed)
         self.learners = make_learners(seed) if learners is None else dict(learners)
         self.tutor_kind = tutor
-        self.tutor = make_tutor(tutor, seed)
+        self.delay, self.lag = delay, lag
+        self.tutor = make_tutor(tutor, seed, delay)
+        #: The last ``lag + 1`` frames, the current one last (what a late command is paired with).
+        self.frames: list[dict[str, float]] = [self.obs]
         self.shown: set[tuple[float, float]] = set()
         self._shown_array = np.zeros((0, 2))
         self.mistake_born: dict[str, set[int]] = {w: set() for w in WHEELS}
@@ -169,17 +185,17 @@ class Session:
 
     def _step(self, command: tuple[float, float] | None, trace: Trace | None) -> tuple[float, float]:
         mistaken = command is not None and getattr(self.tutor, "mistaken", False)
+        # A command is taken in with the frame it answered; the learners decide on the current one.
+        seen = self.obs if command is None else self.frames[max(0, len(self.frames) - 1 - self.lag)]
         applied = []
         for w, i in zip(WHEELS, range(2)):
             learner = self.learners[w]
-            a = learner.step(self.obs, None if command is None else command[i])
+            a = learner.step(seen, None if command is None else command[i])
             applied.append(0.0 if a is None else float(a))
             decision = getattr(learner, "last_decision", None)  # only ALEX tells where its action came from
             created = decision.created if decision else None
             if created is not None:
-                # A mistake for this wheel: its command is not the one the person meant (a wrong arc can
-                # leave one wheel's command right).
-                if mistaken and abs(command[i] - self.tutor.intended[i]) > ACTION_TOLERANCE:
+                if mistaken and self.wheel_mistaken(command, i):
                     self.mistake_born[w].add(created)
                 if trace is not None:
                     p = self.arena.pose
@@ -188,12 +204,19 @@ class Session:
                     trace.born[w][created] = dict(agent.ranges)
         return self._move((applied[0], applied[1]), command, trace)
 
+    def wheel_mistaken(self, command: tuple[float, float], i: int) -> bool:
+        """Whether wheel ``i``'s part of the tutor's mistaken ``command`` is a mistake: not the command
+        the person meant (a wrong arc can leave one wheel's command right)."""
+        return abs(command[i] - self.tutor.intended[i]) > ACTION_TOLERANCE
+
     def _move(self, pair: tuple[float, float], command: tuple[float, float] | None,
               trace: Trace | None) -> tuple[float, float]:
         """The arena driven one step with the wheels' ``pair`` (the tutor's ``command``, if it gave one)."""
         if command is not None:
             self.shown.add(pair)
         self.obs, *_ = self.arena.step(pair)
+        self.frames.append(self.obs)
+        del self.frames[: -self.lag - 1]
         if trace is not None:
             p = self.arena.pose
             trace.x.append(p.x)
@@ -201,7 +224,7 @@ class Session:
         return pair
 
 
-def tutor_reference(seed: int, tutor: str, supervise: float, windows: int) -> list[int]:
+def tutor_reference(seed: int, tutor: str, supervise: float, windows: int, delay: int = 0) -> list[int]:
     """Boxes the tutor itself collects in the autonomous windows if it goes on driving (same seed).
 
     The fair yardstick for ALEX's windows: the tutor's own count varies from window to window with
@@ -209,7 +232,7 @@ def tutor_reference(seed: int, tutor: str, supervise: float, windows: int) -> li
     """
     arena = Arena()
     obs, _ = arena.reset(seed=seed)
-    driver = make_tutor(tutor, seed)
+    driver = make_tutor(tutor, seed, delay)
     minute = STEPS_PER_MINUTE
     for _ in range(WINDOW_MINUTES * minute + round(supervise * minute)):
         obs, *_ = arena.step(driver(obs))
@@ -291,7 +314,7 @@ def run(seed: int = 0, tutor: str = "collector", supervise: float = 5.0, windows
                             "surviving": len(born[w] & alive[w])} for w in WHEELS},
         unshown_pairs=unshown / max(1, windows * WINDOW_MINUTES * minute),
         seed=seed, tutor=tutor, supervise_minutes=supervise,
-        tutor_windows=tutor_reference(seed, tutor, supervise, windows) if reference else None,
+        tutor_windows=tutor_reference(seed, tutor, supervise, windows, getattr(session, "delay", 0)) if reference else None,
     )
 
 

@@ -52,12 +52,12 @@ class DeviceSession(Session):
         mistaken = command is not None and getattr(self.tutor, "mistaken", False)
         tutor = {w: None if command is None else command[i] for i, w in enumerate(WHEELS)}
         out = self.link.decide({CAMERA: self.obs}, tutor)
-        for w in WHEELS:
+        for i, w in enumerate(WHEELS):
             m = out[w]
             if m is None:
                 continue  # late: the wheel keeps its last command
             self.held[w] = 0.0 if m["action"] is None else float(m["action"])
-            if m.get("created") is not None and mistaken:
+            if m.get("created") is not None and mistaken and self.wheel_mistaken(command, i):
                 self.mistake_born[w].add(m["created"])
         return self._move((self.held["left"], self.held["right"]), command, trace)
 

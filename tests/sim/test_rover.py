@@ -139,3 +139,24 @@ def test_the_wheels_doubt_the_human_like_tutors_slips_and_little_else():
     assert slips > 50
     assert counts[(True, True)] / slips > 0.3
     assert counts[(False, True)] / others < 0.02
+
+
+def test_a_late_tutor_teaches_better_paired_with_the_frame_it_answered():
+    """A tutor one decision late (its reaction and the display): paired with the current frame its
+    commands answer frames the learners no longer see, and agents pile up; paired with the frame it
+    answered (``lag``), fewer agents and at least as many boxes (seeds 0-1)."""
+    runs = {}
+    for lag in (0, 1):
+        runs[lag] = [rover.run(seed, supervise=0, windows=1, session=rover.Session(seed, delay=1, lag=lag))
+                     for seed in (0, 1)]
+    agents = {lag: sum(sum(r.agents.values()) for r in rs) for lag, rs in runs.items()}
+    boxes = {lag: sum(sum(r.alex_boxes) for r in rs) for lag, rs in runs.items()}
+    assert agents[1] < 0.5 * agents[0]
+    assert boxes[1] >= boxes[0]
+
+
+@pytest.mark.parametrize("bad", [-1, 1.0, True])
+def test_delay_and_lag_are_counts_of_decisions(bad):
+    for name in ("delay", "lag"):
+        with pytest.raises(ValueError, match=name):
+            rover.Session(0, **{name: bad})
