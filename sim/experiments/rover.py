@@ -43,8 +43,8 @@ ACTION_TOLERANCE = 20.0
 #:   collected 9.3 boxes per window after its demonstration (seeds 0-2) against 16.7 with these.
 #: - ``doubt=5``: a command that the five nearest situations of earlier visits contradict, against an
 #:   agent that knows the place, is taken for a slip (:mod:`alex.doubt`): with the human-like tutor
-#:   ALEX's windows went from 0.72 to 0.93 of the tutor's own (seeds 0-19 and 20-39), with the collector
-#:   from 0.975 to 0.985.
+#:   ALEX's windows went from 0.72 and 0.81 of the tutor's own (seeds 0-19, 20-39) to 0.93 and 0.93,
+#:   with the collector from 0.975 and 0.983 to 0.986 and 0.985.
 LEARNER_PARAMS: Mapping[str, Any] = {"action_space": Interval(-100.0, 100.0), "action_tolerance": ACTION_TOLERANCE,
                                      "condense": False, "initial_width": 0.02, "action_model": "mean", "doubt": 5}
 TUTORS = ("collector", "human")
@@ -314,7 +314,7 @@ def run(seed: int = 0, tutor: str = "collector", supervise: float = 5.0, windows
                             "surviving": len(born[w] & alive[w])} for w in WHEELS},
         unshown_pairs=unshown / max(1, windows * WINDOW_MINUTES * minute),
         seed=seed, tutor=tutor, supervise_minutes=supervise,
-        tutor_windows=tutor_reference(seed, tutor, supervise, windows, getattr(session, "delay", 0)) if reference else None,
+        tutor_windows=tutor_reference(seed, tutor, supervise, windows, session.delay) if reference else None,
     )
 
 
