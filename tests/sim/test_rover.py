@@ -131,7 +131,7 @@ def test_the_wheels_doubt_the_human_like_tutors_slips_and_little_else():
     counts = {(m, d): 0 for m in (False, True) for d in (False, True)}
     for _ in range(rover.WINDOW_MINUTES * rover.STEPS_PER_MINUTE):
         command = s.tutor(s.obs)
-        mistaken = [s.tutor.mistaken and abs(c - i) > rover.ACTION_TOLERANCE for c, i in zip(command, s.tutor.intended)]
+        mistaken = [s.tutor.mistaken and s.wheel_mistaken(command, i) for i in range(len(WHEELS))]
         s._step(command, None)
         for m, w in zip(mistaken, WHEELS):
             counts[(m, s.learners[w].last_decision.source == "doubted")] += 1

@@ -35,8 +35,9 @@ def test_a_slip_where_the_tutor_showed_otherwise_is_doubted_and_changes_no_agent
     assert slip(a, "b") == ["doubted", "doubted"]
     assert a.to_dict()["agents"] == before  # nothing created, grown, confirmed or blamed
     assert a.propose({"x": 0.5, "y": 0.0}) == "a"
-    memory = a.to_dict()["memory"]
-    assert memory["doubted"][-2:] == [True, True] and memory["action"][-1] == a._state.actions.index("b")
+    snapshot = a.to_dict()
+    memory = snapshot["memory"]
+    assert memory["doubted"][-2:] == [True, True] and memory["action"][-1] == snapshot["actions"].index("b")
 
 
 def test_without_doubt_the_same_slip_is_learnt():
