@@ -27,9 +27,13 @@ bench: $(STAMP)
 	$(PY) bench/decision_cycle.py
 	$(PY) bench/rover_speed.py
 	$(PY) bench/server_load.py
+	@# Capacity: 200 taught real-time worlds at their rate within 5%; REST tutors beside 100 (p99 target 100 ms).
+	@# A world off its rate makes the bench exit 1: said, and the rest of the benches still run.
+	-$(PY) bench/server_load.py --taught 200 --tolerance 0.05
+	-$(PY) bench/server_load.py --taught 100 --tolerance 0.05
 	$(PY) bench/server_faults.py
 	$(PY) bench/ui_latency.py
-	$(PY) bench/devices.py
+	$(PY) bench/device_fleet.py
 	$(PY) bench/imitation.py
 
 lint: $(STAMP)

@@ -2,7 +2,7 @@
 
 ``create_app()`` builds the application and starts nothing; its lifespan opens the database, brings
 back every saved world (or, on a fresh database, creates the real-time worlds of :data:`DEFAULT_KINDS`),
-starts the clock that steps the real-time worlds (:mod:`app.clock`), the store's flusher and the viser UI,
+starts the clock that steps the real-time worlds (:mod:`app.ownership.clock`), the store's flusher and the viser UI,
 and stops them all on shutdown.
 """
 
@@ -25,12 +25,13 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from devices.topics import Broker
 
-from .routes import router
+from .api.routes import router
 from .kinds import RATES
-from .owner import WorldOwner
-from .registry import Registry
-from .serving import HEADER_TIMEOUT_S, Connections, connection_cap
-from .security import (MAX_BODY_BYTES, BodyLimit, FiniteJSON, KnownHosts, LocalOnly, OriginGuard, TokenGate, hostname,
+from .ownership.clock import Clock
+from .ownership.owner import WorldOwner
+from .ownership.registry import Registry
+from .api.serving import HEADER_TIMEOUT_S, Connections, connection_cap
+from .api.security import (MAX_BODY_BYTES, BodyLimit, FiniteJSON, KnownHosts, LocalOnly, OriginGuard, TokenGate, hostname,
                        is_loopback, normal_origin, own_origins)
 from .store import Store, StoreFailing
 
@@ -75,14 +76,14 @@ class Settings:
     max_body: int = MAX_BODY_BYTES
     rates: dict[str, float] = field(default_factory=lambda: dict(RATES))
     #: Web pages, beyond the server's own, whose requests and WebSockets are served (``ALEX_ORIGINS``,
-    #: comma-separated, e.g. ``https://teach.example.org``); see :class:`app.security.OriginGuard`.
+    #: comma-separated, e.g. ``https://teach.example.org``); see :class:`app.api.security.OriginGuard`.
     origins: tuple[str, ...] = field(default_factory=lambda: _listed("ALEX_ORIGINS"))
     #: Beyond loopback, the names the server answers under besides its address (``ALEX_HOSTS``,
     #: comma-separated, e.g. ``rover.lab``): a request naming another ``Host`` is a 421 (DNS rebinding;
-    #: :class:`app.security.KnownHosts`).
+    #: :class:`app.api.security.KnownHosts`).
     hosts: tuple[str, ...] = field(default_factory=lambda: tuple(hostname(h) for h in _listed("ALEX_HOSTS")))
     #: An MQTT broker (``ALEX_BROKER``, ``mqtt://[user[:password]@]host[:port]``) for worlds created with
-    #: ``devices: true``: their learners are ``alex-device`` processes on it (:mod:`app.device_learners`).
+    #: ``devices: true``: their learners are ``alex-device`` processes on it (:mod:`app.worlds.device_team`).
     #: None (the default): every learner is in the server, and no broker is needed.
     broker: str | None = field(default_factory=lambda: os.environ.get("ALEX_BROKER") or None)
     #: Device worlds' devices are started by the user, not by the server.
@@ -90,7 +91,7 @@ class Settings:
     #: Steps one world's record may hold (``ALEX_MAX_RECORDS``; a record is about 300 bytes in the database):
     #: past it, steps are refused (409) and a real-time world pauses, until episodes are discarded.
     max_records: int = field(default_factory=lambda: int(_number("ALEX_MAX_RECORDS", MAX_RECORDS)))
-    #: Seconds a connection has to send a complete request head (``ALEX_HEADER_TIMEOUT``; :mod:`app.serving`).
+    #: Seconds a connection has to send a complete request head (``ALEX_HEADER_TIMEOUT``; :mod:`app.api.serving`).
     header_timeout: float = field(default_factory=lambda: _number("ALEX_HEADER_TIMEOUT", HEADER_TIMEOUT_S))
     #: Connections served at once (``ALEX_MAX_CONNECTIONS``); by default the descriptor limit less a quarter.
     max_connections: int = field(default_factory=lambda: int(_number("ALEX_MAX_CONNECTIONS", connection_cap())))
@@ -116,8 +117,9 @@ class Settings:
 DEFAULT_KINDS = ("mountain_car", "arena", "pendulum")
 
 
-def create_app(settings: Settings | None = None) -> FastAPI:
-    """The application (see the module docstring); nothing runs until its lifespan starts."""
+def create_app(settings: Settings | None = None, clock: Clock | None = None) -> FastAPI:
+    """The application (see the module docstring); nothing runs until its lifespan starts. ``clock``:
+    what steps its real-time worlds (tests give a manual one and advance it: :mod:`app.ownership.clock`)."""
     settings = settings or Settings()
     settings.check()
 
@@ -127,7 +129,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         registry = Registry(store, max_worlds=settings.max_worlds, rates=settings.rates,
                             broker=Broker.parse(settings.broker) if settings.broker else None,
                             devices_folder=settings.devices_folder(), spawn_devices=not settings.external_devices,
-                            max_records=settings.max_records)
+                            max_records=settings.max_records, clock=clock)
         app.state.registry = registry
         if registry.restore() == 0 and settings.default_worlds:
             for kind in DEFAULT_KINDS:
@@ -135,7 +137,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         store.start(registry.collect, registry.requeue)
         ui = None
         if settings.ui:
-            from .ui import TeachingUI  # viser is imported only when the UI runs
+            from .ui.server import TeachingUI  # viser is imported only when the UI runs
 
             ui = TeachingUI(registry, settings.host, settings.viser_port, api_port=settings.port, token=settings.token,
                             origins=settings.origins)
@@ -253,7 +255,7 @@ def main(argv: list[str] | None = None) -> int:
                         broker=args.broker, external_devices=args.external_devices)
     app = create_app(settings)
 
-    from . import serving
+    from .api import serving
 
     base = f"http://{args.host}:{args.port}"
     print(f"ALEX server on {base} (API docs at {base}/docs, drive page at {base}/static/drive.html)"

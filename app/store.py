@@ -6,7 +6,7 @@ snapshots of the learners that learned since the last batch), so a ``kill -9`` l
 batch. Each world's steps are numbered (``seq``) from 0 for its life.
 
 Each step also carries, in columns of its own (so that a world's episodes are summed by the database, not
-by reading every record), its episode (:meth:`app.owner.WorldOwner.end_episode`), whether a tutor acted
+by reading every record), its episode (:meth:`app.ownership.owner.WorldOwner.end_episode`), whether a tutor acted
 and the mode it was taken in. A database from before these columns gets them at opening, filled from the
 records.
 
@@ -34,6 +34,8 @@ import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
+
+from .worlds.step import Step
 
 FLUSH_S = 0.5
 #: While writes fail, how often :meth:`Store.failing` tries one again (a fixed disk is found within it).
@@ -67,19 +69,14 @@ STEP_COLUMNS = {
 }
 
 
-def tutored(record: dict[str, Any]) -> bool:
-    """Whether a tutor acted in this step (for any learner)."""
-    return any(a is not None for a in record["tutor"].values())
-
-
 @dataclass
 class Batch:
     """What one world hands to a flush: its new records, its mode, step count and simulation if they
-    changed, and its learners' snapshots if they may have learned (:mod:`app.batching`)."""
+    changed, and its learners' snapshots if they may have learned (:mod:`app.ownership.batching`)."""
 
     world_id: str
     first_seq: int
-    records: list[dict[str, Any]]
+    records: list[Step]
     mode: str | None = None
     steps: int | None = None
     env: dict[str, Any] | None = None
@@ -322,7 +319,7 @@ class Store:
                     db.executemany(
                         "INSERT OR REPLACE INTO steps (world_id, seq, record, episode, tutored, mode) "
                         "VALUES (?, ?, ?, ?, ?, ?)",
-                        [(b.world_id, b.first_seq + i, json.dumps(r), r.get("episode", 0), tutored(r), r.get("mode"))
+                        [(b.world_id, b.first_seq + i, json.dumps(r.to_json()), r.episode, r.tutored, r.mode)
                          for i, r in enumerate(b.records)])
                     if b.env is not None:
                         db.execute("UPDATE worlds SET mode = ?, steps = ?, env = ? WHERE id = ?",
@@ -404,8 +401,8 @@ class Store:
             return self._db.execute("DELETE FROM steps WHERE world_id = ? AND episode = ?",
                                     (world_id, episode)).rowcount
 
-    def records(self, world_id: str, chunk: int = 2000, after: int = 0) -> Iterator[dict[str, Any]]:
-        """Every recorded step of a world, in order, each with its ``seq`` (``after``: from that ``seq`` on;
+    def records(self, world_id: str, chunk: int = 2000, after: int = 0) -> Iterator[tuple[int, Step]]:
+        """Every recorded step of a world, in order, each after its ``seq`` (``after``: from that ``seq`` on;
         an episode discarded leaves a gap in the numbers)."""
         last = after - 1
         while True:
@@ -415,5 +412,5 @@ class Store:
             if not rows:
                 return
             for seq, r in rows:
-                yield {"seq": seq, **json.loads(r)}
+                yield seq, Step.from_json(json.loads(r))
             last = rows[-1][0]

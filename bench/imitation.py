@@ -341,34 +341,15 @@ def mountain_car_tutor(state: np.ndarray) -> int:
     return 1 + tutors.mountain_car_tutor({"velocity": float(state[1])})
 
 
-#: The direction of the LQR gain of the cart-pole linearised upright (Q = I, R = 1, Gymnasium's masses
-#: and lengths), rounded: for a bang-bang push only the direction matters. Reaches 500 on every test seed.
-CARTPOLE_GAINS = np.array([1.0, 2.3, 31.9, 8.2])
-
-
 def cartpole_tutor(state: np.ndarray) -> int:
-    """Linear state feedback: push right (1) when ``k @ s > 0``."""
-    return 1 if float(CARTPOLE_GAINS @ state) > 0 else 0
-
-
-#: Pendulum-v1's dynamics: angular acceleration ``G * sin(theta) + 3 * torque`` (g = 10, m = l = 1).
-PENDULUM_G = 15.0
-PENDULUM_KP, PENDULUM_KD, PENDULUM_KE = 12.0, 3.0, 2.0
-#: PD near the top: within acos(0.9) = 26 degrees (the 2 N m motor holds the pendulum against gravity
-#: only within asin(3 * 2 / 15) = 24 degrees; the swing-up brings it there nearly at rest).
-PENDULUM_TOP = 0.9
+    """:func:`sim.tutors.cartpole_tutor` on gym's state vector."""
+    return tutors.cartpole_tutor(dict(zip(tutors.CARTPOLE_SIGNALS, (float(v) for v in state), strict=True)))
 
 
 def pendulum_tutor(state: np.ndarray) -> float:
-    """Energy-shaping swing-up (torque along the velocity while the energy is short of the upright's),
-    a PD controller near the top; torque clipped to [-2, 2]."""
+    """:func:`sim.tutors.pendulum_tutor` on gym's observation vector."""
     cos, sin, omega = (float(v) for v in state)
-    if cos > PENDULUM_TOP:
-        u = -(PENDULUM_KP * math.atan2(sin, cos) + PENDULUM_KD * omega)
-    else:
-        energy = 0.5 * omega * omega + PENDULUM_G * (cos - 1.0)  # 0 upright at rest
-        u = -PENDULUM_KE * energy * (omega if omega != 0.0 else 1.0)
-    return float(min(2.0, max(-2.0, u)))
+    return tutors.pendulum_tutor({"cos_theta": cos, "sin_theta": sin, "angular_velocity": omega})
 
 
 @dataclass(frozen=True)

@@ -41,7 +41,6 @@ import contextlib
 import json
 import os
 import resource
-import socket
 import subprocess
 import sys
 import tempfile
@@ -53,17 +52,15 @@ import httpx
 import numpy as np
 from websockets.asyncio.client import connect
 
+from app.kinds import WORLDS
+from devices.mosquitto import free_port
+
 ROOT = Path(__file__).resolve().parents[1]
 LIVE_HZ = 30.0
 LIVE_INPUT = {"mountain_car": {"motor": 1}, "arena": {"left": 50, "right": 50}}
 TOLERANCE = 0.10
+MOUNTAIN_CAR_TUTOR = WORLDS["mountain_car"].scripted_tutor()
 START_TIMEOUT_S = 30.0
-
-
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def start_server(db: Path, log: Path, max_worlds: int | None = 16, fds: int | None = None,
@@ -178,7 +175,7 @@ def rest_tutor(url: str, start: threading.Event, stop: threading.Event, latencie
                 if state["done"]:
                     r = client.post(f"{path}/reset", json={})
                 else:
-                    r = client.post(f"{path}/step", json={"tutor": {"motor": -1 if state["velocity"] < 0 else 1}})
+                    r = client.post(f"{path}/step", json={"tutor": MOUNTAIN_CAR_TUTOR(state["observations"])})
             except httpx.HTTPError as e:
                 errors.add(f"rest: {type(e).__name__}: {e}")
                 continue
@@ -280,17 +277,33 @@ def resetter(url: str, worlds: list[dict], stop: threading.Event, resets: list[i
 # -- the run ------------------------------------------------------------------------------------------------------
 
 
+def rss_mb(pid: int | None) -> float | None:
+    """The resident memory of process ``pid`` in MB (Linux's /proc; ``None`` elsewhere)."""
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    except (OSError, ValueError):
+        pass
+    return None
+
+
 async def run(url: str, seconds: float, clients_per_world: int, rest_tutors: int, taught: int = 0,
-              tolerance: float = TOLERANCE, big: int = 0) -> int:
+              tolerance: float = TOLERANCE, big: int = 0, pid: int | None = None) -> int:
     errors = Errors()
+    memory = [rss_mb(pid)]
     with httpx.Client(base_url=url, timeout=30.0) as client:
         worlds = {w["kind"]: w for w in client.get("/api/worlds").json() if w["realtime"] and w["kind"] in LIVE_INPUT}
         if sorted(worlds) != ["arena", "mountain_car"]:
             raise SystemExit(f"expected the default real-time Mountain Car and arena, found {sorted(worlds)}")
         extra = add_taught(client, taught, errors)
+        memory.append(rss_mb(pid))
         if extra:
             agents = extra[0]["agents"]
             print(f"{len(extra)} taught real-time worlds added (an arena's learners hold {agents})")
+            if None not in memory:
+                print(f"memory: the server's resident set {memory[0]:.0f} MB before them, {memory[1]:.0f} MB after: "
+                      f"{(memory[1] - memory[0]) / len(extra):.2f} MB per taught world")
         heavy = add_big(client, big, errors) if big else None
         if heavy is not None:
             print(f"and {heavy['id']}, an arena whose learners hold {heavy['agents']}")
@@ -401,7 +414,7 @@ def main() -> int:
                                  max_worlds=max(16, 4 + args.rest + args.taught))
         try:
             code = asyncio.run(asyncio.wait_for(run(url, args.seconds, args.clients, args.rest, args.taught,
-                                                    args.tolerance, args.big), timeout=args.seconds + 600))
+                                                    args.tolerance, args.big, proc.pid), timeout=args.seconds + 600))
         finally:
             stop_server(proc)
         if proc.returncode not in (0, -15):

@@ -29,7 +29,7 @@ import tempfile
 import threading
 import time
 import uuid
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -117,14 +117,16 @@ class AlexDevice:
 
     ``learner`` is used as given; otherwise the one in ``snapshot`` if the file exists, else
     ``Alex(**params)``. ``sensors`` limits the readings taken in (default: every sensor of the world).
-    Free-running readings (without a step) are used for ``stale_after`` seconds.
+    Free-running readings (without a step) are used for ``stale_after`` seconds of ``clock`` (the
+    monotonic time; a test gives one it advances by hand).
     """
 
     def __init__(self, broker: Broker, world: str, effector: str, *, learner: Alex | None = None,
                  snapshot: str | Path | None = None, params: Mapping[str, Any] | None = None,
                  sensors: Sequence[str] | None = None, stale_after: float = 1.0, save_every_s: float = 5.0,
                  agents_every_s: float = 1.0, status_every_s: float = 5.0, client_id: str | None = None,
-                 keepalive: int = 5) -> None:
+                 keepalive: int = 5, clock: Callable[[], float] = time.monotonic) -> None:
+        self.clock = clock
         self.world = topics.check_name("world", world)
         self.effector = topics.check_name("effector", effector)
         self.sensors = tuple(topics.check_name("sensor", s) for s in sensors) if sensors else None
@@ -257,7 +259,7 @@ class AlexDevice:
     # -- the decision ----------------------------------------------------------------------------------
 
     def _keep_reading(self, sensor: str, reading: Reading) -> None:
-        now = time.monotonic()
+        now = self.clock()
         if sensor not in self._readings and len(self._readings) >= topics.MAX_SENSORS:
             # Room for a new sensor: forget the ones not heard from for longer than stale_after.
             for name, (_r, at) in list(self._readings.items()):
@@ -269,7 +271,7 @@ class AlexDevice:
 
     def observations(self, run: str, step: int) -> dict[str, float]:
         """What the learner sees at ``step`` of ``run``: that step's readings and the fresh free-running ones."""
-        now, out = time.monotonic(), {}
+        now, out = self.clock(), {}
         for reading, at in self._readings.values():
             if reading.step is None:
                 if now - at <= self.stale_after:

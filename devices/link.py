@@ -26,10 +26,19 @@ from .client import make_client
 from .topics import Broker, PayloadError
 
 
+#: How long a world waits for its effectors' decisions of a step before those still missing are late
+#: (they keep their last command): under the arena's decision period of 0.25 s, so a late device does
+#: not make a real-time rover late (a world with a shorter period waits half of it:
+#: ``app.ownership.registry``).
+DEADLINE_S = 0.2
+#: A world stepped by hand (REST, or a simulation in lock-step) has no period to keep: it may wait longer.
+STEPPED_DEADLINE_S = 2.0
+
+
 class Link:
     """The world ``world``'s link to the devices of ``effectors`` (see the module docstring)."""
 
-    def __init__(self, broker: Broker, world: str, effectors: Sequence[str], *, deadline: float = 0.25,
+    def __init__(self, broker: Broker, world: str, effectors: Sequence[str], *, deadline: float = DEADLINE_S,
                  client_id: str | None = None, keep_round_trips: int = 100_000) -> None:
         self.world = topics.check_name("world", world)
         self.effectors = tuple(topics.check_name("effector", e) for e in effectors)
@@ -46,6 +55,8 @@ class Link:
         self._answers: dict[str, dict[str, Any]] = {}
         self._waiting: tuple[int, bool] | None = None
         self._cond = threading.Condition()
+        #: One lock-step at a time: two threads of a world (its clock, a request) never mix their steps.
+        self._exchanging = threading.Lock()
         self.connected = threading.Event()
         c = make_client(broker, client_id or f"world-{world}-{self.run}")
         c.on_connect, c.on_message, c.on_disconnect = self._on_connect, self._on_message, self._on_disconnect
@@ -123,12 +134,14 @@ class Link:
 
     def decide(self, readings: Mapping[str, Mapping[str, float]], tutor: Mapping[str, Any]) -> dict[str, Any]:
         """One step: each effector's decision message, ``None`` for those late (counted in :attr:`late`)."""
-        self.step += 1
-        return self._exchange(readings, {e: {"action": tutor.get(e)} for e in self.effectors}, ask=False)
+        with self._exchanging:
+            self.step += 1
+            return self._exchange(readings, {e: {"action": tutor.get(e)} for e in self.effectors}, ask=False)
 
     def ask(self, readings: Mapping[str, Mapping[str, float]]) -> dict[str, Any]:
         """What each effector would do at the coming step, learning nothing (``None`` if late)."""
-        return self._exchange(readings, {e: {"ask": True} for e in self.effectors}, ask=True, step=self.step + 1)
+        with self._exchanging:
+            return self._exchange(readings, {e: {"ask": True} for e in self.effectors}, ask=True, step=self.step + 1)
 
     def _exchange(self, readings: Mapping[str, Mapping[str, float]], cues: Mapping[str, dict], ask: bool,
                   step: int | None = None) -> dict[str, Any]:

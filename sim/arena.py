@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 import pymunk
+from gymnasium import spaces
 
 #: The camera's observations (paper Figure 7), as the learners receive them.
 OBSERVATIONS = ("green_distance", "green_angle", "blue_distance", "blue_angle")
@@ -106,6 +107,15 @@ class Arena:
     SPAWN_CLEARANCE = 0.30
     START = Pose(1.0, 0.6, math.pi / 2)
     BOX_START = (1.3, 1.3)
+
+    #: Gymnasium's spaces: each pair of the observation is there only when its artefact is in front (a
+    #: ``Dict`` lists them all); the action is the two wheels' commands, percent of full speed.
+    observation_space = spaces.Dict({
+        "green_distance": spaces.Box(0.0, 680.0, dtype=np.float64),
+        "green_angle": spaces.Box(-math.pi / 2, math.pi / 2, dtype=np.float64),
+        "blue_distance": spaces.Box(0.0, 680.0, dtype=np.float64),
+        "blue_angle": spaces.Box(-math.pi / 2, math.pi / 2, dtype=np.float64)})
+    action_space = spaces.Box(-100.0, 100.0, shape=(2,), dtype=np.float64)
 
     def __init__(self, max_steps: int | None = None, camera_noise: float = 1.0) -> None:
         if not isinstance(camera_noise, (int, float)) or isinstance(camera_noise, bool) or not 0 <= camera_noise < 50:

@@ -6,6 +6,7 @@ import math
 from typing import Any
 
 import numpy as np
+from gymnasium import spaces
 
 
 class MountainCar:
@@ -56,6 +57,11 @@ class MountainCar:
     goal_position = 0.6
     start_position = -0.5
     actions = (-1, 0, 1)
+
+    #: Gymnasium's spaces of what ``reset`` / ``step`` return and ``step`` takes.
+    observation_space = spaces.Dict({"position": spaces.Box(min_position, max_position, dtype=np.float64),
+                                     "velocity": spaces.Box(-max_speed, max_speed, dtype=np.float64)})
+    action_space = spaces.Discrete(3, start=-1)
 
     def __init__(self, max_steps: int = 1000) -> None:
         self.max_steps = max_steps

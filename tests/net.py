@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import socket
 import subprocess
 import sys
 import time
@@ -12,12 +11,7 @@ from contextlib import contextmanager
 
 import httpx
 
-
-def free_port() -> int:
-    """A loopback port free right now."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+from devices.mosquitto import free_port
 
 
 def wait_until(condition: Callable[[], bool], timeout: float = 5.0) -> bool:
@@ -26,6 +20,8 @@ def wait_until(condition: Callable[[], bool], timeout: float = 5.0) -> bool:
     while time.monotonic() < end:
         if condition():
             return True
+        # sleep: the one poll of the suite, for what another process or a library's thread does (a server
+        # process, a broker, a browser), which no clock of ours can be advanced for.
         time.sleep(0.02)
     return False
 

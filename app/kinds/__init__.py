@@ -10,12 +10,14 @@ from __future__ import annotations
 import importlib
 import pkgutil
 
-from ..worlds import World
+from ..worlds.world import World
 
 
 def _discover() -> dict[str, type[World]]:
     found: dict[str, type[World]] = {}
     for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
+        if info.name.startswith("_"):  # (``__main__``: the table of kinds)
+            continue
         module = importlib.import_module(f"{__name__}.{info.name}")
         cls = getattr(module, "WORLD", None)
         if cls is None:
@@ -31,6 +33,9 @@ def _discover() -> dict[str, type[World]]:
 #: Every kind of world, by name (in the order of their modules' names).
 WORLDS: dict[str, type[World]] = _discover()
 KINDS = tuple(WORLDS)
+#: The kind a newcomer is offered first (the paper's first experiment: one learner, three buttons), chosen
+#: here rather than by the modules' order.
+FIRST = "mountain_car"
 #: Decisions per second of a real-time world of each kind (each kind's own ``World.rate``).
 RATES = {kind: cls.rate for kind, cls in WORLDS.items()}
 

@@ -5,15 +5,16 @@ camera's field of view."""
 from __future__ import annotations
 
 import math
-from collections.abc import Hashable, Mapping
+from collections.abc import Callable, Hashable, Mapping
 from typing import Any
 
 from alex import Alex
 from pydantic import BaseModel
 from sim.arena import OBSERVATIONS, WHEELS, Arena
 from sim.experiments import rover as experiment
+from sim.tutors import CollectorTutor
 
-from ..worlds import Amount, View, World, line, polygon, rectangle
+from ..worlds.world import Amount, View, World, line, polygon, rectangle
 
 
 class Point(BaseModel):
@@ -59,6 +60,11 @@ class ArenaWorld(World):
         super().__init__(world_id, seed, realtime)
         self.reset()
 
+    @classmethod
+    def scripted_tutor(cls) -> Callable[[Mapping[str, float]], dict[str, Hashable]]:
+        collector = CollectorTutor()
+        return lambda obs: dict(zip(WHEELS, collector(obs), strict=True))
+
     def make_learners(self) -> dict[str, Alex]:
         return experiment.make_learners(self.seed)
 
@@ -68,10 +74,6 @@ class ArenaWorld(World):
 
     def end_period(self) -> None:
         self.observations = self.env.end_period()
-
-    def reset(self) -> None:
-        self.observations, _ = self.env.reset(seed=self.seed)
-        self.actions = {n: None for n in self.learner_names}
 
     def where(self) -> tuple[float, float]:
         pose = self.env.pose

@@ -4,14 +4,15 @@ drawn from the side: the car on its hill."""
 from __future__ import annotations
 
 import math
-from collections.abc import Hashable, Mapping
+from collections.abc import Callable, Hashable, Mapping
 from typing import Any
 
 from alex import Alex
 from sim.experiments import mountain_car as experiment
 from sim.mountain_car import MountainCar
+from sim.tutors import mountain_car_tutor
 
-from ..worlds import Choice, View, World, circle, line, rectangle
+from ..worlds.world import Choice, View, World, circle, line, rectangle
 
 _XS = [MountainCar.min_position + i * (MountainCar.max_position - MountainCar.min_position) / 120 for i in range(121)]
 CAR_LENGTH, CAR_HEIGHT, WHEEL = 0.12, 0.05, 0.018
@@ -39,16 +40,16 @@ class MountainCarWorld(World):
         super().__init__(world_id, seed, realtime)
         self.reset()
 
+    @classmethod
+    def scripted_tutor(cls) -> Callable[[Mapping[str, float]], dict[str, Hashable]]:
+        return lambda obs: {"motor": mountain_car_tutor(obs)}
+
     def make_learners(self) -> dict[str, Alex]:
         return {"motor": experiment.make_learner(self.seed)}
 
     def advance(self, actions: Mapping[str, Hashable | None], parts: int = 1) -> None:
         a = actions["motor"]
         self.observations, *_ = self.env.step(0 if a is None else int(a))  # type: ignore[arg-type]
-
-    def reset(self) -> None:
-        self.observations, _ = self.env.reset(seed=self.seed)
-        self.actions = {n: None for n in self.learner_names}
 
     @property
     def done(self) -> bool:

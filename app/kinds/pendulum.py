@@ -10,20 +10,23 @@ side: the rod from its pivot.
 from __future__ import annotations
 
 import math
-from collections.abc import Hashable, Mapping
+from collections.abc import Callable, Hashable, Mapping
 from typing import Any
 
 import numpy as np
-from gymnasium.envs.classic_control.pendulum import PendulumEnv
+from sim import tutors
 
-from ..worlds import Amount, View, World, circle, line
+from ..worlds.world import Amount, View, circle, line
+from .classic_control import ClassicWorld
 
 ROD = 1.0  # Gymnasium's length, metres
 
 
-class PendulumWorld(World):
+class PendulumWorld(ClassicWorld):
     kind = "pendulum"
     title = "Pendulum (Gymnasium Pendulum-v1)"
+    env_id = "Pendulum-v1"
+    max_steps = 0
     # Left turns it counter-clockwise (positive), as a steering wheel: on the keys, the stick and the pad.
     # Torques within 10% of the range are the same action to the learner.
     controls = {"torque": Amount(-2.0, 2.0, 0.0, "torque, + counter-clockwise", unit="N m",
@@ -36,37 +39,25 @@ class PendulumWorld(World):
     view = View(bounds=(-1.3, -1.3, 1.3, 1.3), viewpoint="side",
                 scenery=(line(((-0.3, 0.0), (0.3, 0.0)), "#787878", 0.02),))
 
-    def __init__(self, world_id: str, seed: int | None = None, realtime: bool = False) -> None:
-        self.env = PendulumEnv()
-        super().__init__(world_id, seed, realtime)
-        self.reset()
+    @classmethod
+    def scripted_tutor(cls) -> Callable[[Mapping[str, float]], dict[str, Hashable]]:
+        return lambda obs: {"torque": tutors.pendulum_tutor(obs)}
 
-    def _observe(self) -> None:
-        cos, sin, omega = (float(v) for v in self.env._get_obs())
-        self.observations = {"cos_theta": cos, "sin_theta": sin, "angular_velocity": omega}
-
-    def advance(self, actions: Mapping[str, Hashable | None], parts: int = 1) -> None:
+    def env_action(self, actions: Mapping[str, Hashable | None]) -> Any:
         u = actions["torque"]
-        self.env.step(np.array([0.0 if u is None else float(u)], dtype=np.float32))  # type: ignore[arg-type]
-        self._observe()
-
-    def reset(self) -> None:
-        self.env.reset(seed=self.seed)
-        self._observe()
-        self.actions = {n: None for n in self.learner_names}
+        return np.array([0.0 if u is None else float(u)], dtype=np.float32)  # type: ignore[arg-type]
 
     @property
     def angle(self) -> float:
         """Theta in (-pi, pi], 0 upright."""
-        th = float(self.env.state[0])
-        return math.atan2(math.sin(th), math.cos(th))
+        return math.atan2(self.observations["sin_theta"], self.observations["cos_theta"])
 
     def where(self) -> tuple[float, float]:
         th = self.angle
         return -ROD * math.sin(th), ROD * math.cos(th)
 
     def extra_state(self) -> dict[str, Any]:
-        return {"angle": self.angle, "angular_velocity": float(self.env.state[1]),
+        return {"angle": self.angle, "angular_velocity": self.observations["angular_velocity"],
                 "upright": abs(self.angle) < math.pi / 12}
 
     def drawing(self) -> list[dict[str, Any]]:
@@ -76,18 +67,16 @@ class PendulumWorld(World):
 
     def caption(self) -> str:
         th = math.degrees(self.angle)
-        return f"angle {th:+.0f}° from upright, {float(self.env.state[1]):+.2f} rad/s" + (
+        return f"angle {th:+.0f}° from upright, {self.observations['angular_velocity']:+.2f} rad/s" + (
             " — upright" if abs(th) < 15 else "")
 
-    def env_state(self) -> dict[str, Any]:
-        return {"theta": float(self.env.state[0]), "angular_velocity": float(self.env.state[1]),
-                "actions": dict(self.actions)}
-
     def restore_env(self, state: Mapping[str, Any]) -> None:
-        self.env.reset(seed=self.seed)
-        self.env.state = np.array([float(state["theta"]), float(state["angular_velocity"])])
-        self._observe()
-        self.actions = self.saved_actions(state)
+        if "state" not in state:  # kept before the environment kept its observation: Pendulum-v1's own
+            theta, omega = float(state["theta"]), float(state["angular_velocity"])
+            state = {**state, "state": [theta, omega],
+                     "observations": {"cos_theta": math.cos(theta), "sin_theta": math.sin(theta),
+                                      "angular_velocity": omega}}
+        super().restore_env(state)
 
 
 WORLD = PendulumWorld

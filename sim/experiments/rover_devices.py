@@ -7,9 +7,9 @@ talks to them through a :class:`devices.link.Link` in lock-step. The arena's cam
 broker (``alex/<world>/obs/camera``), publishing the ``green_*`` and ``blue_*`` signals it sees and no
 others.
 
-A wheel whose decision has not arrived within the deadline (default one decision period, 0.25 s)
-keeps its last command for that step, and the result's ``devices.late`` says how often. With no step
-late, the devices take exactly the decisions the in-process learners take: readings go through JSON
+A wheel whose decision has not arrived within the deadline (default ``devices.link.DEADLINE_S``, 0.2 s,
+under one decision period) keeps its last command for that step, and the result's ``devices.late`` says
+how often. With no step late, the devices take exactly the decisions the in-process learners take: readings go through JSON
 unchanged, the learners have the same seeds and parameters, so the figures are the same.
 """
 
@@ -28,13 +28,12 @@ from typing import Any
 import numpy as np
 
 from alex import Alex
+from devices.link import DEADLINE_S
 
 from ..arena import WHEELS
 from . import rover
 from .rover import Session, Trace, make_learners
 
-#: One decision period of the arena: a decision later than that is late on a real rover too.
-DEADLINE_S = 0.25
 CAMERA = "camera"
 #: Round trips slower than this (median) get a hint: a broker's delayed TCP acknowledgements cost ~40 ms each.
 SLOW_ROUND_TRIP_MS = 20.0

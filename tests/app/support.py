@@ -7,6 +7,7 @@ the flusher, the real-time loops), and leaving the context is a clean shutdown.
 
 from __future__ import annotations
 
+import concurrent.futures
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -15,7 +16,9 @@ from typing import Any
 from fastapi import FastAPI
 from fastapi.testclient import TestClient
 
+from app.kinds.mountain_car import MountainCarWorld
 from app.main import Settings, create_app
+from app.ownership.clock import Clock
 
 JSON = {"content-type": "application/json"}
 #: The keys of every world's state (contract, "The server").
@@ -25,17 +28,18 @@ ARENA_KEYS = {"boxes", "time_s", "rover"}
 ARENA_SIGNALS = {"green_distance", "green_angle", "blue_distance", "blue_angle"}
 
 
-def make_app(tmp_path: Path, **settings: Any) -> FastAPI:
-    """The application on ``tmp_path / "t.db"`` (``settings`` override the test defaults)."""
+def make_app(tmp_path: Path, clock: Clock | None = None, **settings: Any) -> FastAPI:
+    """The application on ``tmp_path / "t.db"`` (``settings`` override the test defaults; ``clock``: a
+    manual one, advanced by the test, steps its real-time worlds)."""
     options: dict[str, Any] = {"db": str(tmp_path / "t.db"), "ui": False, "default_worlds": False, "token": None}
     options.update(settings)
-    return create_app(Settings(**options))
+    return create_app(Settings(**options), clock=clock)
 
 
 @contextmanager
-def serve(tmp_path: Path, **settings: Any) -> Iterator[TestClient]:
+def serve(tmp_path: Path, clock: Clock | None = None, **settings: Any) -> Iterator[TestClient]:
     """A client of a running application (lifespan started, stopped cleanly on exit)."""
-    with TestClient(make_app(tmp_path, **settings)) as client:
+    with TestClient(make_app(tmp_path, clock, **settings)) as client:
         yield client
 
 
@@ -71,16 +75,15 @@ def step(client: TestClient, world_id: str, tutor: dict[str, Any] | None = None,
     return r.json()
 
 
-def mountain_car_tutor(state: dict[str, Any]) -> dict[str, int]:
-    """The paper's tutor (Algorithm 2): push in the direction of the velocity."""
-    return {"motor": -1 if state["velocity"] < 0 else 1}
+#: The paper's tutor (Algorithm 2: push in the direction of the velocity), on a world's observations.
+mountain_car_tutor = MountainCarWorld.scripted_tutor()
 
 
 def teach_mountain_car(client: TestClient, world_id: str, steps: int) -> dict[str, Any]:
     """``steps`` demonstrations of the paper's tutor, one request each; the last state."""
     state = client.get(f"/api/worlds/{world_id}").json()
     for _ in range(steps):
-        state = step(client, world_id, mountain_car_tutor(state))
+        state = step(client, world_id, mountain_car_tutor(state["observations"]))
     return state
 
 
@@ -130,3 +133,27 @@ def check_agent_shapes(found: list[dict[str, Any]], actions_ok: Any, signals: se
         for r in a["ranges"].values():
             assert set(r) >= {"lo", "hi", "validable_lo", "validable_hi"}
             assert r["validable_lo"] <= r["lo"] <= r["hi"] <= r["validable_hi"], r
+
+
+def receive(ws: Any, timeout_s: float = 10.0) -> Any:
+    """The next message a live connection gets, failing after ``timeout_s`` (``TimeoutError``): on a manual
+    clock nothing is pushed unless the test advances it, so an answer that never comes must fail the test,
+    not hang it. (The test session's own ``receive_json`` has no timeout: it is waited for in a thread of
+    its own, left blocked until the connection closes if nothing comes.)"""
+    pool = concurrent.futures.ThreadPoolExecutor(1)
+    try:
+        return pool.submit(ws.receive_json).result(timeout_s)
+    except concurrent.futures.TimeoutError:
+        raise TimeoutError(f"no message within {timeout_s} s") from None
+    finally:
+        pool.shutdown(wait=False)
+
+
+def sync(ws: Any, timeout_s: float = 10.0) -> None:
+    """Wait until the server has taken every message sent so far on ``ws``: they are handled in order, and
+    this one (a tutor for a learner nobody has) is answered with an error and changes nothing. The live
+    route answers such errors at most once a second unless ``app.api.routes.live.TELL_EVERY_S`` is 0."""
+    ws.send_json({"tutor": {"nobody": 1}})
+    while "error" not in (message := receive(ws, timeout_s)):
+        pass  # states pushed, "ignored" answers
+    assert "nobody" in message["error"], message

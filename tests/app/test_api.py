@@ -399,7 +399,7 @@ def test_stepping_a_car_at_the_goal_is_a_409(client: TestClient) -> None:
     wid = create(client, "mountain_car")["id"]
     state = client.get(f"/api/worlds/{wid}").json()
     while not state["done"]:
-        state = step(client, wid, mountain_car_tutor(state))
+        state = step(client, wid, mountain_car_tutor(state["observations"]))
     assert state["position"] >= 0.6
     before = everything(client, wid)
     for body in ({}, {"tutor": {"motor": 1}}, {"steps": 10}):
@@ -429,7 +429,7 @@ def test_the_papers_mountain_car(client: TestClient) -> None:
     wid = state["id"]
     tutor_steps = 0
     while not state["done"]:
-        state = step(client, wid, mountain_car_tutor(state))
+        state = step(client, wid, mountain_car_tutor(state["observations"]))
         tutor_steps += 1
         assert tutor_steps <= 1000
     assert tutor_steps == 126

@@ -8,7 +8,7 @@ import time
 import pytest
 
 from alex import Alex
-from app.batching import SNAPSHOT_AGENTS, SNAPSHOT_EVERY_S, Pending
+from app.ownership.batching import SNAPSHOT_AGENTS, SNAPSHOT_EVERY_S, Pending
 from app.kinds import make_world
 
 

@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import threading
 import time
+
+import pytest
 from functools import partial
 from pathlib import Path
 
-from app import clock as clock_module
-from app.clock import Clock
+from app.ownership import clock as clock_module
+from app.ownership.clock import Clock
 from tests.net import wait_until
 
 from .support import create, serve
@@ -18,7 +20,7 @@ _until = partial(wait_until, timeout=10.0)
 
 
 def test_a_busy_world_holds_up_no_other() -> None:
-    clock = Clock(threads=1)
+    clock = Clock(manual=True)
     busy = threading.Event()
     counts = {"free": 0, "busy": 0}
 
@@ -33,30 +35,38 @@ def test_a_busy_world_holds_up_no_other() -> None:
         return True
 
     busy.set()
-    try:
-        clock.add("free", free, lambda: 0.01)
-        clock.add("busy", blocked, lambda: 0.01)
-        assert _until(lambda: counts["free"] >= 30)
-        assert counts["busy"] == 0 and clock.retried > 0
-        busy.clear()  # the command ends: its world is ticked again
-        assert _until(lambda: counts["busy"] >= 5)
-    finally:
-        clock.stop()
+    clock.add("free", free, lambda: 0.01)
+    clock.add("busy", blocked, lambda: 0.01)
+    clock.advance(0.295)
+    assert counts == {"free": 30, "busy": 0} and clock.retried > 0
+    busy.clear()  # the command ends: its world is ticked again
+    clock.advance(0.05)
+    assert counts["busy"] >= 5 and counts["free"] == 35
 
 
 def test_a_removed_world_is_ticked_no_more() -> None:
-    clock = Clock(threads=2)
+    clock = Clock(manual=True)
     ticks: list[float] = []
-    try:
-        clock.add("w", lambda: ticks.append(time.monotonic()) or True, lambda: 0.005)
-        assert _until(lambda: len(ticks) >= 5)
-        clock.remove("w")
-        time.sleep(0.05)  # a tick under way when it was removed may still end
-        seen = len(ticks)
-        time.sleep(0.2)
-        assert len(ticks) == seen
-    finally:
-        clock.stop()
+    clock.add("w", lambda: ticks.append(clock.now()) or True, lambda: 0.005)
+    clock.advance(0.0225)
+    assert ticks == [0.0, 0.005, 0.01, 0.015, 0.02]  # each at its time: the clock's own
+    clock.remove("w")
+    clock.advance(0.2)
+    assert len(ticks) == 5
+
+
+def test_a_manual_clock_moves_only_when_advanced() -> None:
+    clock = Clock(manual=True)
+    order: list[str] = []
+    clock.add("slow", lambda: order.append("slow") or True, lambda: 0.1)
+    clock.add("fast", lambda: order.append("fast") or True, lambda: 0.04)
+    assert clock.now() == 0.0 and order == []  # nothing runs by itself
+    clock.advance(0.1)
+    assert order == ["slow", "fast", "fast", "fast", "slow"] and clock.now() == 0.1
+    with pytest.raises(ValueError, match="back"):
+        clock.advance(-1.0)
+    with pytest.raises(RuntimeError, match="manual"):
+        Clock().advance(1.0)
 
 
 def test_scripted_work_gives_way_while_the_clock_is_late(monkeypatch) -> None:

@@ -5,18 +5,18 @@ from __future__ import annotations
 
 import json
 import sqlite3
-import time
 from pathlib import Path
 
 import pytest
 
 from alex import Alex
-from app.device_learners import DeviceWiring
-from app.registry import Registry
+from app.ownership.clock import Clock
+from app.worlds.device_team import DeviceTeam
+from app.ownership.registry import Registry
 from app.store import Store
 from tests.net import until
 
-from .support import create, serve
+from .support import create, serve, sync
 
 TUTOR = [{"left": 80.0, "right": 20.0}, {"left": -50.0, "right": 60.0}, {"left": 40.0, "right": 40.0}]
 
@@ -77,7 +77,10 @@ def test_forget_replay_and_a_snapshot_put_reach_the_devices(tmp_path: Path, brok
         # A bad snapshot is refused and changes nothing, on the device either.
         r = client.put(f"/api/worlds/{wid}/learners/left/snapshot", json={"agents": 3})
         assert r.status_code == 422
-        time.sleep(1.2)
+        # The device's learner, asked for after the refusal: anything sent to it before (on the same topic,
+        # from the same client: in order) has reached it first.
+        link = client.app.state.registry.get(wid).world.team.link
+        assert len(json.loads(link.fetch_agents("left"))["agents"]) == after["agents"]["left"]
         assert len(snapshot(client, wid, "left")["agents"]) == after["agents"]["left"]
 
 
@@ -112,18 +115,23 @@ def test_deleting_a_device_world_stops_its_devices_and_removes_their_files(tmp_p
         assert not folder.exists()
 
 
-def test_a_real_time_device_world_is_taught_live_over_the_websocket(tmp_path: Path, broker) -> None:
-    """The drive page's way: a live tutor holds the wheels, the devices learn it, then drive in autonomy."""
-    with serve(tmp_path, broker=broker.url()) as client:
+def test_a_real_time_device_world_is_taught_live_over_the_websocket(tmp_path: Path, broker,
+                                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    """The drive page's way: a live tutor holds the wheels, the devices learn it, then drive in autonomy.
+    On a manual clock: 2.5 s of it are 10 decisions (4 a second), each waiting for the devices' answers."""
+    monkeypatch.setattr("app.api.routes.live.TELL_EVERY_S", 0.0)  # :func:`sync`'s every message answered
+    clock = Clock(manual=True)
+    with serve(tmp_path, clock, broker=broker.url()) as client:
         wid = create(client, "arena", seed=3, realtime=True, devices=True)["id"]
         with client.websocket_connect(f"/api/worlds/{wid}/live") as ws:
-            end = time.monotonic() + 2.5
-            while time.monotonic() < end:
+            for _ in range(25):  # held every 0.1 s of the clock, each taken before it moves on
                 ws.send_json({"tutor": {"left": 70.0, "right": 40.0}, "source": "gamepad"})
-                time.sleep(0.1)
+                sync(ws)
+                clock.advance(0.1)
             ws.send_json({"tutor": None})
+            sync(ws)
         client.put(f"/api/worlds/{wid}/mode", json={"mode": "autonomy"})
-        time.sleep(1.0)
+        clock.advance(1.0)
         state = client.get(f"/api/worlds/{wid}").json()
         records = client.get(f"/api/worlds/{wid}/demonstrations", params={"limit": 100}).json()["steps"]
     taught = [r for r in records if r["tutor"]["left"] is not None]
@@ -170,13 +178,15 @@ def test_a_device_world_whose_broker_is_gone_stops_the_server_saying_so(tmp_path
 def test_devices_left_by_a_killed_server_are_taken_back_not_started_twice(tmp_path: Path, broker) -> None:
     """A server killed with kill -9 leaves its devices running; the next one finds them online and uses them."""
     learners = {"motor": Alex(seed=0, action_space=(-1, 0, 1))}
-    first = DeviceWiring(broker.broker(), "car-9", learners, tmp_path / "car-9").start()
+    first = DeviceTeam(broker.broker(), "car-9", learners, tmp_path / "car-9").start()
     orphans = dict(first.procs)
     first.link.close()  # the server is gone without a word; its device processes go on
-    second = DeviceWiring(broker.broker(), "car-9", learners, tmp_path / "car-9").start()
+    second = DeviceTeam(broker.broker(), "car-9", learners, tmp_path / "car-9").start()
     try:
         assert second.adopted == {"motor"} and second.procs == {}
-        assert second.decide({"position": -0.5, "velocity": 0.0}, {"motor": 1}, {})["motor"] == 1
+        asked = second.ask({"position": -0.5, "velocity": 0.0}, {"motor": 1}, {})
+        asked.wait()
+        assert asked.applied()["motor"] == 1
     finally:
         second.close()
     assert orphans["motor"].wait(10) == 0  # stopped with the world's other devices, its file saved
@@ -188,9 +198,9 @@ def test_a_device_is_not_online_for_a_server_away_from_the_broker() -> None:
     the link below never connects."""
     from devices.topics import Broker
 
-    wiring = DeviceWiring(Broker.parse("mqtt://127.0.0.1:1"), "w", {"left": Alex(), "right": Alex()}, None)
-    wiring.link.status.update({"left": {"online": True}, "right": {"online": False}})
-    status = wiring.status()
+    team = DeviceTeam(Broker.parse("mqtt://127.0.0.1:1"), "w", {"left": Alex(), "right": Alex()}, None)
+    team.link.status.update({"left": {"online": True}, "right": {"online": False}})
+    status = team.status()
     assert status["connected"] is False
     assert status["online"] == {"left": False, "right": False}
-    wiring.link.close()
+    team.link.close()

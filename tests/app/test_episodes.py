@@ -17,7 +17,7 @@ def teach(client: TestClient, wid: str, steps: int, motor: int | None = None) ->
     """``steps`` demonstrations: always ``motor``, or (``None``) the paper's tutor."""
     state = client.get(f"/api/worlds/{wid}").json()
     for _ in range(steps):
-        state = step(client, wid, {"motor": motor} if motor is not None else mountain_car_tutor(state))
+        state = step(client, wid, {"motor": motor} if motor is not None else mountain_car_tutor(state["observations"]))
     return state
 
 

@@ -1,4 +1,4 @@
-"""What a snapshot put into a world may cost (app/limits.py), and a world's state cheap whatever it holds."""
+"""What a snapshot put into a world may cost (app/worlds/limits.py), and a world's state cheap whatever it holds."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import pytest
 
 from alex import Alex
 
-from .support import JSON, create, everything, record, serve, step
+from .support import JSON, create, everything, mountain_car_tutor, record, serve, step
 
 def _grown(snap: dict[str, Any], agents: int = 0, signals: int = 0, actions: int = 0) -> dict[str, Any]:
     """``snap`` with more agents (copies of its first, under new ids), signals or distinct actions."""
@@ -83,7 +83,7 @@ def taught(tmp_path: Path) -> Any:
         wid = create(client, "mountain_car")["id"]
         state = client.get(f"/api/worlds/{wid}").json()
         for _ in range(40):
-            state = step(client, wid, {"motor": -1 if state["velocity"] < 0 else 1})
+            state = step(client, wid, mountain_car_tutor(state["observations"]))
         yield client, wid, client.get(f"/api/worlds/{wid}/learners/motor/snapshot").json()
 
 

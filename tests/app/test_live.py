@@ -1,8 +1,11 @@
 """The live WebSocket (``WS /api/worlds/{id}/live``): pushed states, and the live tutor of a real-time world.
 
-A real-time Mountain Car runs at 50 decisions per second here; which tutor action each tick took is read back
-from the record (``GET .../demonstrations``), each tick's ``step`` telling it apart from the others. Every wait
-is bounded.
+A real-time Mountain Car runs at 50 decisions per second here, on a manual clock (:class:`Clock`, ``manual=True``):
+nothing ticks unless the test advances it, so 0.1 s is exactly 5 ticks, and the live tutor's ages (how long ago
+an input came, how long the hands have been off) are the clock's time too. A message sent is taken before the clock
+moves on (:func:`sync`). Which tutor action each tick took is read back from the record
+(``GET .../demonstrations``), each tick's ``step`` telling it apart from the others. Every wait on the server
+(an answer, a close) is bounded.
 """
 
 from __future__ import annotations
@@ -12,7 +15,6 @@ import contextlib
 import json
 import socket
 import threading
-import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from functools import partial
@@ -27,41 +29,48 @@ from websockets.sync.client import connect as ws_connect
 from fastapi.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
 
-import app.tutoring
+import app.ownership.tutoring
+from app.ownership.clock import Clock
 
 from tests.net import wait_until
 
-from .support import create, make_app, pushed, record, serve, step
+from .support import create, make_app, pushed, receive, record, serve, step, sync
 
 #: tests.net's poller, with 10 s for what waits on a flush or a redraw
 _until = partial(wait_until, timeout=10.0)
 
 RATE = 50.0
+#: One tick of the real-time Mountain Car.
+TICK = 1.0 / RATE
 
 
 @pytest.fixture
-def client(tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
+def clock() -> Clock:
+    """What steps the server's real-time worlds: only :meth:`Clock.advance`, called by the test."""
+    return Clock(manual=True)
+
+
+@pytest.fixture
+def client(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, clock: Clock):
     # :func:`sync` waits for the answer to a bad message: here every one is answered, not one a second.
-    monkeypatch.setattr("app.routes.live.TELL_EVERY_S", 0.0)
-    with serve(tmp_path, rates={"mountain_car": RATE, "arena": 4.0}) as c:
+    monkeypatch.setattr("app.api.routes.live.TELL_EVERY_S", 0.0)
+    with serve(tmp_path, clock, rates={"mountain_car": RATE, "arena": 4.0}) as c:
         yield c
+
+
+def realtime_world(client: TestClient, clock: Clock, mode: str | None = None) -> str:
+    """A new real-time Mountain Car (in ``mode``), the clock half a tick past its first tick: from then on
+    advancing it ``n * TICK`` runs exactly ``n`` of its ticks, and what a page sends in between is taken half a
+    tick before the next one (no age the live tutor compares falls on one of its bounds)."""
+    wid = create(client, "mountain_car", realtime=True)["id"]
+    if mode is not None:
+        assert client.put(f"/api/worlds/{wid}/mode", json={"mode": mode}).status_code == 200
+    clock.advance(TICK / 2)
+    return wid
 
 
 def live(client: TestClient, world_id: str):
     return client.websocket_connect(f"/api/worlds/{world_id}/live")
-
-
-def sync(ws: Any, timeout_s: float = 10.0) -> None:
-    """Wait until the server has taken every message sent so far: they are handled in order, and this one
-    (a tutor for a learner nobody has) is answered with an error and changes nothing."""
-    ws.send_json({"tutor": {"nobody": 1}})
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        message = ws.receive_json()
-        if "error" in message:
-            assert "nobody" in message["error"]
-            return
-    raise AssertionError("no answer to the sync message")
 
 
 def current_step(client: TestClient, world_id: str) -> int:
@@ -73,12 +82,13 @@ def tutors_between(client: TestClient, world_id: str, first: int, end: int) -> l
     return [s["tutor"]["motor"] for s in record(client, world_id) if first <= s["step"] < end]
 
 
-def hold(ws: Any, message: dict[str, Any], seconds: float) -> None:
-    """Keep sending ``message`` every 0.1 s for ``seconds`` (a live tutor holding the controls)."""
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
+def hold(ws: Any, message: dict[str, Any], seconds: float, clock: Clock) -> None:
+    """Send ``message`` every 0.1 s of ``clock`` for ``seconds`` (a live tutor holding the controls), each one
+    taken before the clock moves on."""
+    for _ in range(round(seconds / 0.1)):
         ws.send_json(message)
-        time.sleep(0.1)
+        sync(ws)
+        clock.advance(0.1)
 
 
 def test_an_unknown_world_closes_with_4404(client: TestClient) -> None:
@@ -107,61 +117,65 @@ def test_the_state_is_pushed_on_connect_and_after_each_step(client: TestClient) 
         assert pushed(ws) == client.get(f"/api/worlds/{wid}").json()
 
 
-def test_a_real_time_world_pushes_every_tick(client: TestClient) -> None:
-    wid = create(client, "mountain_car", realtime=True)["id"]
-    client.put(f"/api/worlds/{wid}/mode", json={"mode": "autonomy"})  # it runs without a tutor
+def test_a_real_time_world_pushes_every_tick(client: TestClient, clock: Clock) -> None:
+    wid = realtime_world(client, clock, "autonomy")  # it runs without a tutor
     with live(client, wid) as ws:
-        steps = [ws.receive_json()["step"] for _ in range(10)]
-    assert steps == sorted(steps) and steps[-1] > steps[0]
+        first = receive(ws)["step"]  # (subscribed from here)
+        steps = []
+        for _ in range(10):  # a tick at a time: the mailbox keeps only the latest state
+            clock.advance(TICK)
+            steps.append(receive(ws)["step"])
+    assert steps == list(range(first + 1, first + 11)), (first, steps)
 
 
-def test_the_live_tutor_teaches_while_it_holds_a_control_then_the_world_waits(client: TestClient) -> None:
+def test_the_live_tutor_teaches_while_it_holds_a_control_then_the_world_waits(client: TestClient,
+                                                                              clock: Clock) -> None:
     """In demonstration, hands off is no demonstration: the world stops, it is neither taught "at rest"
     nor driven by ALEX, and its state says it waits."""
-    wid = create(client, "mountain_car", realtime=True)["id"]
+    wid = realtime_world(client, clock)
     with live(client, wid) as ws:
-        time.sleep(0.3)
+        clock.advance(0.3)
         idle = client.get(f"/api/worlds/{wid}").json()
         assert idle["waiting"] and idle["step"] == 0 and idle["tutor"] is None  # nobody came yet
         ws.send_json({"tutor": {"motor": 1}, "source": "keyboard"})
         sync(ws)
         start = current_step(client, wid)
-        hold(ws, {"tutor": {"motor": 1}}, 0.6)  # held for longer than IDLE_AFTER_S: it does not time out
+        hold(ws, {"tutor": {"motor": 1}}, 0.6, clock)  # held for longer than IDLE_AFTER_S: it does not time out
         held = current_step(client, wid)
         ws.send_json({"tutor": None})  # the hands leave the controls
         sync(ws)
-        time.sleep(0.4)
+        clock.advance(0.4)
         let_go = client.get(f"/api/worlds/{wid}").json()
-        time.sleep(0.4)
+        clock.advance(0.4)
         end = current_step(client, wid)
 
     during = tutors_between(client, wid, start, held)
-    assert len(during) >= 5 and set(during) == {1}
+    assert held - start == 30 and during == [1] * 30, (start, held, during)  # every tick of the 0.6 s
     assert all(s["applied"]["motor"] == 1 for s in record(client, wid) if start <= s["step"] < held)
-    assert let_go["waiting"] and let_go["step"] == end, (let_go, end)  # stopped, and stays stopped
+    # stopped at once, and stays stopped
+    assert let_go["waiting"] and let_go["step"] == held and end == held, (let_go, held, end)
     assert let_go["tutor"]["by"].startswith("page-") and not let_go["tutor"]["holding"]
-    assert set(tutors_between(client, wid, held, end)) <= {1}  # nothing idle was recorded
+    assert [s for s in record(client, wid) if s["step"] >= held] == []  # nothing idle was recorded
 
 
-def test_a_silent_page_is_hands_off_after_IDLE_AFTER_S(client: TestClient) -> None:
+def test_a_silent_page_is_hands_off_after_IDLE_AFTER_S(client: TestClient, clock: Clock) -> None:
     """A page that stops sending (its tab hidden, its network gone) does not hold a control for ever."""
-    wid = create(client, "mountain_car", realtime=True)["id"]
-    client.put(f"/api/worlds/{wid}/mode", json={"mode": "autonomy"})
+    wid = realtime_world(client, clock, "autonomy")
     with live(client, wid) as ws:
         ws.send_json({"tutor": {"motor": 1}})
         sync(ws)
         start = current_step(client, wid)
-        time.sleep(app.tutoring.IDLE_AFTER_S + 0.6)
+        clock.advance(app.ownership.tutoring.IDLE_AFTER_S + 0.6)
         end = current_step(client, wid)
     after = tutors_between(client, wid, start, end)
-    still = after.index(None) if None in after else len(after)
-    assert still <= app.tutoring.IDLE_AFTER_S * RATE + 5, after
-    assert len(after) - still >= 10 and set(after[still:]) == {None}, after
+    # held by every tick within IDLE_AFTER_S of the input (half a tick to 24.5 ticks old), idle from then on
+    still = round(app.ownership.tutoring.IDLE_AFTER_S * RATE)
+    assert end - start == still + 30 and after == [1] * still + [None] * 30, after
 
 
-def test_a_held_control_at_rest_is_an_action_and_hands_off_is_idle(client: TestClient) -> None:
+def test_a_held_control_at_rest_is_an_action_and_hands_off_is_idle(client: TestClient, clock: Clock) -> None:
     """The car's *neutral* held is taught in autonomy too (a correction); only hands off lets ALEX act."""
-    wid = create(client, "mountain_car", realtime=True)["id"]
+    wid = realtime_world(client, clock)
     with live(client, wid) as ws:
         phases = {}
         for mode, message in (("autonomy", {"motor": 0}), ("autonomy", {"motor": -1}), ("autonomy", None),
@@ -170,7 +184,7 @@ def test_a_held_control_at_rest_is_an_action_and_hands_off_is_idle(client: TestC
             ws.send_json({"tutor": message})
             sync(ws)
             first = current_step(client, wid)
-            hold(ws, {"tutor": message}, 0.3)
+            hold(ws, {"tutor": message}, 0.3, clock)
             phases[mode, json.dumps(message)] = (first, current_step(client, wid))
     expected = {("autonomy", '{"motor": 0}'): 0,  # neutral held: a correction
                 ("autonomy", '{"motor": -1}'): -1,
@@ -179,31 +193,33 @@ def test_a_held_control_at_rest_is_an_action_and_hands_off_is_idle(client: TestC
                 ("demonstration", '{"motor": 0}'): 0}  # neutral shown
     for phase, (first, end) in phases.items():
         tutors = tutors_between(client, wid, first, end)
-        assert len(tutors) >= 5 and set(tutors) == {expected[phase]}, (phase, tutors)
+        assert end - first == 15 and tutors == [expected[phase]] * 15, (phase, first, end, tutors)
 
 
-def both_hold(first: Any, second: Any) -> None:
-    """Two pages holding opposite keys at once, for 0.4 s: the first right, the second left."""
+def both_hold(first: Any, second: Any, clock: Clock) -> None:
+    """Two pages holding opposite keys at once, for 0.4 s of ``clock``: the first right, the second left."""
     for _ in range(4):
         first.send_json({"tutor": {"motor": 1}})
         second.send_json({"tutor": {"motor": -1}})
-        time.sleep(0.1)
+        sync(first)
+        sync(second)
+        clock.advance(0.1)
 
 
-def test_one_tutor_per_world_the_other_page_is_told_and_can_take_over(client: TestClient) -> None:
-    wid = create(client, "mountain_car", realtime=True)["id"]
+def test_one_tutor_per_world_the_other_page_is_told_and_can_take_over(client: TestClient, clock: Clock) -> None:
+    wid = realtime_world(client, clock)
     with live(client, wid) as first, live(client, wid) as second:
-        me, other = first.receive_json()["you"], second.receive_json()["you"]
+        me, other = receive(first)["you"], receive(second)["you"]
         assert me != other
         first.send_json({"tutor": {"motor": 1}, "source": "keyboard"})
         sync(first)
         # The second page's opposite keys are not used, and it is told so.
         second.send_json({"tutor": {"motor": -1}})
-        while "ignored" not in (answer := second.receive_json()):
+        while "ignored" not in (answer := receive(second)):
             pass
         assert me in answer["ignored"] and "take" in answer["ignored"]
         start = current_step(client, wid)
-        both_hold(first, second)
+        both_hold(first, second, clock)
         held = current_step(client, wid)
         state = client.get(f"/api/worlds/{wid}").json()
         assert state["tutor"] == {"by": me, "source": "keyboard", "holding": True}
@@ -211,33 +227,35 @@ def test_one_tutor_per_world_the_other_page_is_told_and_can_take_over(client: Te
         second.send_json({"tutor": {"motor": -1}, "take": True, "source": "pads"})
         sync(second)
         taken = current_step(client, wid)
-        both_hold(first, second)
+        both_hold(first, second, clock)
         end = current_step(client, wid)
         assert client.get(f"/api/worlds/{wid}").json()["tutor"]["by"] == other
-    assert set(tutors_between(client, wid, start, held)) == {1}
-    assert set(tutors_between(client, wid, taken, end)) == {-1}
+    assert held - start == 20 and tutors_between(client, wid, start, held) == [1] * 20
+    assert end - taken == 20 and tutors_between(client, wid, taken, end) == [-1] * 20
     assert client.get(f"/api/worlds/{wid}").json()["tutor"] is None  # both gone: the controls are free
 
 
-def test_the_controls_are_free_after_the_tutor_lets_go_for_a_while(client: TestClient,
+def test_the_controls_are_free_after_the_tutor_lets_go_for_a_while(client: TestClient, clock: Clock,
                                                                   monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(app.tutoring, "RELEASE_AFTER_S", 0.8)
-    wid = create(client, "mountain_car", realtime=True)["id"]
+    monkeypatch.setattr(app.ownership.tutoring, "RELEASE_AFTER_S", 0.8)
+    wid = realtime_world(client, clock)
     with live(client, wid) as first, live(client, wid) as second:
+        me, other = receive(first)["you"], receive(second)["you"]
         first.send_json({"tutor": {"motor": 1}})
         sync(first)
         first.send_json({"tutor": None})
         sync(first)
         assert client.get(f"/api/worlds/{wid}").json()["tutor"] is not None  # hands off, but still its tutor
         second.send_json({"tutor": {"motor": -1}})
-        while "ignored" not in second.receive_json():
+        while "ignored" not in receive(second):
             pass
-        time.sleep(0.9)
+        clock.advance(0.78)  # hands off for less than RELEASE_AFTER_S: still its tutor
+        assert client.get(f"/api/worlds/{wid}").json()["tutor"]["by"] == me
+        clock.advance(0.04)  # and for longer
         assert client.get(f"/api/worlds/{wid}").json()["tutor"] is None
         second.send_json({"tutor": {"motor": -1}})
         sync(second)
-        assert _until(lambda: client.get(f"/api/worlds/{wid}").json()["tutor"] is not None)
-        assert client.get(f"/api/worlds/{wid}").json()["tutor"]["holding"]
+        assert client.get(f"/api/worlds/{wid}").json()["tutor"] == {"by": other, "source": None, "holding": True}
 
 
 def test_a_bad_message_is_answered_and_the_connection_stays(client: TestClient) -> None:
@@ -258,35 +276,41 @@ def test_a_bad_message_is_answered_and_the_connection_stays(client: TestClient) 
         assert pushed(ws) == after
 
 
-def test_a_bad_message_leaves_the_live_input_alone(client: TestClient) -> None:
-    wid = create(client, "mountain_car", realtime=True)["id"]
+def test_a_bad_message_leaves_the_live_input_alone(client: TestClient, clock: Clock) -> None:
+    wid = realtime_world(client, clock)
     with live(client, wid) as ws:
         ws.send_json({"tutor": {"motor": -1}})
         sync(ws)  # a bad message itself
         first = current_step(client, wid)
-        hold(ws, {"tutor": {"motor": 7}}, 0.3)  # only bad messages now, for less than IDLE_AFTER_S
+        for _ in range(3):  # only bad messages now, every 0.1 s, for less than IDLE_AFTER_S
+            ws.send_json({"tutor": {"motor": 7}})
+            while "error" not in (answer := receive(ws)):
+                pass  # (states pushed meanwhile)
+            assert "motor" in answer["error"], answer  # taken, and refused
+            clock.advance(0.1)
         end = current_step(client, wid)
     tutors = tutors_between(client, wid, first, end)
-    assert len(tutors) >= 5 and set(tutors) == {-1}, tutors
+    assert end - first == 15 and tutors == [-1] * 15, tutors
 
 
-def test_a_disconnect_makes_the_tutor_idle(client: TestClient, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(app.tutoring, "IDLE_AFTER_S", 60.0)  # so that only the disconnect can make it idle
-    wid = create(client, "mountain_car", realtime=True)["id"]
-    client.put(f"/api/worlds/{wid}/mode", json={"mode": "autonomy"})  # idle: the learner acts, and is recorded
+def test_a_disconnect_makes_the_tutor_idle(client: TestClient, clock: Clock,
+                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(app.ownership.tutoring, "IDLE_AFTER_S", 60.0)  # so that only the disconnect can make it idle
+    wid = realtime_world(client, clock, "autonomy")  # idle: the learner acts, and is recorded
     with live(client, wid) as ws:
         ws.send_json({"tutor": {"motor": 1}})
         sync(ws)
         first = current_step(client, wid)
-        time.sleep(0.2)
+        clock.advance(0.2)
         held = current_step(client, wid)
-    gone = current_step(client, wid)  # the server has seen the connection close
-    time.sleep(0.4)
+    # Leaving the block waits for the server's handler to end: it has seen the connection close.
+    gone = current_step(client, wid)
+    clock.advance(0.4)
     end = current_step(client, wid)
     during = tutors_between(client, wid, first, held)
-    assert len(during) >= 5 and set(during) == {1}, during
+    assert held - first == 10 and during == [1] * 10, during
     after = tutors_between(client, wid, gone, end)
-    assert len(after) >= 10 and set(after) == {None}, after
+    assert gone == held and end - gone == 20 and after == [None] * 20, (held, gone, after)
     assert client.get(f"/api/worlds/{wid}").json()["tutor"] is None
 
 
@@ -313,10 +337,8 @@ def test_a_real_client_sees_why_it_was_closed(tmp_path: Path) -> None:
             return json.loads(await asyncio.wait_for(ws.recv(), 5))
 
     try:
-        deadline = time.monotonic() + 10
-        while not server.started:
-            assert time.monotonic() < deadline and thread.is_alive(), "uvicorn did not start"
-            time.sleep(0.02)
+        started = wait_until(lambda: server.started or not thread.is_alive(), timeout=10)
+        assert started and server.started, "uvicorn did not start"
         code, reason = asyncio.run(close_of("/api/worlds/none/live"))
         assert code == 4401 and "token" in reason
         code, reason = asyncio.run(close_of("/api/worlds/none/live?token=s3cret"))
@@ -351,7 +373,6 @@ def test_a_full_world_drops_the_connection_that_read_least_recently(client: Test
             assert newcomer.receive_json()["id"] == wid
             assert stalest not in owner.mailboxes and len(owner.mailboxes) == owner.MAX_SUBSCRIBERS
             assert _until(lambda: any(_closed_with(ws) == 1013 for ws in sockets))
-
 
 
 def _closed_with(ws: Any) -> int | None:
@@ -438,8 +459,8 @@ def test_a_flooding_socket_neither_stalls_another_worlds_stream_nor_goes_unbound
     gave the event loop back while messages were waiting (thousands a read), and another world's stream got
     nothing meanwhile. Now the loop yields after each message: no two of the flood's messages are acted on
     in the same turn of the event loop (a callback that re-arms itself counts the turns), and the watched
-    world's stream goes on; and past :data:`app.routes.live.MESSAGES_PER_S` (bursts of
-    :data:`app.routes.live.BURST`) the flooding connection is closed, 1008, saying why."""
+    world's stream goes on; and past :data:`app.api.routes.live.MESSAGES_PER_S` (bursts of
+    :data:`app.api.routes.live.BURST`) the flooding connection is closed, 1008, saying why."""
     application = make_app(tmp_path, rates={"mountain_car": 10.0})
     with real_server(application) as port, httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=10) as client:
         flooded, watched = (client.post("/api/worlds", json={"kind": "mountain_car", "realtime": True}).json()["id"]
@@ -459,8 +480,8 @@ def test_a_flooding_socket_neither_stalls_another_worlds_stream_nor_goes_unbound
             return type(owner).live_input(owner, tutor, who, source)
 
         monkeypatch.setattr(owner, "live_input", counted)
-        monkeypatch.setattr("app.routes.live.MESSAGES_PER_S", 10 ** 9)  # unbounded: is it read fairly?
-        monkeypatch.setattr("app.routes.live.BURST", 10 ** 9)
+        monkeypatch.setattr("app.api.routes.live.MESSAGES_PER_S", 10 ** 9)  # unbounded: is it read fairly?
+        monkeypatch.setattr("app.api.routes.live.BURST", 10 ** 9)
         steps, code, _ = flood_beside_a_watched_stream(port, flooded, watched)
         assert code is None, "the flood was answered by a close"
         assert len(seen) == FLOOD
@@ -478,7 +499,7 @@ def test_a_flooding_socket_neither_stalls_another_worlds_stream_nor_goes_unbound
 def test_a_live_connections_budget_and_what_it_is_told_sparingly() -> None:
     """The bounds of the live loop, on a clock of the test's own: 100 messages a second on average, bursts
     of 200; a refusal said at most once a second, with how many went unsaid."""
-    from app.routes.live import Budget, Sparingly
+    from app.api.routes.live import Budget, Sparingly
 
     budget = Budget(rate=100, burst=200, now=0.0)
     assert all(budget.take(0.0) for _ in range(200)) and not budget.take(0.0)

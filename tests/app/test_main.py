@@ -8,7 +8,7 @@ from typing import Any
 
 import pytest
 
-import app.serving
+import app.api.serving
 from app.main import Settings, main
 
 
@@ -16,7 +16,7 @@ from app.main import Settings, main
 def served(monkeypatch: pytest.MonkeyPatch) -> dict[str, Any]:
     """What ``main`` would serve, without serving it."""
     seen: dict[str, Any] = {}
-    monkeypatch.setattr(app.serving, "run", lambda application, host, port, **kw: seen.update(
+    monkeypatch.setattr(app.api.serving, "run", lambda application, host, port, **kw: seen.update(
         settings=application.state.settings, host=host, port=port, **kw))
     return seen
 

@@ -32,19 +32,18 @@ from schemathesis.checks import not_a_server_error
 from schemathesis.python import asgi
 from schemathesis.specs.openapi.checks import response_schema_conformance, status_code_conformance
 
+from app.kinds import WORLDS
 from app.main import Settings, create_app
 
 CHECKS = [not_a_server_error, response_schema_conformance, status_code_conformance]
 #: A pool world is replaced by a fresh one past this many steps (a replay feeds every recorded step again).
 RECYCLE_AFTER_STEPS = 3000
-KINDS = ("mountain_car", "arena", "pendulum")
-TEACH = {"mountain_car": lambda state: {"motor": -1 if state["velocity"] < 0 else 1},
-         "arena": lambda state: {"left": 60.0, "right": 30.0},
-         "pendulum": lambda state: {"torque": 2.0 if state["angular_velocity"] >= 0 else -2.0}}
+KINDS = tuple(WORLDS)
 
 _DIR = Path(tempfile.mkdtemp(prefix="alex-fuzz-"))
 atexit.register(shutil.rmtree, _DIR, ignore_errors=True)
-APP = create_app(Settings(db=str(_DIR / "fuzz.db"), token=None, ui=False, default_worlds=False, max_worlds=5))
+APP = create_app(Settings(db=str(_DIR / "fuzz.db"), token=None, ui=False, default_worlds=False,
+                          max_worlds=len(KINDS) + 2))
 
 # Loading the document starts the application's lifespan (schemathesis keeps it running across requests and
 # ends it after each test; the next request starts it again, and the worlds come back from the database).
@@ -58,8 +57,9 @@ def _client() -> asgi.ASGIClient:
 
 def _teach(client: Any, world_id: str, kind: str, steps: int = 40) -> None:
     state = client.get(f"/api/worlds/{world_id}").json()
+    tutor = WORLDS[kind].scripted_tutor()
     for _ in range(steps):
-        r = client.post(f"/api/worlds/{world_id}/step", json={"tutor": TEACH[kind](state)})
+        r = client.post(f"/api/worlds/{world_id}/step", json={"tutor": tutor(state["observations"])})
         assert r.status_code == 200, r.text
         state = r.json()
 
@@ -75,7 +75,7 @@ def _new_world(client: Any, kind: str) -> str:
 # The worlds the cases are retargeted at (replaced when a case deletes one).
 with _client() as _c:
     POOL: dict[str, str] = {kind: _new_world(_c, kind) for kind in KINDS}
-assert POOL == {"mountain_car": "mountain-car-1", "arena": "arena-2", "pendulum": "pendulum-3"}
+assert POOL == {kind: f"{kind.replace('_', '-')}-{i}" for i, kind in enumerate(KINDS, 1)}
 
 
 def _worlds(client: Any) -> list[dict[str, Any]]:
@@ -258,7 +258,7 @@ def test_a_snapshot_with_a_non_finite_number_is_refused(fresh: tuple[Any, str, d
     assert unchanged(fresh)
 
 
-# Snapshots that Alex.from_dict rebuilds but the world cannot use. Before app/owner.py checked the learner first,
+# Snapshots that Alex.from_dict rebuilds but the world cannot use. Before app/ownership/owner.py checked the learner first,
 # each one ended in a 500:
 BROKEN_SNAPSHOTS = {
     # accepted, then every read of the world (and GET /api/worlds) raised IndexError, after a restart too
@@ -321,7 +321,7 @@ def test_an_unforeseen_error_is_still_a_json_detail(tmp_path: Path, monkeypatch:
     """A bug (here: listing the worlds raises) answers a JSON ``detail``, not Starlette's plain text."""
     from fastapi.testclient import TestClient
 
-    from app.registry import Registry
+    from app.ownership.registry import Registry
 
     def broken(self: Registry) -> list[Any]:
         raise RuntimeError("a bug")

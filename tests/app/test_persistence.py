@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import sqlite3
 import threading
-import time
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -17,12 +16,14 @@ import pytest
 from fastapi.testclient import TestClient
 
 import app.store
-from app.registry import Registry
+from app.ownership.clock import Clock
+from app.ownership.registry import Registry
 from app.store import Batch, Store
+from app.worlds.step import Step
 
 from tests.net import wait_until
 
-from .support import agents, create, record, serve, step, teach_mountain_car
+from .support import agents, create, mountain_car_tutor, record, serve, step, teach_mountain_car
 
 #: tests.net's poller, with 10 s for what waits on a flush or a redraw
 _until = partial(wait_until, timeout=10.0)
@@ -34,6 +35,12 @@ def snapshot(client: TestClient, world_id: str, learner: str) -> dict[str, Any]:
     r = client.get(f"/api/worlds/{world_id}/learners/{learner}/snapshot")
     assert r.status_code == 200, r.text
     return r.json()
+
+
+def flush(client: TestClient) -> None:
+    """What every world of the server has pending, written now (what the store's flusher does every FLUSH_S)."""
+    registry = client.app.state.registry
+    registry.store.flush(registry.collect, registry.requeue)
 
 
 def learned(client: TestClient, world_id: str) -> dict[str, Any]:
@@ -82,11 +89,19 @@ def test_the_flusher_writes_without_being_asked(tmp_path: Path) -> None:
     with serve(tmp_path) as client:
         car = create(client, "mountain_car")["id"]
         teach_mountain_car(client, car, 20)
-        time.sleep(app.store.FLUSH_S * 2 + 0.3)
-        with sqlite3.connect(tmp_path / "t.db") as db:
-            (count,) = db.execute("SELECT COUNT(*) FROM steps WHERE world_id = ?", (car,)).fetchone()
-            (snapshots,) = db.execute("SELECT COUNT(*) FROM snapshots WHERE world_id = ?", (car,)).fetchone()
-        assert (count, snapshots) == (20, 1)
+
+        def saved() -> tuple[int, int]:  # read from the file, past the server (no request flushes it)
+            db = sqlite3.connect(tmp_path / "t.db")
+            try:
+                (count,) = db.execute("SELECT COUNT(*) FROM steps WHERE world_id = ?", (car,)).fetchone()
+                (snapshots,) = db.execute("SELECT COUNT(*) FROM snapshots WHERE world_id = ?", (car,)).fetchone()
+            finally:
+                db.close()
+            return count, snapshots
+
+        # The flusher is a thread of the server: polled for, within two of its periods (and a margin).
+        wait_until(lambda: saved() == (20, 1), timeout=app.store.FLUSH_S * 2 + 0.3)
+        assert saved() == (20, 1)
 
 
 def test_demonstrations_are_paged_in_order(tmp_path: Path) -> None:
@@ -110,7 +125,7 @@ def test_demonstrations_are_paged_in_order(tmp_path: Path) -> None:
             assert s["feedback"]["motor"] in FEEDBACK
         first = steps[0]["observations"]
         assert first == {"position": -0.5, "velocity": 0.0}
-        assert all(s["tutor"]["motor"] == (-1 if s["observations"]["velocity"] < 0 else 1) for s in steps[:20])
+        assert all(s["tutor"] == mountain_car_tutor(s["observations"]) for s in steps[:20])
         assert all(s["applied"] == s["tutor"] for s in steps[:20])
         assert all(s["tutor"] == {"motor": None} and s["feedback"]["motor"] in ("nothing", "none")
                    and s["applied"]["motor"] in (-1, 1) for s in steps[20:])  # the tutor idle, the learner acts
@@ -137,7 +152,7 @@ def test_replay_makes_the_same_learners(tmp_path: Path) -> None:
         car = create(client, "mountain_car")["id"]
         state = client.get(f"/api/worlds/{car}").json()
         while not state["done"]:
-            state = step(client, car, {"motor": -1 if state["velocity"] < 0 else 1})
+            state = step(client, car, mountain_car_tutor(state["observations"]))
         client.post(f"/api/worlds/{car}/reset")
         step(client, car, steps=40)  # alone, after the demonstration
         original = learned(client, car)
@@ -209,8 +224,7 @@ def test_a_batch_of_a_deleted_world_does_not_lose_the_others(tmp_path: Path) -> 
         for wid in ("a", "b"):
             store.add_world({"id": wid, "kind": "mountain_car", "seed": 0, "realtime": False}, "demonstration", 0.0)
         store.delete_world("a")
-        rec = {"step": 0, "observations": {"position": -0.5}, "tutor": {"motor": 1}, "applied": {"motor": 1},
-               "feedback": {"motor": "no_good"}}
+        rec = Step(0, "demonstration", {"position": -0.5}, {"motor": 1}, {"motor": 1}, {"motor": "no_good"})
         store.write([Batch("a", 0, [rec], "demonstration", 1, None, {"motor": {}}), Batch("b", 0, [rec, rec])])
         assert store.count("a") == 0 and store.count("b") == 2
     finally:
@@ -242,14 +256,20 @@ def test_a_replay_while_the_flusher_runs_does_not_deadlock(tmp_path: Path, monke
 
 
 def test_a_paused_real_time_world_stays_paused_after_a_restart(tmp_path: Path) -> None:
-    with serve(tmp_path) as client:
+    clock = Clock(manual=True)
+    with serve(tmp_path, clock) as client:
         world = create(client, "mountain_car", realtime=True)["id"]
+        # In autonomy it runs with nobody at the controls (in demonstration it would wait, paused or not).
+        client.put(f"/api/worlds/{world}/mode", json={"mode": "autonomy"})
+        clock.advance(0.2)
         assert client.put(f"/api/worlds/{world}/paused", json={"paused": True}).json()["paused"] is True
         steps = client.get(f"/api/worlds/{world}").json()["step"]
-    with serve(tmp_path) as client:
+        assert steps > 0
+    clock = Clock(manual=True)
+    with serve(tmp_path, clock) as client:
         state = client.get(f"/api/worlds/{world}").json()
-        assert state["paused"] is True
-        time.sleep(0.3)  # a running world would take about 6 steps meanwhile
+        assert state["paused"] is True and state["mode"] == "autonomy"
+        clock.advance(0.3)  # a running world would take 6 steps meanwhile (20 a second)
         assert client.get(f"/api/worlds/{world}").json()["step"] == state["step"] >= steps
 
 
@@ -261,25 +281,30 @@ def test_the_other_worlds_are_saved_while_a_long_replay_runs(tmp_path: Path, mon
         car = create(client, "mountain_car")["id"]
         other = create(client, "mountain_car", seed=1)["id"]
         step(client, car, {"motor": 1}, steps=300)
-        slow, started = store.records, threading.Event()
+        slow, started, released = store.records, threading.Event(), threading.Event()
 
-        def records(world_id: str, *args: Any, **kwargs: Any):  # the recorded demonstration, read slowly
-            for r in slow(world_id, *args, **kwargs):
-                if world_id == car:
+        def records(world_id: str, *args: Any, **kwargs: Any):  # the recorded demonstration, read slowly:
+            for r in slow(world_id, *args, **kwargs):      # its first record held until the test has looked
+                if world_id == car and not started.is_set():
                     started.set()
-                    time.sleep(0.005)
+                    released.wait(20)
                 yield r
 
         monkeypatch.setattr(store, "records", records)
         replay = threading.Thread(target=lambda: client.post(f"/api/worlds/{car}/replay", json={}))
         replay.start()
-        assert started.wait(10)
-        step(client, other, {"motor": -1}, steps=5)
-        saved_during_replay = False
-        while replay.is_alive() and not saved_during_replay:
-            saved_during_replay = sum(1 for _ in slow(other)) == 5
-            time.sleep(0.02)
-        replay.join()
+        try:
+            assert started.wait(10)
+            step(client, other, {"motor": -1}, steps=5)
+            # A flush, as the flusher's (a thread: one that waited for the replay would never end here).
+            flusher = threading.Thread(target=flush, args=(client,), daemon=True)
+            flusher.start()
+            flusher.join(10)
+            assert replay.is_alive()  # still reading the record
+            saved_during_replay = not flusher.is_alive() and sum(1 for _ in slow(other)) == 5
+        finally:
+            released.set()
+            replay.join(20)
         assert saved_during_replay
         assert len(record(client, car)) == 300
 
@@ -287,12 +312,14 @@ def test_the_other_worlds_are_saved_while_a_long_replay_runs(tmp_path: Path, mon
 def test_resets_of_a_running_real_time_world_keep_one_step_per_record(tmp_path: Path) -> None:
     """Resetting a real-time arena in the middle of its decision period left the decision recorded and the step
     not counted: 100 resets, 74 records sharing a step number."""
-    with serve(tmp_path, rates={"arena": 200.0, "mountain_car": 20.0}) as client:
+    clock = Clock(manual=True)
+    with serve(tmp_path, clock, rates={"arena": 200.0, "mountain_car": 20.0}) as client:
         arena = create(client, "arena", realtime=True)["id"]
         client.put(f"/api/worlds/{arena}/mode", json={"mode": "autonomy"})  # it runs with nobody at the controls
-        for _ in range(60):
+        part = 1.0 / (200.0 * 5)  # a tick: the arena's period (5 ms) is 5 parts
+        for i in range(60):
             assert client.post(f"/api/worlds/{arena}/reset", json={}).status_code == 200
-            time.sleep(0.003)
+            clock.advance((6 + i % 5) * part)  # 6 to 10 parts: the next reset at every point of a period
         state = client.put(f"/api/worlds/{arena}/paused", json={"paused": True}).json()
         steps = [r["step"] for r in record(client, arena)]
         assert len(steps) > 60  # it ran between the resets
@@ -355,26 +382,28 @@ def test_learners_that_only_act_are_not_rewritten_at_every_flush(tmp_path: Path,
     after it may have learned, or every SNAPSHOT_EVERY_S while it only acts; a clean stop writes it all."""
     from alex import Alex
 
-    import app.batching
+    import app.ownership.batching
 
-    monkeypatch.setattr(app.batching, "SNAPSHOT_EVERY_S", 1000.0)
+    monkeypatch.setattr(app.ownership.batching, "SNAPSHOT_EVERY_S", 1000.0)
     written: list[int] = []
     to_dict = Alex.to_dict
     monkeypatch.setattr(Alex, "to_dict", lambda self: written.append(1) or to_dict(self))
     with serve(tmp_path) as client:
         car = create(client, "mountain_car")["id"]
         step(client, car, {"motor": 1}, steps=5)
-        assert _until(lambda: len(record(client, car)) == 5)
-        time.sleep(2 * app.store.FLUSH_S)
+        flush(client)
+        assert len(record(client, car)) == 5
+        flush(client)
         taught = len(written)
         assert taught >= 1
         for _ in range(4):  # the tutor idle: the learner acts, for several flushes
             step(client, car, steps=3)
-            time.sleep(app.store.FLUSH_S)
-        assert _until(lambda: len(record(client, car)) == 17)  # the decisions are recorded all the same
+            flush(client)
+        assert len(record(client, car)) == 17  # the decisions are recorded all the same
         assert len(written) == taught
         step(client, car, {"motor": -1})  # taught again: written at the next flush
-        assert _until(lambda: len(written) > taught)
+        flush(client)
+        assert len(written) > taught
         state = step(client, car, steps=2)
     with serve(tmp_path) as client:  # the clean stop wrote what it had only done, too
         again = client.get(f"/api/worlds/{car}").json()

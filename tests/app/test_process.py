@@ -3,23 +3,24 @@
 A Mountain Car world is taught the paper's tutor over HTTP until the car is at the goal; the learner's agents
 and its policy on a 20 x 20 grid are recorded; after the store's flush (every 0.5 s) the process is killed
 with SIGKILL and started again on the same database: the world is back, with the same agents and the same
-policy. Servers listen on 127.0.0.1 only, on free ports; every wait is bounded and the processes are always
-killed.
+policy. Servers listen on 127.0.0.1 only, on free ports; every wait is bounded (a poll of what is awaited:
+the server healthy, the world saved in its database) and the processes are always killed.
 """
 
 from __future__ import annotations
 
 import os
 import signal
+import sqlite3
 import subprocess
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
 import httpx
 
-from tests.net import free_port
+from tests.app.support import mountain_car_tutor
+from tests.net import free_port, wait_until
 
 ROOT = Path(__file__).resolve().parents[2]
 START_TIMEOUT_S = 30.0
@@ -35,16 +36,17 @@ def start_server(db: Path, log: Path) -> tuple[subprocess.Popen, str]:
                              "--no-ui", "--db", str(db)], cwd=ROOT, env=env, stdout=out, stderr=subprocess.STDOUT)
     out.close()
     url = f"http://127.0.0.1:{port}"
-    deadline = time.monotonic() + START_TIMEOUT_S
-    while time.monotonic() < deadline:
+
+    def healthy() -> bool:
         if proc.poll() is not None:
             raise AssertionError(f"alex-server exited with {proc.returncode}:\n{log.read_text(errors='replace')}")
         try:
-            if httpx.get(f"{url}/api/health", timeout=1.0).json() == {"status": "ok"}:
-                return proc, url
+            return httpx.get(f"{url}/api/health", timeout=1.0).json() == {"status": "ok"}
         except httpx.HTTPError:
-            pass
-        time.sleep(0.1)
+            return False
+
+    if wait_until(healthy, timeout=START_TIMEOUT_S):
+        return proc, url
     proc.kill()
     raise AssertionError(f"alex-server not healthy after {START_TIMEOUT_S} s:\n{log.read_text(errors='replace')}")
 
@@ -53,6 +55,23 @@ def kill(proc: subprocess.Popen) -> None:
     if proc.poll() is None:
         proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=10)
+
+
+def saved(db: Path, world_id: str) -> tuple[int, int, int] | None:
+    """What the server's database holds of the world (read past the server, which may be writing): its step
+    count, its recorded steps and the motor learner's steps in its saved snapshot; ``None``: not yet there."""
+    try:
+        con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+        try:
+            world = con.execute("SELECT steps FROM worlds WHERE id = ?", (world_id,)).fetchone()
+            (records,) = con.execute("SELECT COUNT(*) FROM steps WHERE world_id = ?", (world_id,)).fetchone()
+            snap = con.execute("SELECT json_extract(snapshot, '$.steps') FROM snapshots WHERE world_id = ? AND "
+                               "learner = 'motor'", (world_id,)).fetchone()
+        finally:
+            con.close()
+    except sqlite3.Error:
+        return None
+    return None if world is None or snap is None else (world[0], records, snap[0])
 
 
 def learned(client: httpx.Client, world_id: str) -> tuple[dict[str, Any], list[dict[str, Any]], dict[str, Any]]:
@@ -85,7 +104,7 @@ def test_what_was_taught_survives_a_kill(tmp_path: Path) -> None:
             world_id = state["id"]
             for _ in range(MAX_STEPS):  # the paper's tutor: push the way the car already goes
                 r = client.post(f"/api/worlds/{world_id}/step",
-                                json={"tutor": {"motor": -1 if state["velocity"] < 0 else 1}})
+                                json={"tutor": mountain_car_tutor(state["observations"])})
                 assert r.status_code == 200, r.text
                 state = r.json()
                 if state["done"]:
@@ -96,7 +115,9 @@ def test_what_was_taught_survives_a_kill(tmp_path: Path) -> None:
             assert len(policy["x"]) == len(policy["y"]) == 20 and len(policy["actions"]) == 20
             assert {a for row in policy["actions"] for a in row} - {None} <= {-1, 0, 1}
             assert any(a is not None for row in policy["actions"] for a in row)
-        time.sleep(1.5 + 0.5)  # the store flushes every 0.5 s
+        # The store's flusher (every 0.5 s, in the server's process) has written all of it: then the kill.
+        taught = (before["step"],) * 3
+        assert wait_until(lambda: saved(db, world_id) == taught, timeout=10.0), saved(db, world_id)
         kill(proc)
         assert proc.returncode == -signal.SIGKILL
 

@@ -18,7 +18,7 @@ from starlette.websockets import WebSocketDisconnect
 
 from app.main import Settings, create_app
 
-from .support import JSON, create, everything, pushed, serve, step, teach_mountain_car
+from .support import JSON, create, everything, mountain_car_tutor, pushed, serve, step, teach_mountain_car
 
 ROOT = Path(__file__).resolve().parents[2]
 TOKEN = "s3cret"
@@ -51,7 +51,7 @@ def guarded_server(tmp_path: Path) -> Iterator[tuple[TestClient, str]]:
         wid = create(client, "mountain_car", headers=AUTH)["id"]
         state = client.get(f"/api/worlds/{wid}", headers=AUTH).json()
         for _ in range(20):
-            state = step(client, wid, {"motor": -1 if state["velocity"] < 0 else 1}, headers=AUTH)
+            state = step(client, wid, mountain_car_tutor(state["observations"]), headers=AUTH)
         yield client, wid
 
 

@@ -1,4 +1,4 @@
-"""Slow and numerous clients (:mod:`app.serving`): a deadline for a request's head, a cap on connections below
+"""Slow and numerous clients (:mod:`app.api.serving`): a deadline for a request's head, a cap on connections below
 the descriptor limit, and failures to accept said once a second.
 
 The real ``alex-server`` runs in a process of its own whose descriptor limit the test sets (256); the test
@@ -21,7 +21,7 @@ from pathlib import Path
 import httpx
 import pytest
 
-from app.serving import FULL, TOO_SLOW, AcceptErrors, Connections, connection_cap
+from app.api.serving import FULL, TOO_SLOW, AcceptErrors, Connections, connection_cap
 
 from tests.net import free_port, healthy, wait_until
 
@@ -172,7 +172,7 @@ def test_failures_to_accept_are_said_once_a_second(caplog: pytest.LogCaptureFixt
     clock = Clock()
     handler = AcceptErrors(clock=clock)
     context = {"message": AcceptErrors.MESSAGE, "exception": OSError(24, "Too many open files")}
-    with caplog.at_level(logging.ERROR, logger="app.serving"):
+    with caplog.at_level(logging.ERROR, logger="app.api.serving"):
         for i in range(2048 * 3):  # asyncio's retries: a backlog's worth a turn
             clock.now = i / 2048
             handler(None, context)  # type: ignore[arg-type]

@@ -1,6 +1,6 @@
 """The viser UI goes through the worlds' owners: its controls change the world, its scene follows it.
 
-Each browser tab has a :class:`app.ui_tab.Tab` of its own; here tabs are opened on the server's own
+Each browser tab has a :class:`app.ui.tab.Tab` of its own; here tabs are opened on the server's own
 handles (there is no browser: ``tests/browser/test_viser_ui.py`` has the real tabs).
 """
 
@@ -10,7 +10,8 @@ import pytest
 
 pytest.importorskip("viser")
 
-from app.registry import Registry  # noqa: E402
+from app.kinds import FIRST, WORLDS  # noqa: E402
+from app.ownership.registry import Registry  # noqa: E402
 from app.ui import TeachingUI  # noqa: E402
 from tests.net import free_port  # noqa: E402
 from tests.net import wait_until as wait_for  # noqa: E402
@@ -28,15 +29,34 @@ def server():
 
 @pytest.fixture
 def ui(server):
-    """One tab."""
-    return server.open_tab(server.server.gui, server.server.scene)
+    """One tab, on the rover."""
+    tab = server.open_tab(server.server.gui, server.server.scene)
+    tab.selector.value = "arena-2"
+    return tab
 
 
-def test_lists_the_worlds_and_selects_the_arena(ui):
+def test_a_new_tab_shows_the_mountain_car_first():
+    """Chosen on purpose (``app.kinds.FIRST``: one learner, three buttons), not by the order of the list;
+    the new-world form offers the same kind."""
+    registry = Registry(store=None)
+    registry.create("arena", seed=0, realtime=True)
+    registry.create("mountain_car", seed=0, realtime=False)
+    registry.create("mountain_car", seed=0, realtime=True)
+    ui = TeachingUI(registry, "127.0.0.1", free_port(), api_port=8000)
+    try:
+        tab = ui.open_tab(ui.server.gui, ui.server.scene)
+        assert tab.selector.value == "mountain-car-3" and tab.new_kind.value == FIRST == "mountain_car"
+        assert wait_for(lambda: tab.kind == "mountain_car")
+    finally:
+        ui.stop()
+        registry.stop()
+
+
+def test_lists_the_worlds_and_shows_the_one_chosen(ui):
     assert "mountain-car-1" in ui.world_list.content and "arena-2" in ui.world_list.content
     assert ui.selector.value == "arena-2"
     assert wait_for(lambda: ui.kind == "arena" and "arena-2" in ui.figures.content)
-    # The drive page's frame comes a moment after the scene (app.ui_tab.FRAME_AFTER_S).
+    # The drive page's frame comes a moment after the scene (app.ui.tab.FRAME_AFTER_S).
     assert wait_for(lambda: 'allow="gamepad"' in ui.drive.content and "world=arena-2" in ui.drive.content)
     assert "embedded=1" in ui.drive.content
 
@@ -94,6 +114,25 @@ def test_the_pendulum_is_drawn_from_its_own_declaration():
         server.stop()
 
 
+@pytest.mark.parametrize("kind", sorted(WORLDS))
+def test_every_kind_is_made_taught_and_drawn_from_the_panel(ui, kind):
+    """A world of each kind made in the Worlds tab is selected, drawn from its declaration, and taught by
+    the steps its scripted tutor gives through the owner the panel drives."""
+    ui.new_kind.value = kind
+    ui.new_realtime.value = False
+    ui._create()
+    world_id = f"{kind.replace('_', '-')}-3"
+    assert wait_for(lambda: ui.selected == world_id and ui.kind == kind)
+    owner = ui.registry.get(world_id)
+    tutor = WORLDS[kind].scripted_tutor()
+    for _ in range(5):
+        owner.step(1, tutor(owner.state()["observations"]))
+    assert sum(owner.state()["agents"].values()) > 0
+    caption = owner.state()["caption"]
+    assert wait_for(lambda: caption in ui.figures.content and f"world={world_id}" in ui.drive.content)
+    assert wait_for(lambda: "/world/moving/0" in ui.drawer.handles)
+
+
 def taught_car(ui, steps: int):
     """The car selected in the UI and demonstrated ``steps`` steps of the paper's tutor; its owner."""
     ui.selector.value = "mountain-car-1"
@@ -131,7 +170,7 @@ def test_the_inspector_and_the_policy_map_follow_the_learners(ui):
 
 def test_an_amounts_colours_are_a_diverging_scale_fixed_per_value(server):
     from app.kinds.arena import ArenaWorld
-    from app.ui_plots import action_colour
+    from app.ui.plots import action_colour
 
     wheel = ArenaWorld.controls["left"]
     low, rest, high = (action_colour(wheel, v) for v in (-100, 0, 100))
@@ -165,7 +204,7 @@ def test_switching_worlds_removes_nothing_twice(ui, recwarn):
 def test_each_tab_keeps_its_own_world(server):
     first = server.open_tab(server.server.gui, server.server.scene)
     second = server.open_tab(server.server.gui, server.server.scene)
-    first.selector.value = "mountain-car-1"
+    second.selector.value = "arena-2"
     assert wait_for(lambda: first.kind == "mountain_car")
     assert second.selected == "arena-2" and wait_for(lambda: second.kind == "arena")
     server.registry.create("pendulum", seed=0)  # a new world is listed in both, and changes neither's choice
@@ -196,7 +235,7 @@ def test_new_world_discard_forget_and_delete_from_the_panel(ui):
     ui._command(lambda o: o.discard(7))  # no record here (no database): refused, and said so
     assert "refused" in ui.said.content
     ui.registry.delete("pendulum-3")
-    assert wait_for(lambda: ui.selected == "arena-2")
+    assert wait_for(lambda: ui.selected == "mountain-car-1")  # its world gone, the tab shows the first kind
 
 
 def test_a_device_world_made_in_the_panel_is_shown_like_any_other(broker, tmp_path):

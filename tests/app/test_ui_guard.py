@@ -15,10 +15,10 @@ import msgspec  # noqa: E402  (viser's own message encoding)
 import websockets  # noqa: E402
 from viser import _messages  # noqa: E402
 
-from app.registry import Registry  # noqa: E402
+from app.ownership.registry import Registry  # noqa: E402
 from app.ui import TeachingUI  # noqa: E402
-from app.ui_guard import refusal  # noqa: E402
-from tests.net import free_port  # noqa: E402
+from app.ui.guard import refusal  # noqa: E402
+from tests.net import free_port, until  # noqa: E402
 
 OWN = {"http://127.0.0.1:8080", "http://localhost:8080", "http://127.0.0.1:8000"}
 
@@ -89,30 +89,30 @@ def _tick_autonomy(ui: TeachingUI, origin: str, quiet_s: float = 3.0) -> tuple[i
     return asyncio.run(attack())
 
 
-def _mode_after(ui: TeachingUI, seconds: float) -> str:
-    time.sleep(seconds)
+def _mode(ui: TeachingUI) -> str:
     return ui.registry.get("mountain-car-1").state()["mode"]
+
+
+def _mode_after(ui: TeachingUI, seconds: float) -> str:
+    # sleep: what is proved is that nothing arrives: a message let through would be dispatched by viser's
+    # own event loop and threads (no public hook says when that is done), so real time is given to it.
+    time.sleep(seconds)
+    return _mode(ui)
 
 
 def test_a_page_of_another_site_cannot_use_the_ui(ui: Any) -> None:
     """It ticked Autonomy, paused, set the speed and reset worlds; now it is closed before anything is read."""
-    assert _mode_after(ui, 0.3) == "demonstration"
+    assert _mode(ui) == "demonstration"
     for origin in ("http://evil.example", "null"):
         code, received = _tick_autonomy(ui, origin)
         assert code == 4403 and received == 0
         assert _mode_after(ui, 0.3) == "demonstration" and ui.tab.autonomy.value is False
     # Nothing was sent to it; a panel viser may have begun for it goes with its closed connection.
-    deadline = time.monotonic() + 5
-    while len(ui.tabs) != 1:
-        assert time.monotonic() < deadline, "a refused connection kept a panel"
-        time.sleep(0.05)
+    until(lambda: len(ui.tabs) == 1, timeout=5, what="a refused connection's panel going")
 
 
 def test_the_uis_own_page_can(ui: Any) -> None:
     """The same message from the UI's own page goes through (so the refusal above is the guard's doing)."""
     code, _ = _tick_autonomy(ui, f"http://127.0.0.1:{ui.server.get_port()}")
     assert code is None
-    deadline = time.monotonic() + 5
-    while ui.registry.get("mountain-car-1").state()["mode"] != "autonomy":
-        assert time.monotonic() < deadline, "the UI's own page could not tick Autonomy"
-        time.sleep(0.05)
+    until(lambda: _mode(ui) == "autonomy", timeout=5, what="the UI's own page ticking Autonomy")

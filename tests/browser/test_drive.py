@@ -185,6 +185,25 @@ def test_the_pendulum_page_is_built_from_its_declaration(server, browser):
     assert httpx.delete(f"{server}/api/worlds/{world}").status_code == 204
 
 
+def test_the_cartpole_page_has_two_pushes_and_no_rest(server, browser):
+    """A kind with no rest action (CartPole-v1): two buttons and the arrow keys push the cart; with
+    nobody at the controls the world waits in demonstration, and a stop (Space) is hands off."""
+    world = httpx.post(f"{server}/api/worlds", json={"kind": "cartpole", "seed": 0, "realtime": True}).json()["id"]
+    page = open_page(browser, f"{server}/static/drive.html?world={world}")
+    assert page.locator("#controls button").count() == 2 and drawn_pixels(page) > 1000
+    assert "pole" in page.locator("#caption").inner_text()
+    page.keyboard.down("ArrowRight")
+    assert page.evaluate("window.drive.current()") == {"source": "keyboard", "tutor": {"push": 1}}
+    assert wait_until(lambda: last_tutor(server, world) == {"push": 1})
+    page.keyboard.up("ArrowRight")
+    page.keyboard.down(" ")
+    assert page.evaluate("window.drive.current()") == {"source": "keyboard", "tutor": {"push": None}}
+    page.keyboard.up(" ")
+    assert wait_until(lambda: httpx.get(f"{server}/api/worlds/{world}").json()["waiting"])
+    page.close()
+    assert httpx.delete(f"{server}/api/worlds/{world}").status_code == 204
+
+
 def test_every_view_is_drawn(server, browser):
     for world in ("arena-2", "mountain-car-1", "pendulum-3"):
         page = open_page(browser, f"{server}/static/drive.html?world={world}")

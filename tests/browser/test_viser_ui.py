@@ -7,12 +7,12 @@ from __future__ import annotations
 
 import os
 import pathlib
-import time
 
 import httpx
 import pytest
 
 from sim.tutors import CollectorTutor
+from tests.app.support import mountain_car_tutor
 from tests.net import free_port, running_server, wait_until
 
 ARTIFACTS = pathlib.Path(os.environ.get("ALEX_ARTIFACTS", pathlib.Path(__file__).resolve().parents[2] / "test-artifacts"))
@@ -71,7 +71,10 @@ def last_records(c: httpx.Client, world: str, n: int) -> list[dict]:
 def test_the_panel_toggles_autonomy_and_the_inspector_shows_an_agent(server, browser):
     base, ui = server
     page = open_ui(browser, ui, {"width": 1920, "height": 1080})
-    page.get_by_text("arena-2:").first.wait_for(timeout=15000)  # the tab shows the rover first
+    # A new tab shows the Mountain Car first (chosen on purpose: app.kinds.FIRST); here the rover is picked.
+    page.get_by_text("mountain-car-1:").first.wait_for(timeout=15000)
+    choose_world(page, "arena-2")
+    page.get_by_text("arena-2:").first.wait_for(timeout=15000)
     # The drive page in the panel is live (its own world selector and commands hidden: the panel's are the ones).
     frame = page.frame_locator("iframe[title=drive]")
     frame.locator("#connection[data-state=open]").wait_for(timeout=20000)
@@ -138,6 +141,13 @@ def test_letting_go_of_the_pads_makes_the_tutor_idle_within_half_a_second(server
     page.close()
 
 
+def between_periods(c: httpx.Client, world: str) -> bool:
+    """The arena is not in the middle of a decision period: its time is a whole number of its 250 ms periods
+    (each part of one, 50 ms of physics, moves it off; the period's end puts it back on one)."""
+    periods = c.get(f"/worlds/{world}").json()["time_s"] / 0.25
+    return abs(periods - round(periods)) < 1e-6
+
+
 def test_hands_off_for_30_s_in_demonstration_teaches_nothing(server, browser):
     """An open viser page (its drive page in the panel) and an open drive page, nobody touching them: no
     agent, no record, and the worlds wait (they do not move)."""
@@ -146,7 +156,9 @@ def test_hands_off_for_30_s_in_demonstration_teaches_nothing(server, browser):
     for world in ("arena-2", "mountain-car-1"):
         c.put(f"/worlds/{world}/mode", json={"mode": "demonstration"})
         c.put(f"/worlds/{world}/paused", json={"paused": False})
-    time.sleep(1)  # a decision period begun before the pause ends first (the applied action, as it was)
+    # A decision period begun before the pause ends first (the applied action, as it was); then the arena waits.
+    # (The car's period is a single part: it has none begun.)
+    assert wait_until(lambda: between_periods(c, "arena-2"), timeout=5.0)
     before = {w: (recorded(c, w), c.get(f"/worlds/{w}").json()) for w in ("arena-2", "mountain-car-1")}
     viser_page = open_ui(browser, ui)
     viser_page.frame_locator("iframe[title=drive]").locator("#connection[data-state=open]").wait_for(timeout=20000)
@@ -227,15 +239,15 @@ def test_each_browser_tab_picks_its_own_world(server, browser, another_browser):
     _, ui = server
     one, two = open_ui(browser, ui), open_ui(another_browser, ui)
     for page in (one, two):
-        page.get_by_text("arena-2:").first.wait_for(timeout=30000)
-    choose_world(one, "mountain-car-1")
-    one.get_by_text("mountain-car-1:").first.wait_for(timeout=15000)
+        page.get_by_text("mountain-car-1:").first.wait_for(timeout=30000)
+    choose_world(one, "arena-2")
+    one.get_by_text("arena-2:").first.wait_for(timeout=15000)
     two.wait_for_timeout(1500)
-    assert two.get_by_text("arena-2:").count() > 0 and two.get_by_text("mountain-car-1:").count() == 0
-    one.frame_locator("iframe[title=drive]").locator("#controls[data-kind=mountain_car]").wait_for(timeout=20000)
-    two.frame_locator("iframe[title=drive]").locator("#controls[data-kind=arena]").wait_for(timeout=20000)
-    one.wait_for_timeout(1000)
-    shot(one, "viser-car")
+    assert two.get_by_text("mountain-car-1:").count() > 0 and two.get_by_text("arena-2:").count() == 0
+    one.frame_locator("iframe[title=drive]").locator("#controls[data-kind=arena]").wait_for(timeout=20000)
+    two.frame_locator("iframe[title=drive]").locator("#controls[data-kind=mountain_car]").wait_for(timeout=20000)
+    two.wait_for_timeout(1000)
+    shot(two, "viser-car")
     one.close()
     two.close()
 
@@ -249,8 +261,8 @@ def test_discarding_an_episode_in_the_panel_leaves_a_replay_of_the_rest(server, 
     def teach(world: str, steps: int, motor: int | None = None) -> None:
         state = c.get(f"/worlds/{world}").json()
         for _ in range(steps):
-            m = motor if motor is not None else (-1 if state["velocity"] < 0 else 1)
-            state = c.post(f"/worlds/{world}/step", json={"tutor": {"motor": m}}).json()
+            tutor = {"motor": motor} if motor is not None else mountain_car_tutor(state["observations"])
+            state = c.post(f"/worlds/{world}/step", json={"tutor": tutor}).json()
 
     teach(taught, 40)
     c.post(f"/worlds/{taught}/reset")

@@ -19,11 +19,25 @@ from tests.net import until
 PARAMS = {"seed": 3, "action_space": Interval(-100.0, 100.0), "action_tolerance": 20.0}
 
 
+class Time:
+    """A clock the test moves (the device's staleness of free-running readings is read from it)."""
+
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def __call__(self) -> float:
+        return self.now
+
+    def advance(self, seconds: float) -> None:
+        self.now += seconds
+
+
 @pytest.fixture
 def rig(broker, tmp_path):
-    """One device (effector ``left`` of world ``w``), its world's link, and a raw client for mischief."""
+    """One device (effector ``left`` of world ``w``) on a clock the test moves (``device.clock``), its
+    world's link, and a raw client for mischief."""
     device = AlexDevice(broker.broker(), "w", "left", params=PARAMS, snapshot=tmp_path / "left.json",
-                        stale_after=0.3).start()
+                        stale_after=0.3, clock=Time()).start()
     link = Link(broker.broker(), "w", ["left"], deadline=2.0).start()
     link.wait_online()
     raw = make_client(broker.broker(), "mischief")
@@ -68,11 +82,11 @@ def test_a_sensor_that_starts_publishing_is_a_new_signal_and_one_that_stops_is_a
     distance = Sensor(link.broker, "w", "distance").start()
     distance.publish({"front_distance": 0.7})
     distance.close()
-    time.sleep(0.05)
+    until(lambda: "distance" in device._readings, what="the distance sensor's reading taken in")
     got = link.decide({"camera": {"green_distance": 0.1}}, {"left": 50.0})["left"]
     assert got["signals"] == ["front_distance", "green_distance"]
     assert "front_distance" in device.learner.signals
-    time.sleep(0.4)  # longer than stale_after: the sensor has stopped
+    device.clock.advance(0.4)  # longer than stale_after: the sensor has stopped
     got = link.decide({"camera": {"green_distance": 0.1}}, {"left": None})["left"]
     assert got["signals"] == ["green_distance"]
 
@@ -95,7 +109,6 @@ def test_bad_messages_on_every_topic_are_logged_and_ignored_and_change_nothing(r
             raw.publish(f"alex/w/{kind}", payload, 1).wait_for_publish()
             sent += 1
     until(lambda: device.ignored >= sent, what="the device refusing every bad message")
-    time.sleep(0.2)
     assert device.ignored == sent
     assert json.dumps(device.learner.to_dict(), sort_keys=True) == before
     assert "ignored a message on alex/w/" in caplog.text
@@ -118,8 +131,8 @@ def test_a_duplicate_cue_is_decided_once(rig):
     steps = device.decisions
     raw.publish("alex/w/tutor/left", topics.encode({"run": link.run, "step": link.step, "action": 50.0}), 1)
     link.decide({"camera": {"green_distance": 0.3}}, {"left": 50.0})
-    time.sleep(0.1)
-    assert device.decisions == steps + 1
+    link.decide({"camera": {"green_distance": 0.4}}, {"left": 50.0})  # a round trip after the duplicate's
+    assert device.decisions == steps + 2
 
 
 def test_forget_load_and_save_commands(rig, tmp_path):
@@ -166,7 +179,7 @@ def test_a_flood_of_new_sensor_names_is_bounded(rig):
         raw.publish(f"alex/w/obs/s{i}", topics.encode({"values": {"x": 1.0}}), 1)
     until(lambda: device.ignored >= 10, what="the sensors past the bound refused")
     assert len(device._readings) == topics.MAX_SENSORS
-    time.sleep(0.4)  # once they are stale, a new sensor finds room again
+    device.clock.advance(0.4)  # once they are stale, a new sensor finds room again
     link.decide({"camera": {"green_distance": 0.2}}, {"left": 50.0})
     assert "camera" in device._readings
 
@@ -195,7 +208,9 @@ def test_a_second_device_for_the_same_effector_takes_over_and_the_first_stops(br
         try:
             until(lambda: first.exit_code is not None, what="the first device giving way")
             assert first.exit_code == 4 and "another device (pid" in first.refusal
-            time.sleep(1.0)  # no tug of war: the second stays connected
+            # sleep: a tug of war would be paho reconnecting the first device in its own thread (back-off
+            # 0.1 s doubling to 2 s) and taking the effector back: only real time shows that it does not.
+            time.sleep(1.0)
             assert second.connected.is_set() and second.exit_code is None
         finally:
             second.close()

@@ -1,0 +1,158 @@
+"""``WS /api/worlds/{id}/live``: the state pushed at every tick, the live tutor's input taken."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import itertools
+
+from fastapi import APIRouter, WebSocket, WebSocketDisconnect
+from pydantic import ValidationError
+
+from .. import schemas as s
+from ...ownership.owner import GONE
+from ..security import websocket_token_ok
+
+router = APIRouter(tags=["live"])
+#: Messages a live connection may send a second, on average (the drive page sends 30, a gamepad's as
+#: many), and how many more at once (:class:`Budget`); past that it is closed, 1008, saying so.
+MESSAGES_PER_S = 100
+BURST = 200
+#: What a refused message is told, at most this often (another page tutoring; a message that does not fit).
+TELL_EVERY_S = 1.0
+#: Each live connection's name, told to it in its first state (``"you"``): a page knows from the state's
+#: ``tutor.by`` whether it is the one tutoring.
+_names = itertools.count(1)
+
+
+class Budget:
+    """A token bucket: :meth:`take` says whether one more message fits ``rate`` a second on average with
+    ``burst`` at once, at time ``now`` (seconds, any monotonic clock)."""
+
+    def __init__(self, rate: float, burst: float, now: float) -> None:
+        self.rate, self.burst = rate, burst
+        self.tokens, self.at = burst, now
+
+    def take(self, now: float) -> bool:
+        self.tokens = min(self.burst, self.tokens + (now - self.at) * self.rate)
+        self.at = now
+        if self.tokens < 1:
+            return False
+        self.tokens -= 1
+        return True
+
+
+class Sparingly:
+    """What is said at most once every ``every`` seconds, with how many times it was not said meanwhile."""
+
+    def __init__(self, every: float) -> None:
+        self.every = every
+        self.said_at: float | None = None
+        self.held = 0
+
+    def say(self, now: float) -> int | None:
+        """``None``: not now (counted); else how many were held back since the last time it was said."""
+        if self.said_at is not None and now - self.said_at < self.every:
+            self.held += 1
+            return None
+        held, self.held, self.said_at = self.held, 0, now
+        return held
+
+
+def what_is_wrong(e: ValidationError) -> str:
+    """A live message's validation errors as the REST routes word them: where, and what is wrong there."""
+    return "; ".join(f"{'.'.join(str(p) for p in err['loc']) or 'message'}: {err['msg']}" for err in e.errors())
+
+
+async def close_quietly(ws: WebSocket, code: int, reason: str) -> None:
+    """Close a connection that may be closing already, or whose client is gone (a best effort: the
+    connection's own handler ends either way)."""
+    with contextlib.suppress(Exception):
+        await ws.close(code=code, reason=reason)
+
+
+@router.websocket("/worlds/{world_id}/live")
+async def live(ws: WebSocket, world_id: str) -> None:
+    """Pushes the state at every tick; takes ``{"tutor": {learner: value | null} | null, "source"?, "take"?}``:
+    what the page's person holds now (:mod:`app.ownership.tutoring`). The first state has ``"you"``: the connection's
+    name (a page tutors when the state's ``tutor.by`` is its name). An
+    input not used, because another connection tutors, is answered ``{"ignored": ...}``, and one that does
+    not fit ``{"error": ...}``, each at most once a second. Past :data:`MESSAGES_PER_S` messages a second
+    (bursts of :data:`BURST`) the connection is closed with 1008 (policy violation), saying so."""
+    # Refusals are closes after the handshake: a close before it is an HTTP 403 to the client, which never
+    # sees the code (a browser only learns that the connection failed).
+    if not websocket_token_ok(ws):
+        await ws.accept()
+        await ws.close(code=4401, reason="this server needs its access token (?token=...)")
+        return
+    try:
+        owner = ws.app.state.registry.get(world_id)
+    except KeyError:
+        await ws.accept()
+        await ws.close(code=4404, reason=f"no world {world_id!r}")
+        return
+    await ws.accept()
+    me = f"page-{next(_names)}"
+    # In a thread: the first state needs the world's lock, which a long operation may hold.
+    sub = await asyncio.to_thread(owner.subscribe, asyncio.get_running_loop())
+    clock = asyncio.get_running_loop().time
+    budget = Budget(MESSAGES_PER_S, BURST, clock())
+    errors, ignored = Sparingly(TELL_EVERY_S), Sparingly(TELL_EVERY_S)
+
+    async def push() -> None:
+        first = True
+        while True:
+            state = await sub.queue.get()
+            if state is GONE:
+                await ws.close(code=4404, reason=f"world {world_id!r} was deleted")
+                return
+            await ws.send_json({**state, "you": me} if first else state)
+            first = False
+            sub.delivered()
+
+    sender = asyncio.create_task(push())
+
+    def evict() -> None:  # on this loop: the sender may be stuck writing to a client that never reads
+        sender.cancel()
+        asyncio.ensure_future(close_quietly(ws, 1013, f"world {world_id!r} is full and this connection read the "
+                                                      "slowest"))
+
+    sub.on_evict = evict
+    try:
+        while True:
+            message = await ws.receive()
+            if message["type"] == "websocket.disconnect":
+                break
+            # The messages a client sent at once are all read without waiting: give the rest of the server
+            # (the other worlds' streams, the routes) its turn after each one.
+            await asyncio.sleep(0)
+            if not budget.take(clock()):
+                await close_quietly(ws, 1008, f"more than {MESSAGES_PER_S} messages a second (bursts of "
+                                              f"{BURST}): this connection is closed")
+                break
+            text = message.get("text")
+            if text is None:
+                await ws.close(code=1003, reason="messages must be JSON text")
+                break
+            try:
+                msg = s.LiveMessage.model_validate_json(text)
+                if msg.take:
+                    owner.take_controls(me)
+                used = owner.live_input(msg.tutor, me, msg.source)
+            except (ValidationError, ValueError) as e:
+                held = errors.say(clock())
+                if held is not None:
+                    why = what_is_wrong(e) if isinstance(e, ValidationError) else str(e)
+                    await ws.send_json({"error": why + (f" ({held} more messages refused since the last "
+                                                        "said so)" if held else "")})
+                continue
+            if not used and msg.tutor is not None and ignored.say(clock()) is not None:
+                holder = owner.tutor.who() or {}
+                await ws.send_json({"ignored": f"{holder.get('by', 'another page')} is tutoring this world; "
+                                               'send {"take": true} to take over'})
+    except (WebSocketDisconnect, RuntimeError):
+        pass
+    finally:
+        sender.cancel()
+        owner.unsubscribe(sub)
+        owner.leave_controls(me)  # a tutor whose connection drops is idle, and the controls free

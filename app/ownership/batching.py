@@ -1,0 +1,87 @@
+"""What a world has to save, batched for the store's flusher.
+
+Every decision's record waits here until the next flush; the world's mode, step count and simulation go
+with every batch after a change; its learners' snapshots (the costly part: every agent) only after they
+may have learned (a tutor acted, a learner was replaced or replayed, a learner that learns in autonomy
+acted), or every :data:`SNAPSHOT_EVERY_S` (per :data:`SNAPSHOT_AGENTS` agents) while they only acted: a
+world in autonomy, or idle, does not re-write learners that learned nothing twice a second. A batch the
+store could not write comes back (:meth:`Pending.requeue`) and goes with the next one: nothing is lost.
+
+A :class:`Pending` is used under its world's lock: it has no lock of its own.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+from ..store import Batch
+from ..worlds.step import Step
+from ..worlds.world import World
+
+#: A learner that only acted (nothing taught: its agents' counters, its step count and its memory of
+#: stalls moved) is saved this often; one that was taught, at the next flush.
+SNAPSHOT_EVERY_S = 10.0
+#: ... and that much less often per this many Context agents its world's learners hold: writing a
+#: snapshot costs its size (two 10k-agent learners: 0.64 s of ``to_dict`` and 0.75 s of JSON, which held
+#: up every other world each time), and what an acting learner would lose to a crash is only counters.
+SNAPSHOT_AGENTS = 1000
+
+
+class Pending:
+    """One world's records and changes since its last batch."""
+
+    def __init__(self, world_id: str, next_seq: int = 0, now: Callable[[], float] = time.monotonic) -> None:
+        self.world_id = world_id
+        self._now = now
+        self.records: list[Step] = []
+        self.seq = next_seq
+        #: The world's mode, steps or simulation changed.
+        self.dirty = False
+        #: A learner may have learned since the snapshots were last saved; decisions since then changed
+        #: only what a learner counts.
+        self.taught = False
+        self.acted = False
+        self.saved_at = now()
+
+    def mark(self, *, saves: bool = True, teaches: bool = False) -> None:
+        self.dirty = self.dirty or saves
+        self.taught = self.taught or teaches
+
+    def record(self, step: Step, world: World) -> None:
+        """A decision's record; whether it taught is asked only until one did."""
+        self.records.append(step)
+        self.dirty = self.acted = True
+        if not self.taught and (step.tutored or any(learner.learn_in_autonomy for learner in world.learners.values())):
+            self.taught = True
+
+    def batch(self, world: World, *, in_period: bool, paused: bool, episode: int = 0) -> Batch:
+        """The records and, if anything changed, the state to save (``in_period``: a real-time period
+        has begun, its decision recorded but not yet counted)."""
+        batch = Batch(self.world_id, self.seq, self.records)
+        self.seq += len(self.records)
+        self.records = []
+        if self.dirty:
+            batch.mode, batch.steps = world.mode, world.steps + (1 if in_period else 0)
+            batch.env = {**world.env_state(), "paused": paused, "episode": episode}
+            self.dirty = False
+        now = self._now()
+        agents = sum(learner.agent_count for learner in world.learners.values())
+        every = SNAPSHOT_EVERY_S * max(1.0, agents / SNAPSHOT_AGENTS)
+        if self.taught or (self.acted and now - self.saved_at >= every):
+            batch.snapshots = {n: learner.to_dict() for n, learner in world.learners.items()}
+            self.taught = self.acted = False
+            self.saved_at = now
+        return batch
+
+    def requeue(self, batch: Batch) -> None:
+        self.records = batch.records + self.records
+        self.seq = batch.first_seq
+        if batch.env is not None:
+            self.dirty = True
+        if batch.snapshots is not None:
+            self.taught = True
+
+    def closing(self) -> None:
+        """The world stops: the last flush saves the learners whatever they did (a clean stop loses nothing)."""
+        self.taught = self.taught or self.acted

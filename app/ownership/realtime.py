@@ -1,0 +1,144 @@
+"""The owner's real-time loop: what a tick of the clock does to a world.
+
+A part of :class:`app.ownership.owner.WorldOwner`: it uses the owner's ``world``, ``lock``, ``clock``,
+``rate``, ``paused``, ``changes``, ``mailboxes``, the live tutor (:meth:`live_tutor`) and the record
+(:meth:`_record`, :meth:`end_episode`: :mod:`.recording`).
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable, Hashable, Mapping
+from typing import TYPE_CHECKING, Any
+
+from ..worlds.learners import Asked
+from .mailboxes import GONE
+
+if TYPE_CHECKING:
+    from ..worlds.step import Step
+    from ..worlds.world import World
+    from .batching import Pending
+    from .clock import Clock
+    from .mailboxes import Mailboxes
+
+
+class RealTime:
+    """The world stepped by its clock, a part of a decision period at each tick."""
+
+    # What it uses of its owner (:class:`app.ownership.owner.WorldOwner`) and its other parts.
+    world: World
+    lock: threading.RLock
+    clock: Clock
+    _own_clock: bool
+    rate: float
+    paused: bool
+    changes: int
+    episode: int
+    ticks: int
+    _part: int
+    _running: bool
+    records: int
+    max_records: int | None
+    pending: Pending
+    mailboxes: Mailboxes
+    live_state: Callable[..., dict[str, Any]]
+    live_tutor: Callable[[], dict[str, Hashable | None] | None]
+    _record: Callable[[Step], None]
+    end_episode: Callable[[], None]
+
+    def tick(self, wait: bool = True, by_clock: bool = False) -> bool:
+        """One real-time part of a decision period (nothing while paused or done); ``False`` if the world
+        was busy and ``wait`` was not asked (the clock's threads do not wait: they come back; a manual
+        clock, driven by a test, waits). The clock's ticks (``by_clock``) stop with :meth:`stop`.
+
+        The learners decide at the first part of each period. A live tutor's command drives the
+        simulation at every part, so it takes effect within one part (50 ms in the arena), and it is
+        the tutor's action at the next decision. Learners on devices are waited for with the world's
+        lock let go (:mod:`app.worlds.learners`): meanwhile the world is read and commanded as usual, and a
+        command run in that time (a reset, a step by hand) makes the decision void: it is dropped.
+        """
+        if not self.lock.acquire(blocking=wait):
+            return False
+        try:
+            if by_clock and not self._running:
+                return True
+            waiting = self._tick_begin()
+            state = self.live_state() if waiting is None and self.mailboxes else None
+        finally:
+            self.lock.release()
+        if waiting is not None:
+            asked, live, changes = waiting
+            asked.wait()  # the devices' round trip, outside the lock
+            with self.lock:
+                if (self._running or not by_clock) and changes == self.changes and not self.paused and not self.world.done:
+                    self._tick_end(asked, live)
+                state = self.live_state() if self.mailboxes else None
+        if state is not None:
+            self.mailboxes.publish(state)
+        return True
+
+    def _tick_begin(self) -> tuple[Asked, dict[str, Hashable | None] | None, int] | None:
+        """Under the lock: the tick's work; or, where the learners must be waited for, the decision asked,
+        the live tutor's input and the count of commands run then (to end it with :meth:`_tick_end`)."""
+        w = self.world
+        self.ticks += 1  # the ticks it was given, paused and done ones too: the clock's service
+        if self.paused or w.done:
+            return None
+        live = self.live_tutor()
+        if self._part == 0 and self.max_records is not None and self.records >= self.max_records:
+            self.paused = True  # its record is full: it stops, as a pause, rather than forget what it does
+            self.end_episode()
+            self.pending.mark()
+        elif self._part == 0 and live is None and w.mode == "demonstration":
+            pass  # nobody at the controls in demonstration: the world waits for its tutor (:attr:`waiting`)
+        elif self._part == 0:
+            asked = w.ask(w.check_tutor(live))
+            if asked.waits:
+                return asked, live, self.changes
+            self._tick_end(asked, live)
+        else:
+            self._drive(live)
+        return None
+
+    def _tick_end(self, asked: Asked, live: Mapping[str, Hashable | None] | None) -> None:
+        """Under the lock: the decision ``asked`` recorded, and the period's first part driven."""
+        self._record(self.world.decided(asked, self.episode))
+        self._drive(live)
+
+    def _drive(self, live: Mapping[str, Hashable | None] | None) -> None:
+        """One part of the period: the applied actions, with the live tutor's held controls over them."""
+        w = self.world
+        command = dict(w.actions)
+        if live is not None:
+            command.update({k: v for k, v in live.items() if v is not None})
+        w.advance(command, w.PARTS)
+        self._part += 1
+        if self._part == w.PARTS:
+            w.finish()
+            self._part = 0
+
+    def _end_partial_period(self) -> None:
+        """Before a whole step by hand on a real-time world: close the period its loop had begun."""
+        if self._part:
+            self.world.finish()
+            self._part = 0
+
+    def start(self) -> None:
+        """Have the clock step the world at :attr:`rate` (``PARTS`` ticks a period), if it is a real-time world."""
+        if self.world.realtime:
+            self._running = True
+            self.clock.add(self, lambda: self.tick(wait=self.clock.manual, by_clock=True),
+                           lambda: 1.0 / (self.rate * self.world.PARTS))
+
+    def stop(self) -> None:
+        """Stop the loop; the live connections are told the world is gone (they close). The last flush
+        then saves the learners whatever they did (a clean stop loses nothing)."""
+        self.mailboxes.publish(GONE)
+        self.clock.remove(self)
+        with self.lock:  # a tick under way ends first; none starts after
+            self._running = False
+            self.pending.closing()
+        if self._own_clock:
+            self.clock.stop()
+        self.world.team.close()
+

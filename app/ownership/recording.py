@@ -1,0 +1,182 @@
+"""The owner's record: the episodes, what waits to be saved, a replay of the record, and a restart.
+
+A part of :class:`app.ownership.owner.WorldOwner`: it uses the owner's ``world``, ``lock``, ``store``,
+``pending``, ``history``, ``records`` and ``max_records``, ``episode``, and its :meth:`_command`
+(:mod:`.commands`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import threading
+from collections.abc import Callable, Iterable, Mapping
+from typing import TYPE_CHECKING, Any
+
+from alex import Alex
+
+from ..store import Batch
+from ..worlds.step import Step
+
+if TYPE_CHECKING:
+    from ..store import Store
+    from ..worlds.world import World
+    from .batching import Pending
+    from .history import History
+
+#: How long the flusher waits for a busy world before leaving it for the next flush.
+COLLECT_WAIT_S = 0.1
+
+
+class RecordFull(Exception):
+    """The world's record holds as many steps as a world may keep: nothing more can be recorded (the API's
+    409) until episodes are discarded or the world is deleted."""
+
+
+class Recording:
+    """A world's record: its episodes, its batches for the store, its replay and its restart."""
+
+    # What it uses of its owner (:class:`app.ownership.owner.WorldOwner`) and its other parts.
+    world: World
+    lock: threading.RLock
+    store: Store | None
+    pending: Pending
+    history: History
+    records: int
+    max_records: int | None
+    episode: int
+    _episode_used: bool
+    paused: bool
+    _part: int
+    _command: Callable[..., dict[str, Any]]
+
+    def end_episode(self) -> None:
+        """The records from now on belong to a new episode (a reset or a pause ends one; LeRobot's
+        recording loop: a stretch of teaching to keep or to discard as a whole). Under :attr:`lock`."""
+        if self._episode_used:
+            self.episode += 1
+            self._episode_used = False
+            self.pending.mark()
+
+    def episodes(self) -> list[dict[str, Any]]:
+        """The world's recorded episodes (:meth:`app.store.Store.episodes`), the current one marked;
+        boxes (or whatever the kind tallies) are counted from its first to its last record."""
+        if self.store is None:
+            return []
+        self.flush()
+        with self.lock:
+            current = self.episode
+        rate = self.world.rate  # the world's own time (the speed slider only shows it faster or slower)
+        out = []
+        for e in self.store.episodes(self.world.id):
+            first, last = e.pop("tally_first"), e.pop("tally_last")
+            out.append({**e, "current": e["episode"] == current,
+                        "seconds": round(e["steps"] / rate, 3) if self.world.realtime else None,
+                        "tally": {k: last[k] - first.get(k, 0) for k in last}})
+        return out
+
+    def discard(self, episode: int) -> dict[str, Any]:
+        """Remove an episode from the record and rebuild every learner from the rest (a replay);
+        ``KeyError`` if the record has no such episode (nothing changes)."""
+        if self.store is None:
+            raise KeyError(f"world {self.world.id} keeps no record (the server runs without a database)")
+        with self.store.flushing(), self.lock:
+            self.flush()  # the episode's records still pending go first, to be removed with the rest
+            removed = self.store.discard(self.world.id, episode)
+            if not removed:
+                raise KeyError(f"world {self.world.id} has no episode {episode}")
+            self.records -= removed
+            if episode == self.episode:  # what comes next is not the discarded episode's
+                self.end_episode()
+        return self.replay()
+
+    def replay(self, name: str | None = None) -> dict[str, Any]:
+        """Feed the whole recorded demonstration to fresh learners (all, or ``name``) and keep them.
+
+        The record is read in two parts so that no lock is held while most of it is learned: first,
+        with no lock at all, what the database holds (the other worlds go on being saved, and this one
+        goes on running); then, holding off the flusher and this world for a moment, the records that
+        came since. The fresh learners replace the world's at the end, as one change.
+        """
+        with self.lock:
+            names = list(self.world.learner_names) if name is None else [name]
+            fresh = {n: self.world.learners[n].clone() for n in names}
+        done = 0
+        if self.store is not None:
+            self.flush()
+            done = self._learn(fresh, self.store.records(self.world.id))
+        def catch_up() -> None:
+            if self.store is not None:
+                self.flush()
+                self._learn(fresh, self.store.records(self.world.id, after=done))
+            for n, learner in fresh.items():
+                self.world.put_learner(n, learner)
+
+        # The store's flush lock first: the flusher takes it and then each world's lock.
+        with self.store.flushing() if self.store is not None else contextlib.nullcontext():
+            return self._command(catch_up, teaches=True)
+
+    @staticmethod
+    def _learn(learners: dict[str, Alex], records: Iterable[tuple[int, Step]], after: int = 0) -> int:
+        """Every record as a decision cycle of each learner; returns the ``seq`` after the last read."""
+        for seq, step in records:
+            for name, learner in learners.items():
+                learner.step(step.observations, step.tutor.get(name))
+            after = seq + 1
+        return after
+
+    def _room_for(self, steps: int) -> None:
+        """``RecordFull`` if the record cannot take ``steps`` more (under :attr:`lock`)."""
+        if self.max_records is not None and self.records + steps > self.max_records:
+            raise RecordFull(f"world {self.world.id}'s record holds {self.records} steps and may hold "
+                             f"{self.max_records} (ALEX_MAX_RECORDS): discard episodes, or delete the world, to "
+                             f"record {steps} more")
+
+    def _record(self, step: Step) -> None:
+        """A decision's record (made in the episode under way, :attr:`episode`): to save, and in the charts'
+        minute."""
+        self.records += 1
+        self._episode_used = True
+        self.pending.record(step, self.world)
+        self.history.add(step, self.world.rate, {n: a.agent_count for n, a in self.world.learners.items()})
+
+    def collect(self) -> Batch:
+        """The batch of new records and, if anything changed, the state to save (for the store;
+        :mod:`app.ownership.batching` says what goes when).
+
+        A world busy for more than :data:`COLLECT_WAIT_S` (a long replay, a big policy map) gives an
+        empty batch: it is saved at the next flush, and the other worlds are not held up meanwhile.
+        """
+        if not self.lock.acquire(timeout=COLLECT_WAIT_S):
+            return Batch(self.world.id, self.pending.seq, [])
+        try:
+            return self.pending.batch(self.world, in_period=bool(self._part), paused=self.paused,
+                                      episode=self.episode)
+        finally:
+            self.lock.release()
+
+    def requeue(self, batch: Batch) -> None:
+        """A batch the store could not write comes back, to go with the next one (nothing is lost)."""
+        with self.lock:
+            self.pending.requeue(batch)
+
+    def flush(self) -> None:
+        """Write what is pending now (before reading the record)."""
+        if self.store is not None:
+            self.store.flush(lambda: [self.collect()], lambda b: self.requeue(b))
+
+    def restore(self, mode: str, steps: int, env: Mapping[str, Any] | None,
+                snapshots: Mapping[str, Mapping[str, Any]]) -> None:
+        """Put back what the store kept (at start-up)."""
+        w = self.world
+        w.mode = mode
+        w.steps = steps
+        for name, snap in snapshots.items():
+            if name in w.learners and w.devices is None:  # a device keeps its own, newer, in its own file
+                w.put_learner(name, Alex.from_dict(snap))
+        if env is not None:
+            self.paused = bool(env.get("paused", False))
+            # The episode under way goes on after a restart (a database from before episodes: all one).
+            self.episode = int(env.get("episode", 0))
+            self._episode_used = True
+            w.restore_env(env)
+

@@ -1,0 +1,98 @@
+"""A world kind's view (:class:`app.worlds.View`) drawn in the viser scene.
+
+Every kind is drawn from its own declaration: the fixed scenery once, the moving shapes of
+:meth:`app.worlds.World.drawing` at each refresh, all in the scene's ground plane (``z`` up, towards the
+camera), scaled so that the drawing's bounds fill :data:`SIZE` x :data:`SIZE` scene units from the origin
+(the policy map sits beside it). A side view (the car on its hill) is drawn the same way: its ``y`` is
+height, seen from the front.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+import viser
+
+from ..worlds.world import Shape, View
+
+SIZE = 2.0
+CIRCLE_SIDES = 24
+LAYER = 0.002  # height between shapes drawn one over the other
+
+
+def rgb(colour: str) -> tuple[int, int, int]:
+    """``#rrggbb`` as viser's (r, g, b)."""
+    return int(colour[1:3], 16), int(colour[3:5], 16), int(colour[5:7], 16)
+
+
+class SceneDrawer:
+    """Draws one view; :meth:`show` puts a world's moving shapes over it."""
+
+    def __init__(self, scene: viser.SceneApi, view: View) -> None:
+        self.scene = scene
+        self.viewpoint = view.viewpoint
+        x0, y0, x1, y1 = view.bounds
+        self.origin = (x0, y0)
+        self.scale = SIZE / max(x1 - x0, y1 - y0)
+        self._moving = 0
+        #: The scene's nodes by name, as last drawn.
+        self.handles: dict[str, Any] = {}
+        scene.reset()
+        for i, shape in enumerate(view.scenery):
+            self._draw(f"/world/scenery/{i}", shape, LAYER * i)
+        self._top = LAYER * (len(view.scenery) + 1)
+
+    def at(self, x: float, y: float) -> tuple[float, float]:
+        """A point of the drawing in the scene."""
+        return (x - self.origin[0]) * self.scale, (y - self.origin[1]) * self.scale
+
+    def show(self, shapes: Sequence[Shape]) -> None:
+        for i, shape in enumerate(shapes):
+            self._draw(f"/world/moving/{i}", shape, self._top + LAYER * i)
+        for i in range(len(shapes), self._moving):  # fewer shapes than last time: the rest go
+            self.handles.pop(f"/world/moving/{i}").remove()
+        self._moving = len(shapes)
+
+    def path(self, name: str, points: Iterable[tuple[float, float]], colour: tuple[int, int, int],
+             width: float) -> None:
+        """A polyline through places of the world (its trail), ``width`` in scene units."""
+        pts = np.array([self.at(x, y) for x, y in points], dtype=float)
+        if len(pts) < 2:
+            return
+        z = np.full((len(pts) - 1, 1), self._top - LAYER / 2)
+        segments = np.stack([np.hstack([pts[:-1], z]), np.hstack([pts[1:], z])], axis=1)
+        self.handles[name] = self.scene.add_line_segments(name, segments, colour, thickness=width)
+
+    def points(self, name: str, places: Sequence[tuple[float, float]], colour: tuple[int, int, int]) -> None:
+        """Marks at places of the world (where Context agents were created)."""
+        if not places:
+            return
+        pts = np.array([(*self.at(x, y), self._top - LAYER / 4) for x, y in places], dtype=float)
+        self.handles[name] = self.scene.add_point_cloud(name, pts, colour, point_size=0.02, point_shape="circle")
+
+    def _draw(self, name: str, shape: Shape, z: float) -> None:
+        kind = shape["shape"]
+        if kind == "polygon":
+            self._polygon(name, shape["points"], rgb(shape["fill"]), z)
+        elif kind == "circle":
+            cx, cy, r = shape["x"], shape["y"], shape["r"]
+            ring = [(cx + r * math.cos(a), cy + r * math.sin(a))
+                    for a in np.linspace(0, 2 * math.pi, CIRCLE_SIDES, endpoint=False)]
+            self._polygon(name, ring, rgb(shape["fill"]), z)
+        elif kind == "line":
+            pts = np.array([(*self.at(x, y), z) for x, y in shape["points"]], dtype=float)
+            segments = np.stack([pts[:-1], pts[1:]], axis=1)
+            self.handles[name] = self.scene.add_line_segments(name, segments, rgb(shape["stroke"]),
+                                                              thickness=shape["width"] * self.scale)
+        else:
+            raise ValueError(f"no way to draw a {kind!r}")
+
+    def _polygon(self, name: str, points: Any, colour: tuple[int, int, int], z: float) -> None:
+        vertices = np.array([(*self.at(x, y), z) for x, y in points], dtype=np.float32)
+        n = len(vertices)
+        faces = np.array([(0, i, i + 1) for i in range(1, n - 1)], dtype=np.uint32)  # a fan: convex shapes
+        self.handles[name] = self.scene.add_mesh_simple(name, vertices, faces, color=colour, side="double",
+                                                        flat_shading=True, cast_shadow=False, receive_shadow=False)

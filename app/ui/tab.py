@@ -1,0 +1,339 @@
+"""One browser tab of the viser UI: its own world, its own panel, its own scene.
+
+Every tab picks its world by itself (one tab choosing the car leaves another on the rover). The panel is
+in tabs of its own:
+
+- **Teach**: the world, its figures (who tutors, whether it waits for its tutor, whether ALEX does not
+  know what to do), autonomy, pause, speed and reset (following the server: a change made elsewhere,
+  on a drive page or over REST, shows here), the drive page (``/static/drive.html``, in an iframe: viser's
+  ``add_html`` runs no script, an iframe does, and ``allow="gamepad"`` lets it read a gamepad), and the
+  episodes: their list, *discard* (the learners rebuilt from the rest) and *forget* (fresh learners).
+- **Agents** and **Policy map**: :mod:`app.ui.agents`.
+- **Charts**: :func:`app.ui.plots.teaching_chart`.
+- **Worlds**: every world; a new one of any kind, and deleting the one shown (asked twice).
+
+The scene shows the world as its kind declares it (:mod:`app.ui.scene`: the arena from above, the car on
+its hill and the pendulum from the side), with its recent trail and a mark where each Context agent was
+created, the camera fitted to it. Every change goes through the worlds' owners.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+import threading
+import time
+from collections import deque
+from typing import Any, Protocol
+from urllib.parse import quote
+
+import viser
+
+from ..kinds import FIRST, KINDS, WORLDS
+from ..ownership.owner import WorldOwner
+from ..ownership.registry import Registry, TooManyWorlds
+from .agents import AgentsPanel
+from .plots import teaching_chart
+from .scene import SIZE, SceneDrawer
+
+
+class Host(Protocol):
+    """What a tab needs of the UI it is part of (:class:`app.ui.server.TeachingUI` is one): the worlds,
+    the lock its tabs are drawn under, where the API is (for the drive page's frame), and the viser server."""
+
+    registry: Registry
+    lock: Any
+    api_host: str
+    api_port: int
+    token: str | None
+    server: viser.ViserServer
+
+#: The speed slider's range, within what a world takes (:attr:`WorldOwner.MIN_RATE`, ``MAX_RATE``).
+SPEED = (max(0.5, WorldOwner.MIN_RATE), min(60.0, WorldOwner.MAX_RATE))
+PANEL_HZ = 3.0  # the inspector and the policy map
+CHART_S = 2.0  # the charts and the episodes
+TRAIL = 400
+#: How long after the camera is placed the drive page's frame is put in (see :meth:`Tab.select`).
+FRAME_AFTER_S = 1.5
+NONE = "(none)"
+
+
+class Tab:
+    """The panel and scene of one browser tab (``gui``, ``scene``: a client's; or the server's, for all)."""
+
+    def __init__(self, ui: Host, gui: viser.GuiApi, scene: viser.SceneApi, camera: Any = None) -> None:
+        self.ui = ui
+        #: The viser client it is drawn for (``None``: the server's own handles, every client's).
+        self.client_id: int | None = None
+        self.registry = ui.registry
+        self.gui, self.scene, self.camera = gui, scene, camera
+        self.selected: str | None = None
+        self.kind: str | None = None
+        self.drawer: SceneDrawer | None = None
+        self.trail: deque[tuple[float, float]] = deque(maxlen=TRAIL)
+        self._panel_at = self._chart_at = 0.0
+        self._last_moment: Any = None
+        #: Set on the refresh thread while it puts the server's values in the controls: their callbacks
+        #: (called by viser on any assignment) then do nothing. And when a person last moved each control:
+        #: for a moment, the control is theirs and the server's older value is not put back in it.
+        self._following = threading.local()
+        self._touched: dict[str, float] = {}
+        self._frame: str | None = None
+        self._frame_at = 0.0
+        gui.configure_theme(control_width="large", show_share_button=False)
+        gui.main_panel.dock_right()  # the panel beside the scene, not over it: the scene fills the rest
+        gui.main_panel.set_width(640)  # room for legible plots
+        self._build()
+        self.refresh_worlds()
+
+    # -- the panel --------------------------------------------------------------------------------------
+
+    def _build(self) -> None:
+        gui = self.gui
+        tabs = gui.add_tab_group()
+        teach, agents, policy, charts, worlds = (tabs.add_tab(t) for t in
+                                                 ("Teach", "Agents", "Policy map", "Charts", "Worlds"))
+        with teach:
+            self.selector = gui.add_dropdown("World", (NONE,), initial_value=NONE)
+            self.figures = gui.add_markdown("")
+            self.autonomy = gui.add_checkbox("Autonomy", False, hint="on: ALEX drives, and holding a control corrects it")
+            self.pause = gui.add_checkbox("Pause", False, hint="a pause ends the episode")
+            self.speed = gui.add_slider("Decisions / s", *SPEED, 0.5, SPEED[0])
+            self.reset = gui.add_button("Reset", hint="the world at its start (a new episode); the learners keep "
+                                                      "what they learned")
+            self.drive = gui.add_html("")
+            with gui.add_folder("Episodes"):
+                self.episodes = gui.add_markdown("")
+                self.episode = gui.add_number("Episode", 0, min=0, step=1)
+                self.discard = gui.add_button("Discard episode", hint="remove it from the record; the learners are "
+                                                                      "rebuilt from the rest", color="red")
+                self.forget = gui.add_button("Forget everything learned", hint="fresh learners; the record stays "
+                                                                               "(a replay brings it back)")
+                self.replay = gui.add_button("Replay the record", hint="fresh learners taught the whole record again")
+                self.said = gui.add_markdown("")
+        self.agents_panel = AgentsPanel(gui, agents, policy)
+        with charts:
+            self.chart = gui.add_plotly(teaching_chart([], ()), aspect=0.75)
+        with worlds:
+            self.world_list = gui.add_markdown("")
+            self.new_kind = gui.add_dropdown("Kind", KINDS, initial_value=FIRST)
+            self.new_realtime = gui.add_checkbox("Real time", True)
+            # Only where the server has a broker (alex-server --broker): its learners as alex-device processes.
+            self.new_devices = gui.add_checkbox("Learners on devices (MQTT)", False, disabled=self.registry.broker is None,
+                                                hint="each learner an alex-device process on the server's broker")
+            self.create = gui.add_button("New world")
+            self.delete = gui.add_button("Delete this world", color="red")
+
+        self.selector.on_update(lambda _: self.select(self.selector.value))
+        self.autonomy.on_update(self._moved("autonomy", lambda o: o.set_mode(
+            "autonomy" if self.autonomy.value else "demonstration")))
+        self.pause.on_update(self._moved("pause", lambda o: o.set_paused(self.pause.value)))
+        self.speed.on_update(self._moved("speed", lambda o: o.set_rate(float(self.speed.value))))
+        self.reset.on_click(lambda _: self._command(lambda o: o.reset()))
+        self.discard.on_click(lambda _: self._command(lambda o: o.discard(int(self.episode.value)),
+                                                      said=f"episode {int(self.episode.value)} discarded"))
+        self.forget.on_click(lambda _: self._command(lambda o: o.forget(), said="the learners start afresh"))
+        self.replay.on_click(lambda _: self._command(lambda o: o.replay(), said="the record replayed"))
+        self.create.on_click(lambda _: self._create())
+        self.delete.on_click(lambda _: self._ask_delete())
+
+    def _moved(self, name: str, fn: Any) -> Any:
+        def moved(_: Any) -> None:
+            if getattr(self._following, "on", False):
+                return
+            self._touched[name] = time.monotonic()
+            self._command(fn)
+
+        return moved
+
+    def _owner(self) -> WorldOwner | None:
+        if self.selected is None:
+            return None
+        try:
+            return self.registry.get(self.selected)
+        except KeyError:
+            return None
+
+    def _command(self, fn: Any, said: str = "") -> None:
+        owner = self._owner()
+        if owner is None:
+            return
+        try:
+            fn(owner)
+        except (ValueError, KeyError) as e:
+            self.said.content = f"**refused:** {html.escape(str(e.args[0] if e.args else e))}"
+            return
+        self.said.content = said
+        self._chart_at = 0.0  # the episodes and charts now
+
+    def _create(self) -> None:
+        try:
+            owner = self.registry.create(self.new_kind.value, realtime=bool(self.new_realtime.value),
+                                         devices=bool(self.new_devices.value))
+        except (ValueError, TooManyWorlds, ConnectionError, TimeoutError) as e:
+            self.world_list.content += f"\n\n**refused:** {html.escape(str(e))}"
+            return
+        self.select(owner.world.id)
+
+    def _ask_delete(self) -> None:
+        owner = self._owner()
+        if owner is None:
+            return
+        world_id = owner.world.id
+        with self.gui.add_modal(f"Delete {world_id}?") as modal:
+            self.gui.add_markdown("Its learners and its whole record go for good.")
+            yes = self.gui.add_button(f"Delete {world_id}", color="red")
+            no = self.gui.add_button("Keep it")
+
+            def delete(_: Any) -> None:
+                modal.close()
+                try:
+                    self.registry.delete(world_id)
+                except KeyError:
+                    pass
+
+            yes.on_click(delete)
+            no.on_click(lambda _: modal.close())
+
+    def refresh_worlds(self) -> None:
+        """The selector and the list follow the worlds as they come and go (this tab's choice is kept)."""
+        worlds = self.registry.summary()
+        rows = [f"- **{w['id']}** ({w['kind'].replace('_', ' ')}{', real time' if w['realtime'] else ''}"
+                f"{', learners on devices' if w.get('devices') else ''})" for w in worlds]
+        self.world_list.content = "### Worlds\n" + ("\n".join(rows) if rows else "_none yet_")
+        ids = tuple(w["id"] for w in worlds) or (NONE,)
+        keep = self.selected if self.selected in ids else None
+        if keep is None and worlds:  # the kind a newcomer meets first (app.kinds.FIRST), a real-time one first
+            keep = min(worlds, key=lambda w: (w["kind"] != FIRST, not w["realtime"]))["id"]
+        keep = keep or ids[0]
+        self.selector.options = ids
+        self.selector.value = keep
+        if self.selected != keep or keep == NONE:
+            self.select(keep)
+
+    def select(self, world_id: str) -> None:
+        with self.ui.lock:
+            self.selected = None if world_id == NONE else world_id
+            self.kind = None  # the next refresh rebuilds the scene and the panel for this world
+            self.trail.clear()
+        owner = self._owner()
+        if owner is None:
+            self.drive.content = ""
+            self._frame = None
+            return
+        self._follow(owner.state())
+        src = f"http://{self.ui.api_host}:{self.ui.api_port}/static/drive.html?world={world_id}&embedded=1"
+        if self.ui.token:  # the frame's page calls the API; only connections the guard let in receive it
+            src += f"&token={quote(self.ui.token)}"
+        # Put in the panel by a refresh, a moment after the world's scene is built and its camera placed:
+        # a frame loading while the client moved its camera was aborted (Chromium: ERR_ABORTED, a dead page).
+        self._frame = (f'<iframe src="{html.escape(src)}" allow="gamepad" title="drive" '
+                       'style="width:100%;height:900px;border:0"></iframe>')
+
+    #: How long a control a person moved is left alone by :meth:`_follow`.
+    TOUCHED_S = 1.0
+
+    def _follow(self, state: dict[str, Any]) -> None:
+        """The panel's controls as the server has them (changed from anywhere: a drive page, REST)."""
+        now = time.monotonic()
+        speed = float(min(max(state["rate"], SPEED[0]), SPEED[1]))
+        self._following.on = True
+        try:
+            for name, handle, value in (("autonomy", self.autonomy, state["mode"] == "autonomy"),
+                                        ("pause", self.pause, bool(state["paused"])), ("speed", self.speed, speed)):
+                if handle.value != value and now - self._touched.get(name, -1e9) >= self.TOUCHED_S:
+                    handle.value = value
+        finally:
+            self._following.on = False
+
+    # -- the scene --------------------------------------------------------------------------------------
+
+    def _fit_camera(self, kind: str) -> None:
+        """The camera square on the world's drawing, close enough for it to fill the view."""
+        x0, y0, x1, y1 = WORLDS[kind].view.bounds
+        scale = SIZE / max(x1 - x0, y1 - y0)
+        w, h = (x1 - x0) * scale, (y1 - y0) * scale
+        camera = self.camera if self.camera is not None else self.ui.server.initial_camera
+        fov = getattr(camera, "fov", None) or math.radians(50)
+        aspect = getattr(camera, "aspect", None) or 1.5
+        distance = 1.08 * max(h / 2, w / 2 / aspect) / math.tan(fov / 2)
+        setattr(camera, "up_direction" if hasattr(camera, "up_direction") else "up", (0.0, 1.0, 0.0))
+        camera.position = (w / 2, h / 2, distance)  # then where it looks (a client's camera moves its look_at along)
+        camera.look_at = (w / 2, h / 2, 0.0)
+
+    def _draw(self, owner: WorldOwner, state: dict[str, Any]) -> None:
+        if self.kind != state["kind"]:
+            self.drawer = SceneDrawer(self.scene, WORLDS[state["kind"]].view)
+            self.kind = state["kind"]
+            self._fit_camera(self.kind)
+            self._frame_at = time.monotonic() + FRAME_AFTER_S
+            self.agents_panel.world_changed(owner)
+            self._chart_at = 0.0
+        drawer = self.drawer
+        assert drawer is not None
+        drawer.show(state["drawing"])
+        place = owner.where()
+        if not self.trail or self.trail[-1] != place:
+            self.trail.append(place)
+        drawer.path("/world/trail", self.trail, (30, 30, 30), 0.004)
+        drawer.points("/world/created", owner.marks(), (200, 30, 200))
+        agents = ", ".join(f"{n} {k}" for n, k in state["agents"].items())
+        self.figures.content = f"**{state['id']}**: step {state['step']}, {state['caption']}  \nagents: {agents}" \
+                               f"  \n{self._tutoring(state)}"
+
+    @staticmethod
+    def _tutoring(state: dict[str, Any]) -> str:
+        t = state.get("tutor")
+        lines = [f"tutored by **{t['by']}** ({t['source'] or 'input'}{'' if t['holding'] else ', hands off'})"
+                 if t else "nobody is tutoring"]
+        if state.get("waiting"):
+            lines.append("**waiting for the tutor**: hold a control to demonstrate, or switch autonomy on")
+        if state["mode"] == "autonomy" and state.get("unsure"):
+            lines.append(f"**ALEX does not know what to do here** ({', '.join(state['unsure'])}): show it")
+        if state["paused"]:
+            lines.append("paused")
+        d = state.get("devices")
+        if d:
+            online = ", ".join(f"{n} {'online' if up else '**offline**'}" for n, up in d["online"].items())
+            late = ", ".join(f"{n} {k}" for n, k in d["late"].items())
+            lines.append(f"devices on {d['broker']}{'' if d['connected'] else ' (**not connected**)'}: {online}; "
+                         f"late decisions {late}")
+        return "  \n".join(lines)
+
+    def _episodes(self, owner: WorldOwner) -> None:
+        episodes = owner.episodes()
+        tallies = sorted({k for e in episodes for k in e["tally"]})
+        head = "| episode | decisions | s | demonstrated | corrected |" + "".join(f" {k} |" for k in tallies)
+        rows = [head, "|" + "---:|" * (5 + len(tallies))]
+        for e in episodes[-12:]:
+            seconds = "" if e["seconds"] is None else f"{e['seconds']:.0f}"
+            mark = " (now)" if e["current"] else ""
+            rows.append(f"| {e['episode']}{mark} | {e['steps']} | {seconds} | {e['demonstrated']} | {e['corrected']} |"
+                        + "".join(f" {e['tally'].get(k, 0)} |" for k in tallies))
+        self.episodes.content = "\n".join(rows) if episodes else "_nothing recorded yet_"
+
+    def refresh(self) -> None:
+        """Called by the UI's refresh thread: the scene when the world moved, the panels now and then."""
+        owner = self._owner()
+        if owner is None:
+            return
+        state = owner.live_state()
+        moment = (state["id"], state["step"], state.get("time_s"), state["waiting"], str(state.get("tutor")))
+        now = time.monotonic()
+        with self.ui.lock:
+            if moment != self._last_moment or self.kind != state["kind"]:
+                self._draw(owner, state)
+                self._last_moment = moment
+            self._follow(state)
+            if now - self._panel_at >= 1.0 / PANEL_HZ or self.agents_panel.changed.is_set():
+                self._panel_at = now
+                self.agents_panel.changed.clear()
+                self.agents_panel.update(owner)
+            if now - self._chart_at >= CHART_S:
+                self._chart_at = now
+                self._episodes(owner)
+                self.chart.figure = teaching_chart(owner.history_rows(), owner.world.learner_names)
+            elif self._frame is not None and now >= self._frame_at:  # the drive page, after the camera (select)
+                if self.drive.content != self._frame:
+                    self.drive.content = self._frame
+                self._frame = None

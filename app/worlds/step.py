@@ -1,0 +1,66 @@
+"""One decision of a world, as a typed record: made once where the step happens, read everywhere.
+
+:meth:`app.worlds.World.decided` makes a :class:`Step`; its owner gives it its episode; the batching
+(:mod:`app.ownership.batching`) and the history (:mod:`app.ownership.history`) read it; the store writes it as
+JSON (:meth:`Step.to_json`) and reads it back (:meth:`Step.from_json`) for a replay, the episodes and
+the API's demonstration pages. The tutor's input was checked once, at the edge (``World.check_tutor``),
+before it got here.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Hashable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+#: How a tutor's action counts: a demonstration, or (the learners acting) a correction.
+MODES = ("demonstration", "autonomy")
+
+
+@dataclass(frozen=True)
+class Step:
+    """What happened at one decision of a world."""
+
+    #: The world's step number (its decisions since it was created).
+    step: int
+    #: ``demonstration`` or ``autonomy``: how a tutor's action counted.
+    mode: str
+    #: What the learners observed.
+    observations: dict[str, float]
+    #: Per learner, the tutor's action (``None``: idle).
+    tutor: dict[str, Hashable | None]
+    #: Per learner, the action that drove the simulation.
+    applied: dict[str, Hashable | None]
+    #: Per learner, its decision's feedback (:class:`alex.Feedback`'s name, lower case; ``"none"``: it did
+    #: not decide).
+    feedback: dict[str, str] = field(default_factory=dict)
+    #: What the kind counts as done so far (the arena's boxes).
+    tally: dict[str, int] = field(default_factory=dict)
+    #: The episode it belongs to (a reset or a pause ends one).
+    episode: int = 0
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise ValueError(f"a step's mode is one of {list(MODES)}, not {self.mode!r}")
+
+    @property
+    def tutored(self) -> bool:
+        """Whether a tutor acted for any learner: a demonstration, or in autonomy a correction."""
+        return any(a is not None for a in self.tutor.values())
+
+    @property
+    def corrected(self) -> bool:
+        return self.tutored and self.mode == "autonomy"
+
+    def to_json(self) -> dict[str, Any]:
+        """The record as the store keeps it and the API shows it."""
+        return {"step": self.step, "mode": self.mode, "observations": dict(self.observations),
+                "tutor": dict(self.tutor), "applied": dict(self.applied), "feedback": dict(self.feedback),
+                "tally": dict(self.tally), "episode": self.episode}
+
+    @classmethod
+    def from_json(cls, d: Mapping[str, Any]) -> Step:
+        """A record the store kept (one from before modes, tallies or episodes were kept: their defaults)."""
+        return cls(step=int(d["step"]), mode=d.get("mode") or "demonstration", observations=dict(d["observations"]),
+                   tutor=dict(d["tutor"]), applied=dict(d.get("applied") or {}), feedback=dict(d.get("feedback") or {}),
+                   tally=dict(d.get("tally") or {}), episode=int(d.get("episode", 0)))

@@ -1,0 +1,418 @@
+"""Worlds: a simulation and the ALEX instances that control its effectors, stepped as one.
+
+A world knows nothing of the web or of threads (its owner, :mod:`app.ownership.owner`, serialises every
+access). One step: the learners read the observations, each takes its tutor's action (or none: idle),
+and the actions they return drive the simulation. The step's record (:class:`app.worlds.step.Step`:
+observations, tutor actions, applied actions, feedback) is what the store keeps and what a replay feeds
+to fresh learners.
+
+**A kind of world is one module of** :mod:`app.kinds`: a subclass of :class:`World` that declares
+everything the rest of the server reads from it, and nothing else needs to know of it:
+
+- ``controls``: per learner, its action space as a control a person holds (:class:`Choice`: a few
+  actions, buttons and keys; :class:`Amount`: a number in a range, a pad, a stick axis and two keys),
+  with the *rest* value (the control untouched); the learners' names, their action spaces, the check of a
+  tutor's action and the drive page's controls all come from it;
+- ``signals`` (what its learners observe), ``rate`` (decisions per second in real time), ``PARTS`` (how
+  often a real-time period is shown), ``policy_axes`` (the two signals the policy map starts on);
+- ``fields``: the names and types of what its state adds to the common fields (the API's schema is built
+  from them);
+- ``view``: how it is drawn, as 2-D shapes in its own units (:func:`polygon`, :func:`line`,
+  :func:`circle`): the fixed scenery once, and :meth:`World.drawing` for what moves. The viser scene and
+  the drive page's canvas both draw these shapes, so a new kind is seen everywhere without code of its own.
+"""
+
+from __future__ import annotations
+
+import math
+import secrets
+from collections.abc import Callable, Hashable, Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+from alex import Alex, Interval
+
+from .learners import Asked, Learner, LocalTeam, Team
+from .step import Step
+
+
+class WorldDone(Exception):
+    """The episode is over (the car reached the goal): reset the world to go on."""
+
+
+# -- controls: a learner's action space as a person holds it -------------------------------------------------
+
+
+def _is_number(value: Any) -> bool:
+    return not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
+
+
+@dataclass(frozen=True)
+class Choice:
+    """A learner that takes one of a few actions (the car's motor: -1, 0, 1).
+
+    ``labels`` name the actions on the drive page's buttons; ``keys`` are the keyboard keys
+    (``KeyboardEvent.key``, lower case; ``""``: none) and ``buttons`` the standard-mapping gamepad buttons
+    (``-1``: none) that hold each one; ``axis`` is a gamepad axis whose two directions pick the first and
+    the last action.
+    """
+
+    actions: tuple[int, ...]
+    labels: tuple[str, ...]
+    #: The action of the control untouched; ``None``: it has none (the cart-pole is always pushed one way
+    #: or the other): a stop is then hands off, and the world waits for an action.
+    rest: int | None
+    keys: tuple[str, ...] = ()
+    buttons: tuple[int, ...] = ()
+    axis: int | None = None
+
+    def __post_init__(self) -> None:
+        if len(self.labels) != len(self.actions) or (self.rest is not None and self.rest not in self.actions):
+            raise ValueError(f"a Choice needs a label per action and its rest among {self.actions} (or None)")
+        for name in ("keys", "buttons"):
+            if getattr(self, name) and len(getattr(self, name)) != len(self.actions):
+                raise ValueError(f"a Choice's {name} are one per action")
+
+    @property
+    def space(self) -> tuple[int, ...]:
+        """The learner's ``action_space``."""
+        return self.actions
+
+    def check(self, learner: str, action: Any) -> int:
+        """The action as the learner takes it, or ``ValueError`` naming what is wrong."""
+        if not _is_number(action) or action not in self.actions:
+            raise ValueError(f"action {action!r} for {learner} is not one of {list(self.actions)}")
+        return int(action)
+
+    def describe(self) -> dict[str, Any]:
+        return {"type": "choice", "actions": list(self.actions), "labels": list(self.labels), "rest": self.rest,
+                "keys": list(self.keys), "buttons": list(self.buttons), "axis": self.axis}
+
+
+@dataclass(frozen=True)
+class Amount:
+    """A learner that takes a number in ``[low, high]`` (a wheel's speed, a torque).
+
+    On the drive page: a pad (``vertical`` or not), the gamepad ``axis`` of the standard mapping and
+    ``keys`` = (low, high) holding the ends. A stick's axis and a pad are positive down and right;
+    ``invert`` makes up (or left) the high end, as a wheel's speed on a stick pushed forward.
+    Commands within ``tolerance`` are the same action to the learner (a person's hand is never twice
+    at the same place).
+    """
+
+    low: float
+    high: float
+    rest: float
+    label: str
+    unit: str = ""
+    keys: tuple[str, str] | tuple[()] = ()
+    axis: int | None = None
+    invert: bool = False
+    vertical: bool = True
+    tolerance: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not self.low <= self.rest <= self.high:
+            raise ValueError(f"an Amount's rest {self.rest} is outside [{self.low}, {self.high}]")
+
+    @property
+    def space(self) -> Interval:
+        return Interval(self.low, self.high)
+
+    def check(self, learner: str, action: Any) -> float:
+        if not _is_number(action) or not self.low <= action <= self.high:
+            raise ValueError(f"action {action!r} for {learner} is not a number in [{self.low:g}, {self.high:g}]")
+        return float(action)
+
+    def describe(self) -> dict[str, Any]:
+        return {"type": "amount", "low": self.low, "high": self.high, "rest": self.rest, "label": self.label,
+                "unit": self.unit, "keys": list(self.keys), "axis": self.axis, "invert": self.invert,
+                "vertical": self.vertical}
+
+
+Control = Choice | Amount
+
+
+# -- drawing: 2-D shapes in a world's own units, y up ---------------------------------------------------------
+
+Shape = dict[str, Any]
+
+
+def polygon(points: Iterable[tuple[float, float]], fill: str) -> Shape:
+    """A filled convex polygon; ``fill`` is ``#rrggbb``."""
+    return {"shape": "polygon", "points": [[float(x), float(y)] for x, y in points], "fill": fill}
+
+
+def line(points: Iterable[tuple[float, float]], stroke: str, width: float) -> Shape:
+    """A polyline ``width`` wide (in the world's units)."""
+    return {"shape": "line", "points": [[float(x), float(y)] for x, y in points], "stroke": stroke,
+            "width": float(width)}
+
+
+def circle(x: float, y: float, r: float, fill: str) -> Shape:
+    return {"shape": "circle", "x": float(x), "y": float(y), "r": float(r), "fill": fill}
+
+
+def rectangle(cx: float, cy: float, length: float, width: float, heading: float, fill: str) -> Shape:
+    """A ``length`` x ``width`` rectangle centred on ``(cx, cy)``, its length along ``heading``."""
+    c, s = math.cos(heading), math.sin(heading)
+    corners = ((length / 2, width / 2), (-length / 2, width / 2), (-length / 2, -width / 2), (length / 2, -width / 2))
+    return polygon(((cx + c * x - s * y, cy + s * x + c * y) for x, y in corners), fill)
+
+
+@dataclass(frozen=True)
+class View:
+    """How a kind is drawn: the drawing's ``bounds`` (x0, y0, x1, y1), the ``viewpoint`` it is seen
+    from (``"above"``, ``"side"``: a caption for the reader) and the shapes that never move."""
+
+    bounds: tuple[float, float, float, float]
+    viewpoint: str
+    scenery: tuple[Shape, ...] = field(default=())
+
+    def describe(self) -> dict[str, Any]:
+        return {"bounds": list(self.bounds), "viewpoint": self.viewpoint, "scenery": list(self.scenery)}
+
+
+# -- the world ----------------------------------------------------------------------------------------------
+
+
+class World:
+    """The common part of every kind (see the module docstring for what a kind declares)."""
+
+    kind: ClassVar[str] = ""
+    #: What a person calls it.
+    title: ClassVar[str] = ""
+    controls: ClassVar[dict[str, Control]] = {}
+    #: The observations its learners see (a snapshot ranging over any other is refused).
+    signals: ClassVar[tuple[str, ...]] = ()
+    #: Their units, for the UI's axes (a signal left out has none).
+    units: ClassVar[dict[str, str]] = {}
+    #: Decisions per second when it runs in real time (the default; a server may set its own).
+    rate: ClassVar[float] = 1.0
+    #: Parts a real-time decision period is cut into: the simulation is shown (and a live tutor's command
+    #: takes effect) at each part, the learners decide once per period.
+    PARTS: ClassVar[int] = 1
+    #: The two signals the policy map shows first.
+    policy_axes: ClassVar[tuple[str, str]] = ("", "")
+    #: A differential drive's (left, right) learners, two amounts: the drive page then offers an arcade
+    #: mode (one stick or the arrow keys: forward and turn, mixed into the two wheels) besides one control
+    #: per wheel.
+    arcade: ClassVar[tuple[str, str] | None] = None
+    #: The sensor name its observations are published under when its learners are devices on a broker.
+    sensor: ClassVar[str] = "sensors"
+    #: What its state adds to the common fields: name -> type (the API's schema is built from these).
+    fields: ClassVar[dict[str, Any]] = {}
+    view: ClassVar[View] = View((0.0, 0.0, 1.0, 1.0), "above")
+    #: The kind's simulation: an environment under ``sim/`` (Gymnasium-style), made by the kind's ``__init__``.
+    env: Any
+    #: Derived from ``controls``: the learners' names, and the tutor's input with the controls at rest.
+    learner_names: ClassVar[tuple[str, ...]] = ()
+    rest: ClassVar[dict[str, Hashable | None]] = {}
+    MAX_MARKS = 2000
+
+    def __init_subclass__(cls, abstract: bool = False, **kwargs: Any) -> None:
+        """A kind's declaration is checked when its module is read: a mistake in a new kind's file is
+        found at start-up, with its name, not at the first request that needs it. (``abstract``: a common
+        part of several kinds, not a kind, is not checked.)"""
+        super().__init_subclass__(**kwargs)
+        if abstract:
+            return
+        cls.learner_names = tuple(cls.controls)
+        cls.rest = {n: c.rest for n, c in cls.controls.items()}
+        if not cls.kind or not cls.controls or not cls.signals or cls.rate <= 0 or cls.PARTS < 1:
+            raise TypeError(f"world kind {cls.__name__} must declare kind, controls, signals, a rate and PARTS")
+        if not set(cls.policy_axes) <= set(cls.signals) or len(set(cls.policy_axes)) != 2:
+            raise TypeError(f"{cls.kind}: policy_axes {cls.policy_axes} must be two of its signals {cls.signals}")
+        if cls.arcade is not None and (len(set(cls.arcade)) != 2 or not all(
+                isinstance(cls.controls.get(n), Amount) for n in cls.arcade)):
+            raise TypeError(f"{cls.kind}: arcade {cls.arcade} must name two of its amount controls")
+
+    def __init__(self, world_id: str, seed: int | None, realtime: bool) -> None:  # noqa: D107
+        self.id = world_id
+        # Always a concrete seed: a replay of the record into fresh learners must make the same choices.
+        self.seed = seed if seed is not None else secrets.randbelow(2**31)
+        self.realtime = realtime
+        self.mode = "demonstration"
+        self.steps = 0
+        #: Its learners, in this process or on devices (:mod:`app.worlds.learners`): stepped one way.
+        self.team: Team = LocalTeam(self.make_learners())
+        self.observations: dict[str, float] = {}
+        self.actions: dict[str, Hashable | None] = {n: None for n in self.learner_names}
+        #: Where the world was when a learner created a Context agent (the most recent :attr:`MAX_MARKS`).
+        self.creations: list[tuple[float, float]] = []
+
+    @property
+    def learners(self) -> Mapping[str, Learner]:
+        """The learners by name, to read (:class:`app.worlds.learners.Learner`)."""
+        return self.team.learners
+
+    @property
+    def devices(self) -> Team | None:
+        """The team of devices its learners are on (:class:`app.worlds.device_team.DeviceTeam`), or ``None``."""
+        return self.team if self.team.remote else None
+
+    def use_team(self, team: Team) -> None:
+        """From now on the learners are ``team``'s (started; a device world's devices on a broker)."""
+        self.team = team
+
+    def put_learner(self, name: str, learner: Alex) -> None:
+        """``learner`` in place of the learner ``name`` (on its device, for a device world)."""
+        self.team.put(name, learner)
+
+    # -- what a kind provides ---------------------------------------------------------------------------
+
+    @classmethod
+    def scripted_tutor(cls) -> Callable[[Mapping[str, float]], dict[str, Hashable]]:
+        """A fresh competent scripted tutor of the kind: observations -> an action per learner (the tests,
+        the API's fuzzing and the benches teach every kind with it, so none of them names a kind)."""
+        raise NotImplementedError(f"kind {cls.kind} has no scripted tutor")
+
+    def make_learners(self) -> dict[str, Alex]:
+        """One ALEX per control, on its action space (and tolerance), seeded apart; the library's
+        defaults otherwise (a kind may choose its own parameters)."""
+        return {n: Alex(seed=self.seed * len(self.controls) + i, action_space=c.space,
+                        action_tolerance=getattr(c, "tolerance", 0.0))
+                for i, (n, c) in enumerate(self.controls.items())}
+
+    def advance(self, actions: Mapping[str, Hashable | None], parts: int = 1) -> None:
+        """Drive the simulation ``1 / parts`` of a decision period with these actions (``None``: at rest)."""
+        raise NotImplementedError
+
+    def end_period(self) -> None:
+        """The decision period is over: the observations of the next decision (nothing to do where one
+        ``advance`` is the whole period)."""
+
+    def reset(self) -> None:
+        """The simulation at its start from the world's seed, every time (a reset puts it back where the
+        seed starts it), no action applied yet. By default the kind's environment (``self.env``, under
+        ``sim/``) is reset the Gymnasium way, ``reset(seed=...)`` giving the first observations."""
+        self.observations, _ = self.env.reset(seed=self.seed)
+        self.actions = {n: None for n in self.learner_names}
+
+    def where(self) -> tuple[float, float]:
+        """A 2-D place in the drawing's units, for marks and trails: the car on its hill, the rover."""
+        raise NotImplementedError
+
+    @property
+    def done(self) -> bool:
+        return False
+
+    def extra_state(self) -> dict[str, Any]:
+        """The values of :attr:`fields` now."""
+        raise NotImplementedError
+
+    def drawing(self) -> list[Shape]:
+        """What moves, drawn over :attr:`view`'s scenery."""
+        raise NotImplementedError
+
+    def caption(self) -> str:
+        """A line on where the world is (the UI and the drive page show it)."""
+        return ""
+
+    def tally(self) -> dict[str, int]:
+        """What the kind counts as done (the arena's boxes), kept with every record: an episode's tally
+        is its last record's less its first's."""
+        return {}
+
+    def env_state(self) -> dict[str, Any]:
+        """What is needed to put the simulation back where it was (persistence)."""
+        raise NotImplementedError
+
+    def restore_env(self, state: Mapping[str, Any]) -> None:
+        raise NotImplementedError
+
+    def saved_actions(self, state: Mapping[str, Any]) -> dict[str, Hashable | None]:
+        """The last applied actions kept by :meth:`env_state` (none in a database from before they were kept)."""
+        saved = state.get("actions") or {}
+        return {n: saved.get(n) for n in self.learner_names}
+
+    # -- shared behaviour -------------------------------------------------------------------------------
+
+    @classmethod
+    def describe(cls) -> dict[str, Any]:
+        """The kind's declaration as JSON (``GET /api/kinds``: what the drive page builds itself from)."""
+        return {"kind": cls.kind, "title": cls.title, "signals": list(cls.signals), "units": dict(cls.units),
+                "rate": cls.rate,
+                "parts": cls.PARTS, "policy_axes": list(cls.policy_axes), "rest": dict(cls.rest),
+                "controls": {n: c.describe() for n, c in cls.controls.items()}, "view": cls.view.describe(),
+                "arcade": list(cls.arcade) if cls.arcade else None}
+
+    def check_action(self, learner: str, action: Any) -> Hashable:
+        """The action as the learner takes it, or ``ValueError`` naming what is wrong."""
+        return self.controls[learner].check(learner, action)
+
+    def check_tutor(self, tutor: Mapping[str, Any] | None) -> dict[str, Hashable | None]:
+        """Per learner, the tutor's action (``None``: idle); ``ValueError`` names a bad learner or action."""
+        out: dict[str, Hashable | None] = {n: None for n in self.learner_names}
+        if tutor is None:
+            return out
+        unknown = sorted(set(tutor) - set(self.learner_names))
+        if unknown:
+            raise ValueError(f"unknown learner(s) {unknown}; this world's learners are {list(self.learner_names)}")
+        for name, action in tutor.items():
+            out[name] = None if action is None else self.check_action(name, action)
+        return out
+
+    def step(self, tutor: Mapping[str, Hashable | None], episode: int = 0) -> Step:
+        """One whole decision cycle with checked tutor actions; returns the step's record (in ``episode``)."""
+        record = self.decide(tutor, episode)
+        self.advance(self.actions)
+        self.finish()
+        return record
+
+    def finish(self) -> None:
+        """End the decision period begun by :meth:`decide`."""
+        self.end_period()
+        self.steps += 1
+
+    def decide(self, tutor: Mapping[str, Hashable | None], episode: int = 0) -> Step:
+        """The learners' decision on the current observations (the simulation does not move yet)."""
+        asked = self.ask(tutor)
+        asked.wait()
+        return self.decided(asked, episode)
+
+    def ask(self, tutor: Mapping[str, Hashable | None]) -> Asked:
+        """Start the learners' decision (:mod:`app.worlds.learners`); :meth:`decided` ends it."""
+        if self.done:
+            raise WorldDone(f"world {self.id} is done: reset it to go on")
+        return self.team.ask(self.observations, tutor, self.actions)
+
+    def decided(self, asked: Asked, episode: int = 0) -> Step:
+        """The decision ``asked`` is over: its actions are the world's, and its record (in ``episode``, as
+        its owner counts them) is returned."""
+        applied = asked.applied()
+        feedback: dict[str, str] = {}
+        created = False
+        for name, learner in self.learners.items():
+            decision = learner.last_decision
+            feedback[name] = decision.feedback.name.lower() if decision else "none"
+            created = created or (decision is not None and decision.created is not None)
+        if created:
+            self.creations.append(self.where())
+            del self.creations[: -self.MAX_MARKS]
+        self.actions = applied
+        return Step(self.steps, self.mode, asked.observations, asked.tutor, applied, feedback, self.tally(), episode)
+
+    def state(self) -> dict[str, Any]:
+        """The world's state as the API serves it."""
+        return {
+            "id": self.id, "kind": self.kind, "seed": self.seed, "realtime": self.realtime, "step": self.steps,
+            "done": self.done, "mode": self.mode, "observations": dict(self.observations),
+            "actions": dict(self.actions), "learners": list(self.learner_names),
+            "agents": {n: learner.agent_count for n, learner in self.learners.items()},
+            "unsure": self.unsure(), "caption": self.caption(),
+            "devices": self.team.status(), **self.extra_state(),
+        }
+
+    def unsure(self) -> list[str]:
+        """The learners that have no valid or validable agent for the situation now: ALEX does not know
+        what to do here (it would guess, or nothing was taught yet) and asks the tutor to show it (the
+        paper's collaboration with the tutor). Read from what the learners hold (``propose`` changes
+        nothing), so it is the same after a restart."""
+        return [n for n, learner in self.learners.items()
+                if learner.propose(self.observations, guess=False) is None]
+
+    def meta(self) -> dict[str, Any]:
+        """What identifies the world (persisted once, on creation)."""
+        return {"id": self.id, "kind": self.kind, "seed": self.seed, "realtime": self.realtime,
+                "devices": self.devices is not None}
