@@ -48,6 +48,10 @@ class Demonstrations:
         self.n = 0
         #: Labelled situations offered over the learner's life (the reservoir's denominator).
         self.seen = 0
+        #: :meth:`to_dict`'s last answer, until the memory changes: a learner acting on its own changes no
+        #: point, and a server saving its snapshot every few seconds would otherwise convert every point
+        #: again (with 200 taught worlds, that was a third of the server's time).
+        self._saved: dict[str, Any] | None = None
 
     @property
     def s(self) -> int:
@@ -56,6 +60,7 @@ class Demonstrations:
     def add_signals(self, count: int) -> None:
         """New columns: every point kept had those signals absent."""
         if count:
+            self._saved = None
             self.x = np.concatenate((self.x, np.full((self.x.shape[0], count), -np.inf)), axis=1)
 
     def add(self, x: np.ndarray, action: int, value: float, rng: np.random.Generator, when: int = 0,
@@ -65,6 +70,7 @@ class Demonstrations:
         for a slip of the tutor)."""
         if self.capacity == 0:
             return
+        self._saved = None
         self.seen += 1
         if self.n < self.capacity:
             if self.n == self.x.shape[0]:
@@ -123,6 +129,14 @@ class Demonstrations:
     # -- snapshots -------------------------------------------------------------------------------------
 
     def to_dict(self) -> dict[str, Any]:
+        """The points as JSON-ready lists (non-finite numbers as ``None``). Read-only: the same lists are
+        given again until the memory changes (so that whoever encodes snapshots can tell an unchanged
+        memory by its ``x`` list, as the server's store does)."""
+        if self._saved is None:
+            self._saved = self._as_dict()
+        return dict(self._saved)
+
+    def _as_dict(self) -> dict[str, Any]:
         x = self.x[: self.n]
         return {"capacity": self.capacity, "seen": self.seen,
                 "x": [[float(v) if np.isfinite(v) else None for v in row] for row in x.tolist()],

@@ -130,6 +130,8 @@ class Store:
         self._tried = 0.0
         #: Whether the file at the path is not the one open (said once in the log, until it is back).
         self._lost = False
+        #: Per (world, learner): the memory of demonstrations last encoded and its JSON (:meth:`_encoded`).
+        self._memories: dict[tuple[str, str], tuple[Any, str]] = {}
         self._probe()
 
     def _open(self, path: str) -> sqlite3.Connection:
@@ -327,12 +329,30 @@ class Store:
                     if b.snapshots is not None:
                         db.executemany(
                             "INSERT OR REPLACE INTO snapshots (world_id, learner, snapshot) VALUES (?, ?, ?)",
-                            [(b.world_id, n, json.dumps(s)) for n, s in b.snapshots.items()])
+                            [(b.world_id, n, self._encoded(b.world_id, n, s)) for n, s in b.snapshots.items()])
                 db.execute("COMMIT")
             except BaseException:
                 if db.in_transaction:
                     db.execute("ROLLBACK")
                 raise
+
+    def _encoded(self, world_id: str, learner: str, snapshot: dict[str, Any]) -> str:
+        """``snapshot`` as JSON, its memory of demonstrations encoded again only when it changed.
+
+        A learner acting on its own changes its agents' counters but not its memory, which is most of a
+        taught learner's snapshot: with 200 taught worlds saved every few seconds, encoding their
+        memories again was a third of the server's time. An unchanged memory is told by its ``x`` list,
+        which :meth:`alex.memory.Demonstrations.to_dict` gives again until the memory changes (the list
+        is kept here, so its identity cannot be reused)."""
+        memory = snapshot.get("memory")
+        if not isinstance(memory, dict) or not isinstance(memory.get("x"), list):
+            return json.dumps(snapshot)
+        key = (world_id, learner)
+        kept = self._memories.get(key)
+        if kept is None or kept[0] is not memory["x"]:
+            kept = self._memories[key] = (memory["x"], json.dumps(memory))
+        rest = json.dumps({k: v for k, v in snapshot.items() if k != "memory"})
+        return f'{rest[:-1]}{", " if len(rest) > 2 else ""}"memory": {kept[1]}}}'
 
     # -- worlds -----------------------------------------------------------------------------------------
 
@@ -346,6 +366,7 @@ class Store:
     def delete_world(self, world_id: str) -> None:
         with self._writing():
             self._db.execute("DELETE FROM worlds WHERE id = ?", (world_id,))
+            self._memories = {k: v for k, v in self._memories.items() if k[0] != world_id}
 
     def load(self) -> list[SavedWorld]:
         """Every saved world, oldest first."""

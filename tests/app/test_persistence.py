@@ -6,6 +6,7 @@ flush) followed by a new application on the same database file. (``test_process.
 
 from __future__ import annotations
 
+import json
 import sqlite3
 import threading
 from functools import partial
@@ -16,6 +17,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 import app.store
+from alex import Alex
 from app.ownership.clock import Clock
 from app.ownership.registry import Registry
 from app.store import Batch, Store
@@ -227,6 +229,35 @@ def test_a_batch_of_a_deleted_world_does_not_lose_the_others(tmp_path: Path) -> 
         rec = Step(0, "demonstration", {"position": -0.5}, {"motor": 1}, {"motor": 1}, {"motor": "no_good"})
         store.write([Batch("a", 0, [rec], "demonstration", 1, None, {"motor": {}}), Batch("b", 0, [rec, rec])])
         assert store.count("a") == 0 and store.count("b") == 2
+    finally:
+        store.close()
+
+
+def test_a_snapshot_saved_again_loads_as_the_learner_is_its_memory_encoded_once_per_change(tmp_path: Path) -> None:
+    """The store encodes a learner's memory of demonstrations again only when it changed: what it wrote
+    must still load as the learner's snapshot, after acting (counters moved, memory the same) and after
+    learning (memory changed)."""
+    store = Store(str(tmp_path / "s.db"))
+    try:
+        store.add_world({"id": "w", "kind": "mountain_car", "seed": 0, "realtime": False}, "demonstration", 0.0)
+        learner = Alex(seed=0)
+        saved = lambda: store.load()[0].snapshots["motor"]  # noqa: E731
+        for i in range(40):
+            learner.step({"position": -0.5 + i / 100, "velocity": 0.0}, tutor_action=i % 3)
+        first = learner.to_dict()
+        store.write([Batch("w", 0, [], snapshots={"motor": first})])
+        assert saved() == json.loads(json.dumps(first))
+        for _ in range(5):  # acting alone: the memory's lists are given again, the counters move
+            learner.step({"position": -0.3, "velocity": 0.01})
+        second = learner.to_dict()
+        assert second["memory"]["x"] is first["memory"]["x"] and second != first
+        store.write([Batch("w", 0, [], snapshots={"motor": second})])
+        assert saved() == json.loads(json.dumps(second))
+        learner.step({"position": 0.2, "velocity": 0.02}, tutor_action=2)  # taught: the memory changed
+        third = learner.to_dict()
+        assert third["memory"]["x"] is not second["memory"]["x"]
+        store.write([Batch("w", 0, [], snapshots={"motor": third})])
+        assert saved() == json.loads(json.dumps(third)) and saved() != json.loads(json.dumps(second))
     finally:
         store.close()
 
