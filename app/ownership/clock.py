@@ -34,7 +34,7 @@ import itertools
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 #: The clock's threads (see the module docstring).
 THREADS = 4
@@ -50,14 +50,14 @@ GIVE_WAY_S = 0.05
 RETRY_S = 0.002
 
 
-@dataclass(order=True)
+@dataclass
 class _Entry:
     at: float  # when to try next
     seq: int
-    due: float = field(compare=False)  # when its next tick is scheduled
-    tick: Callable[[], bool] = field(compare=False)
-    period: Callable[[], float] = field(compare=False)
-    cancelled: bool = field(default=False, compare=False)
+    due: float  # when its next tick is scheduled
+    tick: Callable[[], bool]
+    period: Callable[[], float]
+    cancelled: bool = False
 
 
 class Clock:
@@ -73,7 +73,8 @@ class Clock:
         #: Driven by :meth:`advance` (no threads, no wall clock); its time now.
         self.manual = manual
         self._now = 0.0
-        self._heap: list[_Entry] = []
+        #: ``(at, seq, entry)``: plain tuples compare in C (a dataclass's ``__lt__`` was 4% of a busy tick).
+        self._heap: list[tuple[float, int, _Entry]] = []
         self._entries: dict[object, _Entry] = {}
         self._seq = itertools.count()
         self._cond = threading.Condition()
@@ -99,11 +100,11 @@ class Clock:
         until = self._now + seconds
         while True:
             with self._cond:
-                while self._heap and self._heap[0].cancelled:
+                while self._heap and self._heap[0][2].cancelled:
                     heapq.heappop(self._heap)
-                if not self._heap or self._heap[0].at > until:
+                if not self._heap or self._heap[0][0] > until:
                     break
-                entry = heapq.heappop(self._heap)
+                entry = heapq.heappop(self._heap)[2]
                 self._now = max(self._now, entry.at)
             self._serve(entry, self._now)
         self._now = until
@@ -115,7 +116,7 @@ class Clock:
             now = self.now()
             entry = _Entry(now, next(self._seq), now, tick, period)
             self._entries[key] = entry
-            heapq.heappush(self._heap, entry)
+            heapq.heappush(self._heap, (entry.at, entry.seq, entry))
             if not self._workers and not self.manual:
                 self._workers = [threading.Thread(target=self._run, name=f"alex-clock-{i}", daemon=True)
                                  for i in range(self.threads)]
@@ -160,18 +161,18 @@ class Clock:
         """The next entry due, once it is due (``None``: stopping)."""
         with self._cond:
             while not self._stopping:
-                while self._heap and self._heap[0].cancelled:
+                while self._heap and self._heap[0][2].cancelled:
                     heapq.heappop(self._heap)
                 if not self._heap:
                     self.late = 0.0
                     self._cond.wait()
                     continue
-                delay = self._heap[0].at - time.monotonic()
+                delay = self._heap[0][0] - time.monotonic()
                 if delay > 0:
                     self.late = 0.0
                     self._cond.wait(delay)
                     continue
-                return heapq.heappop(self._heap)
+                return heapq.heappop(self._heap)[2]
         return None
 
     def _run(self) -> None:
@@ -197,4 +198,4 @@ class Clock:
             if late is not None:
                 self._lateness.append(late)
             if not entry.cancelled:
-                heapq.heappush(self._heap, entry)
+                heapq.heappush(self._heap, (entry.at, entry.seq, entry))
