@@ -21,6 +21,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
+from fastapi_offline import FastAPIOffline
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from devices.topics import Broker
@@ -149,7 +150,10 @@ def create_app(settings: Settings | None = None, clock: Clock | None = None) -> 
             registry.stop()
             store.close()
 
-    app = FastAPI(title="ALEX teaching server", version="0.1",
+    # FastAPIOffline: FastAPI with /docs (Swagger UI) served from the package's own copy of its script,
+    # not from a CDN: the API's page works on a machine with no internet. No /redoc: ReDoc's page still
+    # fetches its logo from redoc.ly.
+    app = FastAPIOffline(redoc_url=None, title="ALEX teaching server", version="0.1",
                   description="Worlds taught by demonstration: REST for scripted tutors, a WebSocket for live "
                               "state and input. The routes are the README's *The server*.", lifespan=lifespan)
     app.state.settings = settings

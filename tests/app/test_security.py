@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -120,6 +121,8 @@ def test_with_a_token_the_health_check_and_the_pages_stay_open(guarded: tuple[Te
     assert client.get("/api/health").json() == {"status": "ok"}
     for page in ("/", "/static/drive.html", "/docs", "/openapi.json"):
         assert client.get(page).status_code == 200, page
+    for asset in re.findall(r'(?:src|href)="(/[^"]+)"', client.get("/docs").text):
+        assert client.get(asset).status_code == 200, asset  # the docs' scripts, served by the server
     assert client.get(f"/api/worlds/{wid}/demonstrations", headers=AUTH).json()["total"] == 20
 
 
