@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 import threading
+import warnings
 from typing import Any
 
 import viser
@@ -22,6 +23,16 @@ log = logging.getLogger(__name__)
 REFRESH_HZ = 20.0
 
 
+def quiet_closed_connections() -> None:
+    """Say nothing of a message queued for a tab that just closed (viser warns "Queued a ... on a closed
+    connection"). The refresh thread draws each tab at :data:`REFRESH_HZ`; a tab whose page closes while
+    it is drawn gets its last updates after its connection is gone, which viser drops (it says so: "it
+    will never be delivered"). The tab is dropped at its disconnect, and no tab is drawn once it is known
+    to be gone (:meth:`TeachingUI._loop`), but the close itself comes from the browser at any moment: a
+    newcomer saw the warning at almost every close, as if something had failed."""
+    warnings.filterwarnings("ignore", message=r"Queued a \w+ on a closed connection", category=UserWarning)
+
+
 class TeachingUI:
     """The viser server and a :class:`app.ui.tab.Tab` per browser tab (see the module docstring)."""
 
@@ -31,6 +42,7 @@ class TeachingUI:
         self.api_host = "127.0.0.1" if host in ("0.0.0.0", "::") else host
         self.api_port = api_port
         self.token = token
+        quiet_closed_connections()
         self.server = viser.ViserServer(host=host, port=port, label="ALEX", verbose=False)
         try:  # at once: before any browser can connect
             self.guard = UIGuard(self.server, host=host, port=self.server.get_port(), api_port=api_port, token=token,
@@ -83,6 +95,8 @@ class TeachingUI:
                     del self.tabs[key]
                 tabs = list(self.tabs.values())
             for tab in tabs:
+                if tab.client_id is not None and tab.client_id not in self.server.get_clients():
+                    continue  # gone since (its disconnect drops it): drawing it would be for nobody
                 try:
                     tab.refresh()
                 except Exception:  # never let the refresh thread die; say what went wrong
