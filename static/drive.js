@@ -395,6 +395,7 @@ function showTutoring(state) {
       : `${t.by} is tutoring (${t.source || "input"}): your input is not used`;
   $("take").hidden = !t || mine;
   const banner = [];
+  if (state.paused_after_restart) banner.push("Paused after restart (it was left in autonomy): press resume to go on.");
   if (state.waiting) banner.push("Waiting for you: hold a control to demonstrate, or switch autonomy on.");
   if (state.mode === "autonomy" && (state.unsure || []).length) {
     banner.push(`ALEX does not know what to do here (${state.unsure.join(", ")}): show it.`);
@@ -459,7 +460,8 @@ function showState(state) {
   lastState = state;
   const kind = kinds[state.kind];
   if (kind && built !== `${state.kind}/${arcadeOn(kind) ? "arcade" : "tank"}`) buildControls(kind);
-  $("mode").textContent = `mode: ${state.mode}${state.paused ? " (paused)" : ""}`;
+  $("mode").textContent = `mode: ${state.mode}${state.paused_after_restart ? " (paused after restart: resume to go on)"
+    : state.paused ? " (paused)" : ""}`;
   $("mode").dataset.mode = state.mode;
   $("autonomy").textContent = `autonomy: ${state.mode === "autonomy" ? "on" : "off"}`;
   $("autonomy").classList.toggle("on", state.mode === "autonomy");

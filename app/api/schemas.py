@@ -105,6 +105,8 @@ class CommonState(BaseModel):
     done: bool
     mode: str
     paused: bool
+    paused_after_restart: bool = Field(False, description="paused at start-up because it was left in autonomy "
+                                       "(it would have driven by itself): resume it to go on")
     rate: float = Field(description="decisions per second when real-time")
     observations: dict[str, float] = Field(description="the learners' current inputs")
     actions: dict[str, float | int | None] = Field(description="per learner, the action last applied")

@@ -59,6 +59,7 @@ class Commands:
     history: History
     rate: float
     paused: bool
+    paused_after_restart: bool
     changes: int
     episode: int
     state: Callable[[], dict[str, Any]]
@@ -146,6 +147,7 @@ class Commands:
             if paused and not self.paused:
                 self.end_episode()
             self.paused = bool(paused)
+            self.paused_after_restart = False
 
         return self._command(run)
 

@@ -53,6 +53,9 @@ class WorldOwner(Commands, Recording, RealTime):
         self.lock = threading.RLock()
         self.rate = rate or world.rate
         self.paused = False
+        #: Paused at start-up because it was left in autonomy (:meth:`restore`): it would have driven by
+        #: itself with nobody watching. Said in its state until someone resumes it.
+        self.paused_after_restart = False
         #: What steps it in real time (its registry's, shared by every world; or one of its own), and
         #: the time everything of the world reads (:meth:`app.ownership.clock.Clock.now`).
         self.clock = clock if clock is not None else Clock(threads=1)
@@ -75,7 +78,8 @@ class WorldOwner(Commands, Recording, RealTime):
 
     def state(self) -> dict[str, Any]:
         with self.lock:
-            return {**self.world.state(), "paused": self.paused, "rate": self.rate,
+            return {**self.world.state(), "paused": self.paused, "paused_after_restart": self.paused_after_restart,
+                    "rate": self.rate,
                     "tutor": self.tutor.who(), "waiting": self.waiting, "episode": self.episode}
 
     def live_state(self, state: dict[str, Any] | None = None) -> dict[str, Any]:

@@ -46,6 +46,7 @@ class Recording:
     episode: int
     _episode_used: bool
     paused: bool
+    paused_after_restart: bool
     _part: int
     _command: Callable[..., dict[str, Any]]
 
@@ -175,6 +176,8 @@ class Recording:
                 w.put_learner(name, Alex.from_dict(snap))
         if env is not None:
             self.paused = bool(env.get("paused", False))
+            if w.realtime and mode == "autonomy" and not self.paused:
+                self.paused = self.paused_after_restart = True  # it would drive by itself, unwatched
             # The episode under way goes on after a restart (a database from before episodes: all one).
             self.episode = int(env.get("episode", 0))
             self._episode_used = True

@@ -290,7 +290,9 @@ class Tab:
             lines.append("**waiting for the tutor**: hold a control to demonstrate, or switch autonomy on")
         if state["mode"] == "autonomy" and state.get("unsure"):
             lines.append(f"**ALEX does not know what to do here** ({', '.join(state['unsure'])}): show it")
-        if state["paused"]:
+        if state.get("paused_after_restart"):
+            lines.append("**paused after restart** (it was left in autonomy): untick *Pause* to go on")
+        elif state["paused"]:
             lines.append("paused")
         d = state.get("devices")
         if d:
