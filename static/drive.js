@@ -451,6 +451,13 @@ function connect(id) {
   ws.onclose = () => {
     $("connection").dataset.state = "closed";
     $("connection").textContent = "disconnected";
+    // What the last state said no longer holds: nobody's input reaches the world from here, nothing is
+    // recorded for this page (the server frees the controls of a connection that drops).
+    $("tutor").dataset.state = "unknown";
+    $("tutor").textContent = "not connected: your input does not reach the world";
+    $("take").hidden = true;
+    $("rec").dataset.on = "false";
+    $("rec").textContent = "not recording (disconnected)";
     setTimeout(() => { if (worldId === id) connect(id); }, 1000);
   };
 }
