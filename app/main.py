@@ -12,6 +12,7 @@ import argparse
 import contextlib
 import os
 import sys
+import threading
 from collections.abc import AsyncIterator
 from dataclasses import dataclass, field
 
@@ -142,13 +143,24 @@ def create_app(settings: Settings | None = None, clock: Clock | None = None) -> 
 
             ui = TeachingUI(registry, settings.host, settings.viser_port, api_port=settings.port, token=settings.token,
                             origins=settings.origins)
+        stopped = threading.Lock()
+
+        def stop() -> None:
+            """Once, whoever comes first: the lifespan's end, or a second Ctrl-C (:func:`serving.run`)."""
+            if not stopped.acquire(blocking=False):
+                return
+            if ui is not None:
+                ui.stop()
+            worlds = len(registry.owners())
+            registry.stop()
+            store.close()
+            print(f"stopped: {worlds} worlds saved in {settings.db}", file=sys.stderr, flush=True)
+
+        app.state.stop = stop
         try:
             yield
         finally:
-            if ui is not None:
-                ui.stop()
-            registry.stop()
-            store.close()
+            stop()
 
     # FastAPIOffline: FastAPI with /docs (Swagger UI) served from the package's own copy of its script,
     # not from a CDN: the API's page works on a machine with no internet. No /redoc: ReDoc's page still
@@ -265,7 +277,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"ALEX server on {base} (API docs at {base}/docs, drive page at {base}/static/drive.html)"
           + ("" if args.no_ui else f"; teaching UI on http://{args.host}:{args.viser_port}"), file=sys.stderr,
           flush=True)
-    serving.run(app, args.host, args.port, connections=Connections(settings.max_connections, settings.header_timeout))
+    serving.run(app, args.host, args.port, connections=Connections(settings.max_connections, settings.header_timeout),
+                at_once=lambda: getattr(app.state, "stop", lambda: None)())
     return 0
 
 

@@ -25,6 +25,12 @@ uvicorn gives no hook for a connection's life but its protocol class (``Config(h
 (``connection_made``, ``data_received``, ``connection_lost``) and reads where a request stands from the
 protocol's h11 connection (``self.conn``, h11's public states). This module is that one adapter; it is
 tested with the real server (``tests/app/test_serving.py``).
+
+**Stopping.** The first Ctrl-C (or SIGTERM) says what the server does, closes the connections (pages
+left open get at most :data:`STOP_GRACE_S` to go, then theirs are cancelled) and lets the application
+save everything (its lifespan's end); a second Ctrl-C stops at once, without waiting for the
+connections, and the application still saves what was learned (``at_once``, called after uvicorn
+returns: uvicorn skips the lifespan's end then).
 """
 
 from __future__ import annotations
@@ -33,8 +39,11 @@ import asyncio
 import contextlib
 import logging
 import resource
+import signal
+import sys
 import time
 from collections.abc import Callable
+from types import FrameType
 from typing import Any
 
 import h11
@@ -276,8 +285,36 @@ def config(app: Any, host: str, port: int, *, connections: Connections, **option
                           backlog=accept_burst(), loop=f"{__name__}:event_loop", **options)
 
 
-def run(app: Any, host: str, port: int, *, connections: Connections, log_level: str = "warning") -> None:
-    """Serve ``app`` until interrupted (uvicorn's own signal handling: Ctrl-C is a clean stop)."""
-    server = uvicorn.Server(config(app, host, port, connections=connections, log_level=log_level))
-    with contextlib.suppress(KeyboardInterrupt):  # uvicorn raises the signal it stopped for again, once stopped
-        server.run()
+#: After the first Ctrl-C, how long the open connections (pages, live tutors) get to close.
+STOP_GRACE_S = 2.0
+
+
+class StoppingServer(uvicorn.Server):
+    """uvicorn's server saying what it does when asked to stop (see *Stopping* above)."""
+
+    def handle_exit(self, sig: int, frame: FrameType | None) -> None:
+        if self.should_exit and sig == signal.SIGINT:
+            say("stopping at once: saving what was learned, without waiting for the pages")
+        elif not self.should_exit:
+            say(f"stopping: closing the pages' connections (at most {STOP_GRACE_S:g} s), then saving every world"
+                " (Ctrl-C again to stop at once; what was learned is saved either way)")
+        super().handle_exit(sig, frame)
+
+
+def say(line: str) -> None:
+    """A line on the server's console (standard error, as uvicorn's own lines)."""
+    print(line, file=sys.stderr, flush=True)
+
+
+def run(app: Any, host: str, port: int, *, connections: Connections, log_level: str = "warning",
+        at_once: Callable[[], None] | None = None) -> None:
+    """Serve ``app`` until interrupted (uvicorn's own signal handling: Ctrl-C is a clean stop; see
+    *Stopping* above); ``at_once``: what must still be done when a second Ctrl-C cut the stop short."""
+    server = StoppingServer(config(app, host, port, connections=connections, log_level=log_level,
+                                   timeout_graceful_shutdown=STOP_GRACE_S))
+    try:
+        with contextlib.suppress(KeyboardInterrupt):  # uvicorn raises the signal it stopped for again, once stopped
+            server.run()
+    finally:
+        if server.force_exit and at_once is not None:
+            at_once()
