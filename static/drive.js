@@ -51,7 +51,10 @@ function stored(key, value = undefined) {
   } catch (err) { /* not kept: the page works the same */ }
   return value;
 }
-let driveMode = stored("alex-drive-mode") || "tank";
+// A mouse holds one pad at a time, so on a screen without touch one stick drives both wheels (arcade);
+// on a touch screen two thumbs hold a pad each (a control per wheel). The choice made is kept.
+const MOUSE_ONLY = matchMedia("(pointer: fine)").matches && !matchMedia("(any-pointer: coarse)").matches;
+let driveMode = stored("alex-drive-mode") || (MOUSE_ONLY ? "arcade" : "tank");
 
 // -- REST ------------------------------------------------------------------------------------------------
 

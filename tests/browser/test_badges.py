@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import httpx
 
-from tests.browser.test_viser_ui import drive_page
+from tests.browser.pages import drive_page
 from tests.net import running_server
 
 

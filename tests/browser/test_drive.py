@@ -9,7 +9,7 @@ from __future__ import annotations
 import httpx
 import pytest
 
-from tests.browser.test_viser_ui import ARTIFACTS
+from tests.browser.pages import ARTIFACTS, FAKE_GAMEPAD, TANK, open_page
 from tests.net import running_server, wait_until
 
 
@@ -19,15 +19,6 @@ def server(tmp_path_factory):
         yield base
 
 
-def open_page(browser, url: str, init_script: str | None = None):
-    page = browser.new_page()
-    if init_script:
-        page.add_init_script(init_script)
-    page.goto(url)
-    page.wait_for_function("window.drive && window.drive.connected() && window.drive.state() !== null", timeout=10000)
-    return page
-
-
 def last_tutor(base: str, world: str) -> dict:
     total = httpx.get(f"{base}/api/worlds/{world}/demonstrations", params={"limit": 1}).json()["total"]
     page = httpx.get(f"{base}/api/worlds/{world}/demonstrations", params={"offset": total - 1, "limit": 1}).json()
@@ -35,7 +26,7 @@ def last_tutor(base: str, world: str) -> dict:
 
 
 def test_dragging_a_pad_drives_the_rover_and_it_springs_back(server, browser):
-    page = open_page(browser, f"{server}/static/drive.html?world=arena-2")
+    page = open_page(browser, f"{server}/static/drive.html?world=arena-2", TANK)
     before = httpx.get(f"{server}/api/worlds/arena-2").json()["rover"]
     pad = page.locator("#pad-left").bounding_box()
     cx, cy = pad["x"] + pad["width"] / 2, pad["y"] + pad["height"] / 2
@@ -60,15 +51,8 @@ def test_dragging_a_pad_drives_the_rover_and_it_springs_back(server, browser):
     page.close()
 
 
-FAKE_GAMEPAD = """
-window.__axes = [0, -1, 0, -1];
-navigator.getGamepads = () => [{ id: "fake", index: 0, connected: true, mapping: "standard",
-  axes: window.__axes, buttons: Array.from({ length: 17 }, () => ({ pressed: false, value: 0 })) }];
-"""
-
-
 def test_a_gamepad_drives_with_both_sticks_and_a_deadzone(server, browser):
-    page = open_page(browser, f"{server}/static/drive.html?world=arena-2", FAKE_GAMEPAD)
+    page = open_page(browser, f"{server}/static/drive.html?world=arena-2", TANK + FAKE_GAMEPAD)
     assert page.evaluate("window.drive.current()") == {"source": "gamepad", "tutor": {"left": 100, "right": 100}}
     assert wait_until(lambda: last_tutor(server, "arena-2") == {"left": 100.0, "right": 100.0})
     page.evaluate("window.__axes.splice(0, 4, 0, -0.1, 0, 0.5)")  # left stick in the deadzone, right stick back
@@ -86,7 +70,7 @@ def test_a_gamepad_drives_with_both_sticks_and_a_deadzone(server, browser):
 
 
 def test_keys_ramp_while_held_shift_halves_and_space_stops(server, browser):
-    page = open_page(browser, f"{server}/static/drive.html?world=arena-2")
+    page = open_page(browser, f"{server}/static/drive.html?world=arena-2", TANK)
     page.keyboard.down("w")
     page.keyboard.down("k")
     first = page.evaluate("window.drive.current()")
@@ -105,10 +89,31 @@ def test_keys_ramp_while_held_shift_halves_and_space_stops(server, browser):
     page.close()
 
 
+def test_a_mouse_drives_both_wheels_with_one_stick_and_touch_keeps_a_pad_per_wheel(server, browser):
+    """A mouse holds one pad at a time: on a screen without touch the rover's page starts with the arcade
+    stick, one drag driving both wheels; a phone keeps a pad per wheel (two thumbs)."""
+    page = open_page(browser, f"{server}/static/drive.html?world=arena-2")
+    assert page.locator("#controls").get_attribute("data-drive") == "arcade"
+    pad = page.locator("#pad-arcade").bounding_box()
+    cx, cy = pad["x"] + pad["width"] / 2, pad["y"] + pad["height"] / 2
+    page.mouse.move(cx, cy)
+    page.mouse.down()
+    page.mouse.move(cx, pad["y"] + 5, steps=5)  # straight ahead: both wheels full
+    assert page.evaluate("window.drive.current()") == {"source": "pads, arcade", "tutor": {"left": 100, "right": 100}}
+    assert wait_until(lambda: last_tutor(server, "arena-2") == {"left": 100.0, "right": 100.0})
+    page.mouse.up()
+    page.close()
+    phone = browser.new_context(viewport={"width": 390, "height": 664}, has_touch=True, is_mobile=True).new_page()
+    phone.goto(f"{server}/static/drive.html?world=arena-2")
+    phone.wait_for_function("window.drive && window.drive.connected() && window.drive.state() !== null", timeout=10000)
+    assert phone.locator("#controls").get_attribute("data-drive") == "tank"
+    assert phone.locator("#pad-left").count() == 1 and phone.locator("#pad-right").count() == 1
+    phone.context.close()
+
+
 def test_arcade_keys_mix_forward_and_turn_into_the_wheels(server, browser):
     page = open_page(browser, f"{server}/static/drive.html?world=arena-2")
-    page.click("#drive-mode")
-    assert page.locator("#controls").get_attribute("data-drive") == "arcade"
+    assert page.locator("#controls").get_attribute("data-drive") == "arcade"  # (a screen without touch)
     page.keyboard.down("ArrowRight")  # a slow turn on the spot at first (it ramps from 0.6 x 25%)
     turn = page.evaluate("window.drive.current()")
     assert turn["source"] == "keyboard, arcade" and 15 <= turn["tutor"]["left"] <= 22
@@ -130,7 +135,6 @@ def test_arcade_keys_mix_forward_and_turn_into_the_wheels(server, browser):
     page.mouse.move(cx, pad["y"] + 5, steps=5)
     assert page.evaluate("window.drive.current()") == {"source": "pads, arcade", "tutor": {"left": 100, "right": 100}}
     page.mouse.up()
-    page.click("#drive-mode")
     page.close()
 
 

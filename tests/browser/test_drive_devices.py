@@ -8,8 +8,7 @@ import re
 
 import httpx
 
-from tests.browser.test_drive import FAKE_GAMEPAD, open_page
-from tests.browser.test_viser_ui import ARTIFACTS
+from tests.browser.pages import ARTIFACTS, FAKE_GAMEPAD, TANK, open_page
 from tests.net import running_server, wait_until
 
 
@@ -20,7 +19,7 @@ def test_the_drive_page_teaches_a_device_world(broker, browser, tmp_path):
         assert r.status_code == 201, r.text
         world = r.json()["id"]
         try:
-            page = open_page(browser, f"{base}/static/drive.html?world={world}", FAKE_GAMEPAD)
+            page = open_page(browser, f"{base}/static/drive.html?world={world}", TANK + FAKE_GAMEPAD)
             # Both sticks full ahead: demonstrated until the devices have learnt something.
             assert wait_until(lambda: httpx.get(f"{base}/api/worlds/{world}").json()["agents"]["left"] > 0, 10)
             page.wait_for_timeout(1500)

@@ -7,7 +7,7 @@ import sqlite3
 
 import httpx
 
-from tests.browser.test_viser_ui import drive_page
+from tests.browser.pages import drive_page
 from tests.net import running_server, wait_until
 
 

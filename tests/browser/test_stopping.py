@@ -13,7 +13,7 @@ import httpx
 import pytest
 
 from tests.app.support import mountain_car_tutor
-from tests.browser.test_viser_ui import drive_page, open_ui
+from tests.browser.pages import drive_page, open_ui
 from tests.net import free_port, healthy, wait_until
 
 HANG_S = 10.0  # a bound for a stop that hangs (a newcomer waited 27 s); the stop itself takes about 1 s

@@ -5,17 +5,13 @@ Each page is saved as a screenshot in ``test-artifacts/`` (or ``$ALEX_ARTIFACTS`
 
 from __future__ import annotations
 
-import os
-import pathlib
-
 import httpx
 import pytest
 
 from sim.tutors import CollectorTutor
 from tests.app.support import mountain_car_tutor
+from tests.browser.pages import TANK, choose_world, drive_page, open_ui, panel_tab, shot
 from tests.net import free_port, running_server, wait_until
-
-ARTIFACTS = pathlib.Path(os.environ.get("ALEX_ARTIFACTS", pathlib.Path(__file__).resolve().parents[2] / "test-artifacts"))
 
 
 @pytest.fixture(scope="module")
@@ -30,33 +26,6 @@ def server(tmp_path_factory):
             left, right = tutor(state["observations"])
             state = c.post("/worlds/arena-2/step", json={"tutor": {"left": left, "right": right}}).json()
         yield base, f"http://127.0.0.1:{ui}"
-
-
-def shot(page, name: str, full_page: bool = False) -> None:
-    """A screenshot to look at, without viser's toast about software rendering (no GPU here)."""
-    ARTIFACTS.mkdir(parents=True, exist_ok=True)
-    page.add_style_tag(content=".mantine-Notifications-root { display: none !important; }")
-    page.screenshot(path=str(ARTIFACTS / f"{name}.png"), full_page=full_page)
-
-
-def open_ui(browser, ui: str, viewport=None):
-    page = browser.new_page(viewport=viewport or {"width": 1400, "height": 900})
-    page.goto(ui)
-    page.get_by_role("tab", name="Teach").wait_for(timeout=40000)  # software WebGL: slow to start
-    return page
-
-
-def panel_tab(page, name: str) -> None:
-    """Click a tab of the panel (a plain mouse click: the panel redraws too often for a locator's click)."""
-    box = page.get_by_role("tab", name=name).bounding_box(timeout=10000)
-    page.mouse.click(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
-
-
-def drive_page(browser, base: str, world: str, viewport=None):
-    page = browser.new_page(viewport=viewport or {"width": 1280, "height": 800})
-    page.goto(f"{base}/static/drive.html?world={world}")
-    page.wait_for_function("window.drive && window.drive.connected() && window.drive.state() !== null", timeout=10000)
-    return page
 
 
 def recorded(c: httpx.Client, world: str) -> int:
@@ -114,6 +83,7 @@ def test_letting_go_of_the_pads_makes_the_tutor_idle_within_half_a_second(server
     c.put("/worlds/arena-2/mode", json={"mode": "autonomy"})
     c.put("/worlds/arena-2/paused", json={"paused": False})
     page = browser.new_page()
+    page.add_init_script(TANK)  # a pad per wheel (a screen without touch starts with the arcade stick)
     page.goto(f"{base}/static/drive.html?world=arena-2")
     page.wait_for_function("window.drive && window.drive.connected() && window.drive.state() !== null", timeout=10000)
     pad = page.locator("#pad-right").bounding_box()
@@ -227,12 +197,6 @@ def test_stop_and_neutral_held_are_corrections_in_autonomy(server, browser):
         page.close()
         c.put(f"/worlds/{world}/mode", json={"mode": "demonstration"})
     c.put("/worlds/arena-2/paused", json={"paused": True})
-
-
-def choose_world(page, world: str) -> None:
-    """Pick a world in the panel's selector (a Mantine select: open it, click the option)."""
-    page.get_by_label("World", exact=True).first.click()
-    page.get_by_role("option", name=world).click()
 
 
 def test_each_browser_tab_picks_its_own_world(server, browser, another_browser):
