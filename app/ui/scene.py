@@ -40,6 +40,12 @@ class SceneDrawer:
         self._moving = 0
         #: The scene's nodes by name, as last drawn.
         self.handles: dict[str, Any] = {}
+        #: Per node, what it was made with (its kind, colour, width; a mesh's vertex count: its faces
+        #: follow from it) and the points it holds:
+        #: a node drawn again with the same points is left alone, and one whose points only moved gets
+        #: them (an update of its geometry) instead of being made anew. Making every moving node anew 20
+        #: times a second kept a browser without a GPU so busy that switching worlds took seconds.
+        self._made: dict[str, tuple[Any, np.ndarray]] = {}
         scene.reset()
         for i, shape in enumerate(view.scenery):
             self._draw(f"/world/scenery/{i}", shape, LAYER * i)
@@ -53,7 +59,9 @@ class SceneDrawer:
         for i, shape in enumerate(shapes):
             self._draw(f"/world/moving/{i}", shape, self._top + LAYER * i)
         for i in range(len(shapes), self._moving):  # fewer shapes than last time: the rest go
-            self.handles.pop(f"/world/moving/{i}").remove()
+            name = f"/world/moving/{i}"
+            self.handles.pop(name).remove()
+            self._made.pop(name, None)
         self._moving = len(shapes)
 
     def path(self, name: str, points: Iterable[tuple[float, float]], colour: tuple[int, int, int],
@@ -64,13 +72,15 @@ class SceneDrawer:
             return
         z = np.full((len(pts) - 1, 1), self._top - LAYER / 2)
         segments = np.stack([np.hstack([pts[:-1], z]), np.hstack([pts[1:], z])], axis=1)
-        self.handles[name] = self.scene.add_line_segments(name, segments, colour, thickness=width)
+        self._lines(name, segments, colour, width)
 
     def points(self, name: str, places: Sequence[tuple[float, float]], colour: tuple[int, int, int]) -> None:
         """Marks at places of the world (where Context agents were created)."""
         if not places:
             return
-        pts = np.array([(*self.at(x, y), self._top - LAYER / 4) for x, y in places], dtype=float)
+        pts = np.array([(*self.at(x, y), self._top - LAYER / 4) for x, y in places], dtype=np.float32)
+        if self._same(name, ("points", colour), pts, "points"):
+            return
         self.handles[name] = self.scene.add_point_cloud(name, pts, colour, point_size=0.02, point_shape="circle")
 
     def _draw(self, name: str, shape: Shape, z: float) -> None:
@@ -85,14 +95,36 @@ class SceneDrawer:
         elif kind == "line":
             pts = np.array([(*self.at(x, y), z) for x, y in shape["points"]], dtype=float)
             segments = np.stack([pts[:-1], pts[1:]], axis=1)
-            self.handles[name] = self.scene.add_line_segments(name, segments, rgb(shape["stroke"]),
-                                                              thickness=shape["width"] * self.scale)
+            self._lines(name, segments, rgb(shape["stroke"]), shape["width"] * self.scale)
         else:
             raise ValueError(f"no way to draw a {kind!r}")
 
     def _polygon(self, name: str, points: Any, colour: tuple[int, int, int], z: float) -> None:
         vertices = np.array([(*self.at(x, y), z) for x, y in points], dtype=np.float32)
+        if self._same(name, ("mesh", vertices.shape, colour), vertices, "vertices"):
+            return
         n = len(vertices)
         faces = np.array([(0, i, i + 1) for i in range(1, n - 1)], dtype=np.uint32)  # a fan: convex shapes
         self.handles[name] = self.scene.add_mesh_simple(name, vertices, faces, color=colour, side="double",
                                                         flat_shading=True, cast_shadow=False, receive_shadow=False)
+
+    def _lines(self, name: str, segments: np.ndarray, colour: tuple[int, int, int], width: float) -> None:
+        segments = segments.astype(np.float32)
+        if self._same(name, ("lines", colour, width), segments, "points"):  # (any number of segments)
+            return
+        self.handles[name] = self.scene.add_line_segments(name, segments, colour, thickness=width)
+
+    def _same(self, name: str, made: Any, points: np.ndarray, prop: str | None = None) -> bool:
+        """Whether node ``name`` needs no new node: made the same way (then, if its points moved and it
+        can take new ones, ``prop``, they are given to it). Otherwise what it will be made with is kept."""
+        kept = self._made.get(name)
+        if kept is not None and kept[0] == made and name in self.handles:
+            if not np.array_equal(kept[1], points):
+                if prop is None:
+                    self._made[name] = (made, points)
+                    return False
+                setattr(self.handles[name], prop, points)
+                self._made[name] = (made, points)
+            return True
+        self._made[name] = (made, points)
+        return False

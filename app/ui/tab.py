@@ -54,7 +54,8 @@ PANEL_HZ = 3.0  # the inspector and the policy map
 CHART_S = 2.0  # the charts and the episodes
 TRAIL = 400
 #: How long after the camera is placed the drive page's frame is put in (see :meth:`Tab.select`).
-FRAME_AFTER_S = 1.5
+FRAME_AFTER_S = 0.2
+PANELS_AFTER_S = 0.4
 NONE = "(none)"
 
 
@@ -266,9 +267,14 @@ class Tab:
             self.drawer = SceneDrawer(self.scene, WORLDS[state["kind"]].view)
             self.kind = state["kind"]
             self._fit_camera(self.kind)
-            self._frame_at = time.monotonic() + FRAME_AFTER_S
+            now = time.monotonic()
+            self._frame_at = now + FRAME_AFTER_S
             self.agents_panel.world_changed(owner)
-            self._chart_at = 0.0
+            # The inspector, the policy map and the charts a moment after the scene, the caption and the
+            # drive page: a Plotly figure of every agent is the heaviest thing a browser draws, and sent
+            # with them it held them back.
+            self._panel_at = now - 1.0 / PANEL_HZ + PANELS_AFTER_S
+            self._chart_at = now - CHART_S + PANELS_AFTER_S
         drawer = self.drawer
         assert drawer is not None
         drawer.show(state["drawing"])

@@ -78,6 +78,26 @@ def test_the_scene_follows_the_world(ui):
     assert wait_for(lambda: "/world/created" in ui.drawer.handles)  # the agents created by that demonstration
 
 
+def test_a_moving_shape_keeps_its_node_and_an_unchanged_one_is_not_sent_again(ui):
+    """Each refresh gives a node only what changed: a shape that moved gets its new points (its node
+    kept), one that did not is left alone, and the trail and the creation marks likewise; making every
+    node anew 20 times a second kept a browser without a GPU seconds behind (switching worlds took 8 s)."""
+    owner = ui.registry.get("arena-2")
+    assert wait_for(lambda: ui.kind == "arena" and "/world/moving/2" in ui.drawer.handles)
+    owner.step(4, {"left": 100.0, "right": 100.0})
+    assert wait_for(lambda: "/world/trail" in ui.drawer.handles and "/world/created" in ui.drawer.handles)
+    nodes = dict(ui.drawer.handles)
+    where = lambda: (owner.state()["rover"]["x"], owner.state()["rover"]["y"])  # noqa: E731
+    before = where()
+    owner.step(4, {"left": 100.0, "right": 100.0})  # the rover moves ahead
+    assert where() != before
+    assert wait_for(lambda: max(abs(a - b) for a, b in zip(centre(ui, "/world/moving/2"), where())) < 1e-5)
+    assert ui.drawer.handles["/world/moving/2"] is nodes["/world/moving/2"]  # the rover's node, moved
+    assert ui.drawer.handles["/world/trail"] is nodes["/world/trail"]  # the trail's, longer
+    kept = [n for n in nodes if n.startswith("/world/scenery/")]
+    assert kept and all(ui.drawer.handles[n] is nodes[n] for n in kept)
+
+
 def test_the_controls_go_through_the_owner(ui):
     owner = ui.registry.get("arena-2")
     ui.autonomy.value = True
