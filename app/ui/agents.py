@@ -142,17 +142,20 @@ class AgentsPanel:
             self._trajectory.append(now)
         panels, keys = [], []
         for name, d in datas.items():
-            agents = sorted((a for a in d["agents"] if x in a.ranges and y in a.ranges),
-                            key=lambda a: -a.selections)[:MAX_RECTANGLES]
+            on_map = sorted((a for a in d["agents"] if x in a.ranges and y in a.ranges), key=lambda a: -a.selections)
+            agents = on_map[:MAX_RECTANGLES]
             lit = (d["valid"] | d["validable"]) & {a.id for a in agents}
-            panels.append({"learner": name, "agents": agents, "lit": lit, "domains": d["domains"], "now": now})
+            panels.append({"learner": name, "agents": agents, "lit": lit, "domains": d["domains"], "now": now,
+                           "of": len(on_map)})
             keys.append((tuple((a.id, a.ranges[x], a.ranges[y]) for a in agents), tuple(sorted(lit))))
         key = (x, y, tuple(keys), now)
         if key == self._drawn_key:
             return
         self._drawn_key = key
         self.map.figure = policy_map(panels, world.controls, x, y, world.units, list(self._trajectory)[-60:])
-        counts = ", ".join(f"{p['learner']} {len(p['agents'])}" for p in panels)
+        counts = ", ".join(f"{p['learner']} {len(p['agents'])}" if len(p["agents"]) == p["of"] else
+                           f"{p['learner']} **{len(p['agents'])} of {p['of']}** (the most selected: a map of "
+                           f"more would be too slow to draw)" for p in panels)
         self.legend.content = (f"Agents on **{x}** (across) x **{y}** (up): {counts}. Outlined: valid or "
                                "validable now; x: the situation now. Hover an agent for its numbers.")
 

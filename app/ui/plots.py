@@ -26,6 +26,9 @@ from ..worlds.world import Amount, Choice, Control
 DIVERGING = "RdBu"
 #: A choice's actions, in their order (the car: left, neutral, right).
 SWATCHES = ("#d62728", "#7f7f7f", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2")
+#: The charts' series, one colour each in this order (Plotly's default qualitative colours, then more).
+SERIES = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22",
+          "#17becf", "#393b79", "#ad494a")
 FONT = {"size": 13}
 MARGIN = {"l": 60, "r": 20, "t": 40, "b": 50}
 
@@ -133,28 +136,37 @@ def ranges_chart(agent: Any, observations: dict[str, float], domains: dict[str, 
 
 
 def teaching_chart(rows: Sequence[dict[str, Any]], learners: Sequence[str]) -> go.Figure:
-    """Minute by minute: the tally per mode, demonstrations and corrections, agents per learner."""
+    """Minute by minute: the tally per mode, demonstrations and corrections, agents per learner.
+
+    Every series has a colour of its own (:data:`SERIES`, given in order: no two lines look alike),
+    every plot its axis titles, and before the first minute the plots say so instead of showing empty
+    frames."""
     minutes = [r["minute"] + 1 for r in rows]
     tallies = sorted({k for r in rows for k in r["gained"]})
+    colours = iter(SERIES * (1 + (2 * len(tallies) + 2 + len(learners)) // len(SERIES)))
     fig = make_subplots(rows=3, cols=1, shared_xaxes=True, vertical_spacing=0.09,
                         subplot_titles=[f"{', '.join(tallies) or 'tally'} per minute",
                                         "tutor's actions per minute", "Context agents"])
     for k in tallies:
-        for mode, name, colour in (("autonomy", f"{k}: ALEX alone", "#1f77b4"),
-                                   ("demonstration", f"{k}: demonstration", "#ff7f0e")):
+        for mode, name in (("autonomy", f"{k}: ALEX alone"), ("demonstration", f"{k}: demonstration")):
             # A minute with no decision in the mode has no rate in it (a gap, not a zero).
             ys = [r["gained"].get(k, {}).get(mode, 0) if r["decisions"].get(mode) else None for r in rows]
-            fig.add_trace(go.Scatter(x=minutes, y=ys, mode="lines+markers", name=name, line={"color": colour}),
+            fig.add_trace(go.Scatter(x=minutes, y=ys, mode="lines+markers", name=name, line={"color": next(colours)}),
                           row=1, col=1)
-    fig.add_trace(go.Bar(x=minutes, y=[r["demonstrated"] for r in rows], name="demonstrated", marker={"color": "#ff7f0e"}),
-                  row=2, col=1)
-    fig.add_trace(go.Bar(x=minutes, y=[r["corrected"] for r in rows], name="corrections", marker={"color": "#d62728"}),
-                  row=2, col=1)
-    for i, name in enumerate(learners):
+    fig.add_trace(go.Bar(x=minutes, y=[r["demonstrated"] for r in rows], name="demonstrated",
+                         marker={"color": next(colours)}), row=2, col=1)
+    fig.add_trace(go.Bar(x=minutes, y=[r["corrected"] for r in rows], name="corrections",
+                         marker={"color": next(colours)}), row=2, col=1)
+    for name in learners:
         fig.add_trace(go.Scatter(x=minutes, y=[r["agents"].get(name) for r in rows], mode="lines+markers",
-                                 name=f"agents: {name}", line={"color": SWATCHES[(i + 2) % len(SWATCHES)]}),
+                                 name=f"agents: {name}", line={"color": next(colours)}),
                       row=3, col=1)
     fig.update_xaxes(title_text="minute of the world's time", row=3, col=1)
+    for row, title in enumerate((f"{', '.join(tallies) or 'tally'} per minute", "actions", "agents"), start=1):
+        fig.update_yaxes(title_text=title, row=row, col=1, rangemode="tozero")
+    if not rows:
+        fig.add_annotation(text="no data yet: the charts begin with the world's first minute", showarrow=False,
+                           xref="paper", yref="paper", x=0.5, y=0.5, font={"size": 15, "color": "#555"})
     fig.update_layout(height=560, margin=MARGIN, font=FONT, barmode="group", legend={"orientation": "h", "y": -0.12},
                       title={"text": "Teaching, minute by minute", "x": 0.02})
     return fig

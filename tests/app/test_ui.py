@@ -163,6 +163,18 @@ def taught_car(ui, steps: int):
     return owner
 
 
+def test_a_policy_map_of_more_agents_than_it_draws_says_how_many_it_shows(ui, monkeypatch):
+    """The map draws the most selected agents only (a map of thousands is too slow to draw): it says so."""
+    import app.ui.agents
+
+    monkeypatch.setattr(app.ui.agents, "MAX_RECTANGLES", 1)
+    owner = taught_car(ui, 60)
+    n = owner.state()["agents"]["motor"]
+    assert n > 1
+    assert wait_for(lambda: f"motor **1 of {n}**" in ui.agents_panel.legend.content)
+    assert len(ui.agents_panel.map.figure.layout.shapes) == 1
+
+
 def test_the_inspector_and_the_policy_map_follow_the_learners(ui):
     owner = taught_car(ui, 60)
     panel = ui.agents_panel

@@ -1,0 +1,31 @@
+"""The UI's charts say what they show: a colour per series, every axis titled, "no data yet" before any."""
+
+from __future__ import annotations
+
+from app.ui.plots import teaching_chart
+
+
+def minute(m: int) -> dict:
+    return {"minute": m, "gained": {"boxes": {"autonomy": 2, "demonstration": 1}},
+            "decisions": {"autonomy": 100, "demonstration": 140}, "demonstrated": 140, "corrected": 6,
+            "agents": {"left": 30 + m, "right": 25 + m}}
+
+
+def colour(trace) -> str:
+    return trace.line.color if trace.type == "scatter" else trace.marker.color
+
+
+def test_every_series_has_a_colour_of_its_own_and_every_axis_a_title():
+    fig = teaching_chart([minute(0), minute(1)], ["left", "right"])
+    colours = [colour(t) for t in fig.data]
+    assert len(fig.data) == 6 and len(set(colours)) == len(colours), colours  # (the agents of a wheel and ALEX's
+    # tally were the same blue)
+    titles = [fig.layout[f"yaxis{'' if i == 1 else i}"].title.text for i in (1, 2, 3)]
+    assert titles == ["boxes per minute", "actions", "agents"]
+    assert fig.layout.xaxis3.title.text == "minute of the world's time"
+    assert not fig.layout.annotations or all("no data" not in a.text for a in fig.layout.annotations)
+
+
+def test_before_the_first_minute_the_charts_say_no_data_yet():
+    fig = teaching_chart([], ["motor"])
+    assert any("no data yet" in a.text for a in fig.layout.annotations)
