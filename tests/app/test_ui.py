@@ -84,8 +84,11 @@ def test_a_moving_shape_keeps_its_node_and_an_unchanged_one_is_not_sent_again(ui
     node anew 20 times a second kept a browser without a GPU seconds behind (switching worlds took 8 s)."""
     owner = ui.registry.get("arena-2")
     assert wait_for(lambda: ui.kind == "arena" and "/world/moving/2" in ui.drawer.handles)
-    owner.step(4, {"left": 100.0, "right": 100.0})
-    assert wait_for(lambda: "/world/trail" in ui.drawer.handles and "/world/created" in ui.drawer.handles)
+    # Ahead until the trail is drawn (two places seen by the tab: its first refresh of the arena may come
+    # after the first steps).
+    assert any(owner.step(1, {"left": 100.0, "right": 100.0}) and
+               wait_for(lambda: "/world/trail" in ui.drawer.handles and "/world/created" in ui.drawer.handles, 0.5)
+               for _ in range(10))
     nodes = dict(ui.drawer.handles)
     where = lambda: (owner.state()["rover"]["x"], owner.state()["rover"]["y"])  # noqa: E731
     before = where()
