@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: run test bench lint clean
+.PHONY: run test bench shots lint clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -36,8 +36,12 @@ bench: $(STAMP)
 	$(PY) bench/device_fleet.py
 	$(PY) bench/imitation.py
 
+## shots: the screenshot set in docs/shots/ (desktop, phone upright and sideways; needs Debian's chromium)
+shots: $(STAMP)
+	$(PY) scripts/shots.py
+
 lint: $(STAMP)
-	$(PY) -m ruff check alex sim app tests bench
+	$(PY) -m ruff check alex sim app tests bench scripts
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis *.egg-info
