@@ -39,13 +39,11 @@ def healthy(base: str) -> bool:
 
 
 @contextmanager
-def running_server(db: str, *args: str, start_timeout: float = 15.0, console: str | None = None) -> Iterator[str]:
-    """The real ``alex-server`` on a free loopback port (``args`` added), killed on exit; yields its URL.
-    ``console``: a file that gets what it prints (its standard output and error)."""
+def running_server(db: str, *args: str, start_timeout: float = 15.0) -> Iterator[str]:
+    """The real ``alex-server`` on a free loopback port (``args`` added), killed on exit; yields its URL."""
     port = free_port()
-    out = open(console, "wb") if console is not None else subprocess.DEVNULL  # noqa: SIM115 (closed below)
     proc = subprocess.Popen([sys.executable, "-m", "app.main", "--port", str(port), "--db", db, *args],
-                            stdout=out, stderr=out, env={**os.environ, "ALEX_TOKEN": ""})
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env={**os.environ, "ALEX_TOKEN": ""})
     base = f"http://127.0.0.1:{port}"
     try:
         if not wait_until(lambda: healthy(base), timeout=start_timeout):
@@ -54,5 +52,3 @@ def running_server(db: str, *args: str, start_timeout: float = 15.0, console: st
     finally:
         proc.kill()
         proc.wait(timeout=10)
-        if console is not None:
-            out.close()
