@@ -33,6 +33,7 @@ bench: $(STAMP)
 	-$(PY) bench/server_load.py --taught 100 --tolerance 0.05
 	$(PY) bench/server_faults.py
 	$(PY) bench/ui_latency.py
+	-$(PY) bench/ui_switch.py
 	$(PY) bench/device_fleet.py
 	$(PY) bench/imitation.py
 

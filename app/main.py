@@ -32,6 +32,7 @@ from .kinds import RATES
 from .ownership.clock import Clock
 from .ownership.owner import WorldOwner
 from .ownership.registry import Registry
+from .ownership.views import Views
 from .api.serving import HEADER_TIMEOUT_S, Connections, connection_cap
 from .api.security import (MAX_BODY_BYTES, BodyLimit, FiniteJSON, KnownHosts, LocalOnly, OriginGuard, TokenGate, hostname,
                        is_loopback, normal_origin, own_origins)
@@ -141,8 +142,9 @@ def create_app(settings: Settings | None = None, clock: Clock | None = None) -> 
         if settings.ui:
             from .ui.server import TeachingUI  # viser is imported only when the UI runs
 
+            app.state.views = Views()
             ui = TeachingUI(registry, settings.host, settings.viser_port, api_port=settings.port, token=settings.token,
-                            origins=settings.origins)
+                            origins=settings.origins, views=app.state.views)
         stopped = threading.Lock()
 
         def stop() -> None:

@@ -64,13 +64,15 @@ START_TIMEOUT_S = 30.0
 
 
 def start_server(db: Path, log: Path, max_worlds: int | None = 16, fds: int | None = None,
-                 append: bool = False) -> tuple[subprocess.Popen, str]:
+                 append: bool = False, ui_port: int | None = None) -> tuple[subprocess.Popen, str]:
     """``alex-server --no-ui`` on a free loopback port, once ``/api/health`` answers. ``max_worlds``: its
     ``--max-worlds`` (None: the server's default); ``fds``: its descriptor limit, set in its own process;
-    ``append``: the log goes on after what an earlier server wrote there."""
+    ``append``: the log goes on after what an earlier server wrote there; ``ui_port``: with the viser UI
+    there instead of none."""
     port = free_port()
     env = {k: v for k, v in os.environ.items() if k not in ("ALEX_TOKEN", "ALEX_DB")}
     extra = [] if max_worlds is None else ["--max-worlds", str(max_worlds)]
+    extra += ["--no-ui"] if ui_port is None else ["--viser-port", str(ui_port)]
 
     def limit() -> None:
         if fds is not None:
@@ -78,7 +80,7 @@ def start_server(db: Path, log: Path, max_worlds: int | None = 16, fds: int | No
 
     with log.open("ab" if append else "wb") as out:
         proc = subprocess.Popen([sys.executable, "-m", "app.main", "--host", "127.0.0.1", "--port", str(port),
-                                 "--no-ui", "--db", str(db), *extra], cwd=ROOT, env=env,
+                                 "--db", str(db), *extra], cwd=ROOT, env=env,
                                 stdout=out, stderr=subprocess.STDOUT, preexec_fn=limit)
     url = f"http://127.0.0.1:{port}"
     deadline = time.monotonic() + START_TIMEOUT_S

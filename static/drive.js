@@ -26,6 +26,7 @@ const STOP_BUTTON = 1;     // the standard mapping's right face button (B, circl
 const params = new URLSearchParams(location.search);
 const token = params.get("token");
 const embedded = params.get("embedded") === "1";
+const view = params.get("view");  // in the teaching UI's frame: the tab whose choice of world this page follows
 
 const $ = (id) => document.getElementById(id);
 let kinds = {};            // kind -> its declaration
@@ -43,6 +44,7 @@ let sent = 0;
 let lastSent = null;
 let ignored = null;        // the server's last word that this page's input is not used
 let takeOver = false;
+let shownAt = null;        // when this page first showed the world it is on (ms since the epoch)
 // Kept in the browser where it may (a third-party frame, as in the viser panel, may be refused storage).
 function stored(key, value = undefined) {
   try {
@@ -365,7 +367,9 @@ function drawShapes(ctx, shapes, map) {
 function draw(state) {
   const kind = kinds[state.kind];
   const canvas = $("view");
-  if (!kind || !canvas.getContext) return;
+  // In the teaching UI's panel the scene beside it shows the world: drawing it twice, 20 times a second,
+  // only slowed a browser without a GPU.
+  if (!kind || !canvas.getContext || embedded) return;
   const [x0, y0, x1, y1] = kind.view.bounds;
   const ratio = window.devicePixelRatio || 1;
   const width = canvas.clientWidth || 320;
@@ -467,7 +471,10 @@ function connect(id) {
 
 function showState(state) {
   if (!state.kind) return;  // a message that is not a world's state (the world gone)
+  if (state.id && state.id !== worldId) return;  // the world this page has just left
   lastState = state;
+  if (document.body.dataset.world !== state.id) shownAt = Date.now();
+  document.body.dataset.world = state.id;
   const kind = kinds[state.kind];
   if (kind && built !== `${state.kind}/${arcadeOn(kind) ? "arcade" : "tank"}`) buildControls(kind);
   $("mode").textContent = `mode: ${state.mode}${state.paused_after_restart ? " (paused after restart: resume to go on)"
@@ -534,6 +541,31 @@ async function start() {
   if (wanted && !worlds.some((w) => w.id === wanted)) $("state").textContent = `there is no world ${wanted}`;
   if (first) { select.value = first.id; connect(first.id); }
   select.addEventListener("change", () => connect(select.value));
+  if (view) follow(view);
+}
+
+// In the teaching UI's frame: the tab's choice of world, pushed by the server as it changes; this page
+// moves its connection there at once (a new page per choice took seconds, the keys still on the old world).
+function follow(name) {
+  const url = `${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/api/views/${encodeURIComponent(name)}/live`
+    + (token ? `?token=${encodeURIComponent(token)}` : "");
+  const socket = new WebSocket(url);
+  socket.onmessage = (e) => {
+    const { world } = JSON.parse(e.data);
+    if (!world || world === worldId) return;
+    const select = $("world");
+    if (![...select.options].some((o) => o.value === world)) {  // a world made since the page was
+      const o = document.createElement("option");
+      o.value = o.textContent = world;
+      select.appendChild(o);
+    }
+    select.value = world;
+    connect(world);
+  };
+  socket.onclose = (e) => {
+    if (e.code === 4404 || e.code === 4401) return;  // the tab is gone (or never was): nothing to follow
+    setTimeout(() => follow(name), 1000);
+  };
 }
 start().catch((err) => { $("state").textContent = `cannot list the worlds: ${err.message}`; });
 
@@ -546,4 +578,5 @@ window.drive = {
   me: () => me,
   ignored: () => ignored,
   connected: () => !!ws && ws.readyState === WebSocket.OPEN,
+  shownAt: () => shownAt,
 };

@@ -64,6 +64,7 @@ class AgentsPanel:
         self._ranges_key: Any = None
         self._trajectory: deque[tuple[float, float]] = deque(maxlen=200)
         self._signals: tuple[str, ...] = ()
+        self._world = ""
         #: Set when a control of the panel changed: the UI redraws it even if the world did not move.
         self.changed = threading.Event()
         for control in (self.x, self.y):
@@ -82,6 +83,7 @@ class AgentsPanel:
     def world_changed(self, owner: WorldOwner) -> None:
         """A new world: its learners, and default signals for the map."""
         names = tuple(owner.world.learner_names)
+        self._world = owner.world.id
         self.learner.options = names
         self.learner.value = names[0]
         self._signals = ()
@@ -123,8 +125,12 @@ class AgentsPanel:
         self.table.content = "\n".join(rows) + more
         wanted = int(self.agent_id.value)
         chosen = next((a for a in agents if a.id == wanted), None) if wanted >= 0 else (agents[0] if agents else None)
-        if chosen is not None and chosen.ranges:
-            key = (chosen.id, chosen.confidence, tuple(sorted((s, r) for s, r in chosen.ranges.items())),
+        if chosen is None or not chosen.ranges:  # say so, rather than leave another world's agent drawn
+            if self._ranges_key != ("none", self._world):
+                self._ranges_key = ("none", self._world)
+                self.ranges.figure = ranges_chart_placeholder(f"{self._world}: no agent yet")
+        else:
+            key = (self._world, chosen.id, chosen.confidence, tuple(sorted((s, r) for s, r in chosen.ranges.items())),
                    tuple(sorted((s, round(v, 4)) for s, v in data["observations"].items() if s in chosen.ranges)))
             if key != self._ranges_key:
                 self._ranges_key = key
@@ -135,6 +141,10 @@ class AgentsPanel:
         x, y = self.x.value, self.y.value
         world = owner.world
         if x == y or not all(x in d["domains"] and y in d["domains"] for d in datas.values()):
+            if self._drawn_key != ("none", world.id):  # nothing to draw yet: say so, of this world
+                self._drawn_key = ("none", world.id)
+                self.map.figure = ranges_chart_placeholder(f"Policy map of {world.id}: no agent yet")
+                self.legend.content = ""
             return
         obs = next(iter(datas.values()))["observations"]
         now = (obs[x], obs[y]) if x in obs and y in obs else None
@@ -148,11 +158,12 @@ class AgentsPanel:
             panels.append({"learner": name, "agents": agents, "lit": lit, "domains": d["domains"], "now": now,
                            "of": len(on_map)})
             keys.append((tuple((a.id, a.ranges[x], a.ranges[y]) for a in agents), tuple(sorted(lit))))
-        key = (x, y, tuple(keys), now)
+        key = (world.id, x, y, tuple(keys), now)
         if key == self._drawn_key:
             return
         self._drawn_key = key
-        self.map.figure = policy_map(panels, world.controls, x, y, world.units, list(self._trajectory)[-60:])
+        self.map.figure = policy_map(panels, world.controls, x, y, world.units, list(self._trajectory)[-60:],
+                                     world=world.id)
         counts = ", ".join(f"{p['learner']} {len(p['agents'])}" if len(p["agents"]) == p["of"] else
                            f"{p['learner']} **{len(p['agents'])} of {p['of']}** (the most selected: a map of "
                            f"more would be too slow to draw)" for p in panels)
@@ -160,11 +171,12 @@ class AgentsPanel:
                                "validable now; x: the situation now. Hover an agent for its numbers.")
 
 
-def ranges_chart_placeholder() -> Any:
+def ranges_chart_placeholder(said: str = "no agent yet") -> Any:
+    """A small figure saying ``said``, where a chart has nothing to draw yet."""
     import plotly.graph_objects as go
 
     fig = go.Figure()
-    fig.update_layout(height=200, annotations=[{"text": "no agent yet", "showarrow": False, "x": 0.5, "y": 0.5,
+    fig.update_layout(height=200, annotations=[{"text": said, "showarrow": False, "x": 0.5, "y": 0.5,
                                                 "xref": "paper", "yref": "paper"}],
                       xaxis={"visible": False}, yaxis={"visible": False})
     return fig

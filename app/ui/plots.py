@@ -47,9 +47,9 @@ def axis_title(signal: str, units: dict[str, str]) -> str:
 
 
 def policy_map(panels: Sequence[dict[str, Any]], controls: dict[str, Control], x: str, y: str,
-               units: dict[str, str], trajectory: Sequence[tuple[float, float]] = ()) -> go.Figure:
+               units: dict[str, str], trajectory: Sequence[tuple[float, float]] = (), world: str = "") -> go.Figure:
     """``panels``: per learner ``{"learner", "agents", "lit" (ids valid or validable now), "domains", "now"}``
-    (agents with ``id, action, confidence, ranges``)."""
+    (agents with ``id, action, confidence, ranges``); ``world`` is named in the title."""
     fig = make_subplots(rows=1, cols=max(1, len(panels)), subplot_titles=[p["learner"] for p in panels],
                         horizontal_spacing=0.12)
     shown_legend: set[Any] = set()
@@ -97,8 +97,9 @@ def policy_map(panels: Sequence[dict[str, Any]], controls: dict[str, Control], x
                                                 "x": 1.02, "len": 0.9}}), row=1, col=col)
         fig.update_xaxes(title_text=axis_title(x, units), range=list(dx), row=1, col=col)
         fig.update_yaxes(title_text=axis_title(y, units), range=list(dy), row=1, col=col)
+    title = f"Policy map{f' of {world}' if world else ''}: agents on {x} x {y}"
     fig.update_layout(height=380, margin=MARGIN, font=FONT, legend={"orientation": "h", "y": -0.25},
-                      plot_bgcolor="#fafafa", title={"text": f"Policy map: agents on {x} x {y}", "x": 0.02})
+                      plot_bgcolor="#fafafa", title={"text": title, "x": 0.02})
     return fig
 
 
@@ -135,32 +136,46 @@ def ranges_chart(agent: Any, observations: dict[str, float], domains: dict[str, 
     return fig
 
 
-def teaching_chart(rows: Sequence[dict[str, Any]], learners: Sequence[str]) -> go.Figure:
-    """Minute by minute: the tally per mode, demonstrations and corrections, agents per learner.
+def _chart_title(world: str) -> str:
+    return f"Teaching{f' {world}' if world else ''}, minute by minute"
 
-    Every series has a colour of its own (:data:`SERIES`, given in order: no two lines look alike),
-    every plot its axis titles, and before the first minute the plots say so instead of showing empty
-    frames."""
+
+def _series(rows: Sequence[dict[str, Any]], learners: Sequence[str],
+            tallies: Sequence[str]) -> list[tuple[str, int, list[Any], list[Any]]]:
+    """The charts' series in their order: (name, row of the plot, minutes, values)."""
     minutes = [r["minute"] + 1 for r in rows]
-    tallies = sorted({k for r in rows for k in r["gained"]})
-    colours = iter(SERIES * (1 + (2 * len(tallies) + 2 + len(learners)) // len(SERIES)))
-    fig = make_subplots(rows=3, cols=1, shared_xaxes=True, vertical_spacing=0.09,
-                        subplot_titles=[f"{', '.join(tallies) or 'tally'} per minute",
-                                        "tutor's actions per minute", "Context agents"])
+    series = []
     for k in tallies:
         for mode, name in (("autonomy", f"{k}: ALEX alone"), ("demonstration", f"{k}: demonstration")):
             # A minute with no decision in the mode has no rate in it (a gap, not a zero).
             ys = [r["gained"].get(k, {}).get(mode, 0) if r["decisions"].get(mode) else None for r in rows]
-            fig.add_trace(go.Scatter(x=minutes, y=ys, mode="lines+markers", name=name, line={"color": next(colours)}),
-                          row=1, col=1)
-    fig.add_trace(go.Bar(x=minutes, y=[r["demonstrated"] for r in rows], name="demonstrated",
-                         marker={"color": next(colours)}), row=2, col=1)
-    fig.add_trace(go.Bar(x=minutes, y=[r["corrected"] for r in rows], name="corrections",
-                         marker={"color": next(colours)}), row=2, col=1)
-    for name in learners:
-        fig.add_trace(go.Scatter(x=minutes, y=[r["agents"].get(name) for r in rows], mode="lines+markers",
-                                 name=f"agents: {name}", line={"color": next(colours)}),
-                      row=3, col=1)
+            series.append((name, 1, minutes, ys))
+    series.append(("demonstrated", 2, minutes, [r["demonstrated"] for r in rows]))
+    series.append(("corrections", 2, minutes, [r["corrected"] for r in rows]))
+    series += [(f"agents: {name}", 3, minutes, [r["agents"].get(name) for r in rows]) for name in learners]
+    return series
+
+
+def teaching_chart(rows: Sequence[dict[str, Any]], learners: Sequence[str], world: str = "") -> go.Figure:
+    """Minute by minute: the tally per mode, demonstrations and corrections, agents per learner (of ``world``,
+    named in the title: a glance tells which world the charts are of).
+
+    Every series has a colour of its own (:data:`SERIES`, given in order: no two lines look alike),
+    every plot its axis titles, and before the first minute the plots say so instead of showing empty
+    frames."""
+    tallies = sorted({k for r in rows for k in r["gained"]})
+    series = _series(rows, learners, tallies)
+    colours = iter(SERIES * (1 + len(series) // len(SERIES)))
+    fig = make_subplots(rows=3, cols=1, shared_xaxes=True, vertical_spacing=0.09,
+                        subplot_titles=[f"{', '.join(tallies) or 'tally'} per minute",
+                                        "tutor's actions per minute", "Context agents"])
+    for name, row, xs, ys in series:
+        colour = next(colours)
+        if row == 2:
+            fig.add_trace(go.Bar(x=xs, y=ys, name=name, marker={"color": colour}), row=row, col=1)
+        else:
+            fig.add_trace(go.Scatter(x=xs, y=ys, mode="lines+markers", name=name, line={"color": colour}),
+                          row=row, col=1)
     fig.update_xaxes(title_text="minute of the world's time", row=3, col=1)
     for row, title in enumerate((f"{', '.join(tallies) or 'tally'} per minute", "actions", "agents"), start=1):
         fig.update_yaxes(title_text=title, row=row, col=1, rangemode="tozero")
@@ -168,5 +183,28 @@ def teaching_chart(rows: Sequence[dict[str, Any]], learners: Sequence[str]) -> g
         fig.add_annotation(text="no data yet: the charts begin with the world's first minute", showarrow=False,
                            xref="paper", yref="paper", x=0.5, y=0.5, font={"size": 15, "color": "#555"})
     fig.update_layout(height=560, margin=MARGIN, font=FONT, barmode="group", legend={"orientation": "h", "y": -0.12},
-                      title={"text": "Teaching, minute by minute", "x": 0.02})
+                      title={"text": _chart_title(world), "x": 0.02})
     return fig
+
+
+class TeachingChart:
+    """:func:`teaching_chart` for one tab, its figures kept: a new minute, or a world of the same learners
+    and tallies, only gives the kept figure its new numbers and title. Making a figure of three plots
+    takes Plotly about 80 ms of Python (under the interpreter's lock the worlds step with); new numbers,
+    about 5."""
+
+    def __init__(self) -> None:
+        self._figures: dict[tuple[Any, ...], go.Figure] = {}
+
+    def figure(self, rows: Sequence[dict[str, Any]], learners: Sequence[str], world: str = "") -> go.Figure:
+        tallies = sorted({k for r in rows for k in r["gained"]})
+        key = (tuple(learners), tuple(tallies), bool(rows))
+        fig = self._figures.get(key)
+        if fig is None:
+            fig = self._figures[key] = teaching_chart(rows, learners, world)
+            return fig
+        with fig.batch_update():
+            for trace, (_, _, xs, ys) in zip(fig.data, _series(rows, learners, tallies), strict=True):
+                trace.x, trace.y = xs, ys
+            fig.layout.title.text = _chart_title(world)
+        return fig

@@ -47,6 +47,12 @@ class SceneDrawer:
         #: times a second kept a browser without a GPU so busy that switching worlds took seconds.
         self._made: dict[str, tuple[Any, np.ndarray]] = {}
         scene.reset()
+        # A flat drawing, lit flat: no shadows and no environment map. Both cost a browser without a GPU
+        # most of a core while the world moved (its WebGL in software: 0.65 of a core for the arena, 0.2
+        # without them), which slowed everything else on the page; and the map's light washed out the
+        # kinds' declared colours.
+        scene.configure_default_lights(enabled=True, cast_shadow=False)
+        scene.configure_environment_map(None)
         for i, shape in enumerate(view.scenery):
             self._draw(f"/world/scenery/{i}", shape, LAYER * i)
         self._top = LAYER * (len(view.scenery) + 1)

@@ -16,6 +16,7 @@ from typing import Any
 import viser
 
 from ..ownership.registry import Registry
+from ..ownership.views import Views
 from .guard import UIGuard, UnguardedUI
 from .tab import Tab
 
@@ -37,8 +38,10 @@ class TeachingUI:
     """The viser server and a :class:`app.ui.tab.Tab` per browser tab (see the module docstring)."""
 
     def __init__(self, registry: Registry, host: str, port: int, api_port: int = 8000, token: str | None = None,
-                 origins: tuple[str, ...] = ()) -> None:
+                 origins: tuple[str, ...] = (), views: Views | None = None) -> None:
         self.registry = registry
+        #: Which world each tab shows, told to the drive page in its frame (:mod:`app.ownership.views`).
+        self.views = views if views is not None else Views()
         self.api_host = "127.0.0.1" if host in ("0.0.0.0", "::") else host
         self.api_port = api_port
         self.token = token
@@ -78,7 +81,9 @@ class TeachingUI:
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
         with self.lock:
-            self.tabs.pop(client.client_id, None)
+            tab = self.tabs.pop(client.client_id, None)
+        if tab is not None:
+            tab.close()
 
     def _worlds_changed(self) -> None:
         with self.lock:
@@ -92,7 +97,7 @@ class TeachingUI:
                 # A client gone before its panel was built (its disconnect came first) leaves no tab behind.
                 connected = self.server.get_clients()
                 for key in [k for k, t in self.tabs.items() if t.client_id is not None and k not in connected]:
-                    del self.tabs[key]
+                    self.tabs.pop(key).close()
                 tabs = list(self.tabs.values())
             for tab in tabs:
                 if tab.client_id is not None and tab.client_id not in self.server.get_clients():

@@ -32,8 +32,9 @@ import viser
 from ..kinds import FIRST, KINDS, WORLDS
 from ..ownership.owner import WorldOwner
 from ..ownership.registry import Registry, TooManyWorlds
+from ..ownership.views import Views
 from .agents import AgentsPanel
-from .plots import teaching_chart
+from .plots import TeachingChart, teaching_chart
 from .scene import SIZE, SceneDrawer
 
 
@@ -47,14 +48,22 @@ class Host(Protocol):
     api_port: int
     token: str | None
     server: viser.ViserServer
+    views: Views
 
 #: The speed slider's range, within what a world takes (:attr:`WorldOwner.MIN_RATE`, ``MAX_RATE``).
 SPEED = (max(0.5, WorldOwner.MIN_RATE), min(60.0, WorldOwner.MAX_RATE))
 PANEL_HZ = 3.0  # the inspector and the policy map
+#: The Teach tab's figures (step, caption, agents, who tutors): text changing 20 times a second cannot be
+#: read, and every change is a layout and a paint of the panel.
+FIGURES_HZ = 4.0
 CHART_S = 2.0  # the charts and the episodes
 TRAIL = 400
 #: How long after the camera is placed the drive page's frame is put in (see :meth:`Tab.select`).
 FRAME_AFTER_S = 0.2
+#: After a new world's scene: its charts (the Charts tab may be the one open), then the inspector and
+#: the policy map. Each Plotly figure holds a browser without a GPU for a few hundred milliseconds; one
+#: after the other, every view has the new world within a second.
+CHART_AFTER_S = 0.1
 PANELS_AFTER_S = 0.4
 NONE = "(none)"
 
@@ -79,8 +88,14 @@ class Tab:
         #: for a moment, the control is theirs and the server's older value is not put back in it.
         self._following = threading.local()
         self._touched: dict[str, float] = {}
+        #: The drive page's frame, made once (the first world shown) and then told each world chosen
+        #: through this tab's view: see :meth:`select`.
+        self.view = ui.views.open()
+        self._charts = TeachingChart()
         self._frame: str | None = None
         self._frame_at = 0.0
+        self._figures_at = 0.0
+        self._drawn_world: str | None = None
         gui.configure_theme(control_width="large", show_share_button=False)
         gui.main_panel.dock_right()  # the panel beside the scene, not over it: the scene fills the rest
         gui.main_panel.set_width(640)  # room for legible plots
@@ -91,11 +106,12 @@ class Tab:
 
     def _build(self) -> None:
         gui = self.gui
+        # Above the tabs: every tab of the panel shows this world, and it can be changed from any of them.
+        self.selector = gui.add_dropdown("World", (NONE,), initial_value=NONE)
         tabs = gui.add_tab_group()
         teach, agents, policy, charts, worlds = (tabs.add_tab(t) for t in
                                                  ("Teach", "Agents", "Policy map", "Charts", "Worlds"))
         with teach:
-            self.selector = gui.add_dropdown("World", (NONE,), initial_value=NONE)
             self.figures = gui.add_markdown("")
             self.autonomy = gui.add_checkbox("Autonomy", False, hint="on: ALEX drives, and holding a control corrects it")
             self.pause = gui.add_checkbox("Pause", False, hint="a pause ends the episode")
@@ -217,19 +233,29 @@ class Tab:
             self.selected = None if world_id == NONE else world_id
             self.kind = None  # the next refresh rebuilds the scene and the panel for this world
             self.trail.clear()
+        self.ui.views.show(self.view, self.selected)  # the drive page in the frame follows at once
         owner = self._owner()
         if owner is None:
             self.drive.content = ""
             self._frame = None
             return
         self._follow(owner.state())
-        src = f"http://{self.ui.api_host}:{self.ui.api_port}/static/drive.html?world={world_id}&embedded=1"
+        if self.drive.content or self._frame is not None:
+            return  # the frame is there (or about to be): it moves to the world itself, told by the view
+        # One frame for the tab's life: a new page per world took seconds to load without a GPU, and the
+        # keys meanwhile drove the world it was made for. It listens to the tab's view instead.
+        src = (f"http://{self.ui.api_host}:{self.ui.api_port}/static/drive.html?world={quote(world_id)}"
+               f"&view={quote(self.view)}&embedded=1")
         if self.ui.token:  # the frame's page calls the API; only connections the guard let in receive it
             src += f"&token={quote(self.ui.token)}"
         # Put in the panel by a refresh, a moment after the world's scene is built and its camera placed:
         # a frame loading while the client moved its camera was aborted (Chromium: ERR_ABORTED, a dead page).
         self._frame = (f'<iframe src="{html.escape(src)}" allow="gamepad" title="drive" '
                        'style="width:100%;height:900px;border:0"></iframe>')
+
+    def close(self) -> None:
+        """The tab is gone: its view closes (the drive page in its frame is told)."""
+        self.ui.views.close(self.view)
 
     #: How long a control a person moved is left alone by :meth:`_follow`.
     TOUCHED_S = 1.0
@@ -263,6 +289,8 @@ class Tab:
         camera.look_at = (w / 2, h / 2, 0.0)
 
     def _draw(self, owner: WorldOwner, state: dict[str, Any]) -> None:
+        fresh = self.kind != state["kind"] or state["id"] != self._drawn_world
+        self._drawn_world = state["id"]
         if self.kind != state["kind"]:
             self.drawer = SceneDrawer(self.scene, WORLDS[state["kind"]].view)
             self.kind = state["kind"]
@@ -270,11 +298,10 @@ class Tab:
             now = time.monotonic()
             self._frame_at = now + FRAME_AFTER_S
             self.agents_panel.world_changed(owner)
-            # The inspector, the policy map and the charts a moment after the scene, the caption and the
-            # drive page: a Plotly figure of every agent is the heaviest thing a browser draws, and sent
-            # with them it held them back.
+            # The charts, then the inspector and the policy map, a moment after the scene and the caption:
+            # a Plotly figure is the heaviest thing a browser draws, and sent with them it held them back.
             self._panel_at = now - 1.0 / PANEL_HZ + PANELS_AFTER_S
-            self._chart_at = now - CHART_S + PANELS_AFTER_S
+            self._chart_at = now - CHART_S + CHART_AFTER_S
         drawer = self.drawer
         assert drawer is not None
         drawer.show(state["drawing"])
@@ -283,9 +310,20 @@ class Tab:
             self.trail.append(place)
         drawer.path("/world/trail", self.trail, (30, 30, 30), 0.004)
         drawer.points("/world/created", owner.marks(), (200, 30, 200))
+        self._show_figures(state, fresh)
+
+    def _show_figures(self, state: dict[str, Any], fresh: bool = False) -> None:
+        """The Teach tab's figures, at most :data:`FIGURES_HZ` times a second (at once for a new world); the
+        latest state always shows in the end (each refresh calls this)."""
+        text = self._figures_text(state)
+        now = time.monotonic()
+        if text != self.figures.content and (fresh or now - self._figures_at >= 1.0 / FIGURES_HZ):
+            self._figures_at = now
+            self.figures.content = text
+
+    def _figures_text(self, state: dict[str, Any]) -> str:
         agents = ", ".join(f"{n} {k}" for n, k in state["agents"].items())
-        self.figures.content = f"**{state['id']}**: step {state['step']}, {state['caption']}  \nagents: {agents}" \
-                               f"  \n{self._tutoring(state)}"
+        return f"**{state['id']}**: step {state['step']}, {state['caption']}  \nagents: {agents}  \n{self._tutoring(state)}"
 
     @staticmethod
     def _tutoring(state: dict[str, Any]) -> str:
@@ -332,6 +370,8 @@ class Tab:
             if moment != self._last_moment or self.kind != state["kind"]:
                 self._draw(owner, state)
                 self._last_moment = moment
+            else:
+                self._show_figures(state)
             self._follow(state)
             if now - self._panel_at >= 1.0 / PANEL_HZ or self.agents_panel.changed.is_set():
                 self._panel_at = now
@@ -340,7 +380,7 @@ class Tab:
             if now - self._chart_at >= CHART_S:
                 self._chart_at = now
                 self._episodes(owner)
-                self.chart.figure = teaching_chart(owner.history_rows(), owner.world.learner_names)
+                self.chart.figure = self._charts.figure(owner.history_rows(), owner.world.learner_names, owner.world.id)
             elif self._frame is not None and now >= self._frame_at:  # the drive page, after the camera (select)
                 if self.drive.content != self._frame:
                     self.drive.content = self._frame

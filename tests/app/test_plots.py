@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from app.ui.plots import teaching_chart
+from app.ui.plots import TeachingChart, teaching_chart
 
 
 def minute(m: int) -> dict:
@@ -29,3 +29,15 @@ def test_every_series_has_a_colour_of_its_own_and_every_axis_a_title():
 def test_before_the_first_minute_the_charts_say_no_data_yet():
     fig = teaching_chart([], ["motor"])
     assert any("no data yet" in a.text for a in fig.layout.annotations)
+
+
+def test_a_kept_chart_takes_new_numbers_and_its_world_and_is_the_chart_made_afresh():
+    charts = TeachingChart()
+    first = charts.figure([minute(0)], ["left", "right"], "arena-2")
+    again = charts.figure([minute(0), minute(1)], ["left", "right"], "arena-5")
+    assert again is first  # kept: the same figure, given its new numbers
+    fresh = teaching_chart([minute(0), minute(1)], ["left", "right"], "arena-5")
+    assert again.to_plotly_json() == fresh.to_plotly_json()
+    assert fresh.layout.title.text == "Teaching arena-5, minute by minute"
+    other = charts.figure([], ["motor"], "car-1")  # other learners: a figure of their own
+    assert other is not first and any("no data yet" in a.text for a in other.layout.annotations)

@@ -56,9 +56,25 @@ def test_lists_the_worlds_and_shows_the_one_chosen(ui):
     assert "mountain-car-1" in ui.world_list.content and "arena-2" in ui.world_list.content
     assert ui.selector.value == "arena-2"
     assert wait_for(lambda: ui.kind == "arena" and "arena-2" in ui.figures.content)
-    # The drive page's frame comes a moment after the scene (app.ui.tab.FRAME_AFTER_S).
-    assert wait_for(lambda: 'allow="gamepad"' in ui.drive.content and "world=arena-2" in ui.drive.content)
-    assert "embedded=1" in ui.drive.content
+    # The drive page's frame comes a moment after the scene (app.ui.tab.FRAME_AFTER_S), made for the first
+    # world the tab showed and listening to the tab's view, which shows the world chosen since.
+    assert wait_for(lambda: 'allow="gamepad"' in ui.drive.content and "world=mountain-car-1" in ui.drive.content)
+    assert "embedded=1" in ui.drive.content and f"view={ui.view}" in ui.drive.content
+    assert ui.ui.views.world(ui.view) == "arena-2"
+
+
+def test_the_drive_page_is_one_frame_that_follows_the_view_and_goes_with_the_tab(server):
+    """A frame per world chosen took seconds to load in a browser without a GPU, the keys meanwhile on
+    the world left: the frame stays and is told each world through the tab's view."""
+    tab = server.open_tab(server.server.gui, server.server.scene)
+    assert wait_for(lambda: "drive.html" in tab.drive.content)
+    frame = tab.drive.content
+    for world, kind in (("arena-2", "arena"), ("mountain-car-1", "mountain_car"), ("arena-2", "arena")):
+        tab.selector.value = world
+        assert wait_for(lambda kind=kind: tab.kind == kind)
+        assert server.views.world(tab.view) == world and tab.drive.content == frame
+    tab.close()
+    assert not server.views.is_open(tab.view)
 
 
 def centre(ui, node: str) -> tuple[float, float]:
@@ -132,7 +148,7 @@ def test_the_pendulum_is_drawn_from_its_own_declaration():
         owner.step(3, {"torque": 2.0})
         bob = owner.world.where()
         assert wait_for(lambda: max(abs(a - b) for a, b in zip(centre(ui, "/world/moving/1"), bob)) < 1e-3)
-        assert wait_for(lambda: "pendulum-1" in ui.drive.content)
+        assert wait_for(lambda: "pendulum-1" in ui.drive.content and server.views.world(ui.view) == "pendulum-1")
     finally:
         server.stop()
 
@@ -152,7 +168,7 @@ def test_every_kind_is_made_taught_and_drawn_from_the_panel(ui, kind):
         owner.step(1, tutor(owner.state()["observations"]))
     assert sum(owner.state()["agents"].values()) > 0
     caption = owner.state()["caption"]
-    assert wait_for(lambda: caption in ui.figures.content and f"world={world_id}" in ui.drive.content)
+    assert wait_for(lambda: caption in ui.figures.content and ui.ui.views.world(ui.view) == world_id)
     assert wait_for(lambda: "/world/moving/0" in ui.drawer.handles)
 
 

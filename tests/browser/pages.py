@@ -26,8 +26,11 @@ def open_ui(browser, ui: str, viewport=None):
 
 
 def panel_tab(page, name: str) -> None:
-    """Click a tab of the panel (a plain mouse click: the panel redraws too often for a locator's click)."""
-    box = page.get_by_role("tab", name=name).bounding_box(timeout=10000)
+    """Click a tab of the panel (a plain mouse click: the panel redraws too often for a locator's click),
+    scrolled into view first (the panel scrolls: the drive page in it is long)."""
+    tab = page.get_by_role("tab", name=name)
+    tab.scroll_into_view_if_needed(timeout=10000)
+    box = tab.bounding_box(timeout=10000)
     page.mouse.click(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
 
 

@@ -57,13 +57,13 @@ def test_the_panel_toggles_autonomy_and_the_inspector_shows_an_agent(server, bro
     assert page.get_by_text("validable").count() > 0 and page.get_by_text("value now").count() > 0
     shot(page, "viser-agents")
     panel_tab(page, "Policy map")
-    page.get_by_text("Policy map: agents on green_angle x green_distance").wait_for(timeout=20000)
+    page.get_by_text("Policy map of arena-2: agents on green_angle x green_distance").wait_for(timeout=20000)
     # axes named, with units (an x axis per wheel), and the wheels' diverging colour scale
     assert page.locator(".xtitle, .x2title", has_text="green_angle (rad)").count() == 2
     page.wait_for_timeout(1000)
     shot(page, "viser-policy-map")
     panel_tab(page, "Charts")
-    page.get_by_text("Teaching, minute by minute").first.wait_for(timeout=20000)
+    page.get_by_text("Teaching arena-2, minute by minute").first.wait_for(timeout=20000)
     page.wait_for_timeout(1000)
     shot(page, "viser-charts")
     panel_tab(page, "Worlds")

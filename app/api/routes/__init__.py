@@ -10,10 +10,10 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from . import episodes, health, kinds, learners, live, record, worlds
+from . import episodes, health, kinds, learners, live, record, views, worlds
 
 router = APIRouter(prefix="/api")
-for _part in (health, kinds, worlds, learners, record, episodes, live):
+for _part in (health, kinds, worlds, learners, record, episodes, live, views):
     router.include_router(_part.router)
 
 __all__ = ["router"]
