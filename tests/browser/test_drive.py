@@ -138,6 +138,41 @@ def test_arcade_keys_mix_forward_and_turn_into_the_wheels(server, browser):
     page.close()
 
 
+def knob(page, pad: str) -> tuple[float, float]:
+    """Where a pad's knob is drawn, from the pad's centre (px; y down)."""
+    box, k = page.locator(f"#{pad}").bounding_box(), page.locator(f"#{pad} .knob").bounding_box()
+    return (k["x"] + k["width"] / 2 - box["x"] - box["width"] / 2, k["y"] + k["height"] / 2 - box["y"] - box["height"] / 2)
+
+
+def test_the_controls_show_what_the_keys_and_a_gamepad_hold(server, browser):
+    """The arcade stick's knob goes where the keys drive (forward up, a turn right), the pads' where their
+    keys hold them, a gamepad's stick likewise; all back at rest when let go."""
+    page = open_page(browser, f"{server}/static/drive.html?world=arena-2")
+    assert page.locator("#controls").get_attribute("data-drive") == "arcade"
+    page.keyboard.down("ArrowUp")
+    page.keyboard.down("ArrowRight")
+    page.wait_for_timeout(900)  # both keys ramped to full
+    assert wait_until(lambda: knob(page, "pad-arcade")[1] < -40 and knob(page, "pad-arcade")[0] > 40, timeout=2)
+    tutor = page.evaluate("window.drive.current()")["tutor"]
+    assert page.locator("#pad-arcade output").inner_text() == f"{tutor['left']} / {tutor['right']}"
+    page.keyboard.up("ArrowUp")
+    page.keyboard.up("ArrowRight")
+    assert wait_until(lambda: max(map(abs, knob(page, "pad-arcade"))) < 1, timeout=2)
+    assert page.locator("#pad-arcade output").inner_text() == "–"
+    page.click("#drive-mode")  # a pad per wheel: each follows its keys
+    page.keyboard.down("w")
+    page.wait_for_timeout(900)
+    assert wait_until(lambda: knob(page, "pad-left")[1] < -40 and abs(knob(page, "pad-right")[1]) < 1, timeout=2)
+    assert page.locator("#pad-left output").inner_text() == "100"
+    page.keyboard.up("w")
+    assert wait_until(lambda: abs(knob(page, "pad-left")[1]) < 1, timeout=2)
+    page.click("#drive-mode")
+    page.close()
+    pad = open_page(browser, f"{server}/static/drive.html?world=arena-2", FAKE_GAMEPAD)  # left stick full ahead
+    assert wait_until(lambda: knob(pad, "pad-arcade")[1] < -40 and abs(knob(pad, "pad-arcade")[0]) < 1, timeout=2)
+    pad.close()
+
+
 def test_the_car_page_and_the_autonomy_toggle(server, browser):
     page = open_page(browser, f"{server}/static/drive.html?world=mountain-car-1")
     # The controls are the kind's declared ones: the motor's three buttons, no pad.
