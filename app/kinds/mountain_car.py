@@ -29,7 +29,8 @@ class MountainCarWorld(World):
     policy_axes = ("position", "velocity")
     fields = {"position": float, "velocity": float}
     view = View(
-        bounds=(MountainCar.min_position - 0.05, -0.05, MountainCar.max_position + 0.05, 1.1), viewpoint="side",
+        # Room for the whole car at either end of the track (at the goal, half of it is past the last point).
+        bounds=(MountainCar.min_position - 0.05, -0.05, MountainCar.max_position + CAR_LENGTH, 1.1), viewpoint="side",
         scenery=(line(((x, MountainCar.height(x)) for x in _XS), "#505050", 0.012),
                  line(((MountainCar.goal_position, MountainCar.height(MountainCar.goal_position)),
                        (MountainCar.goal_position, MountainCar.height(MountainCar.goal_position) + 0.15)), "#28aa3c",

@@ -4,6 +4,9 @@
 
 import { $, embedded, page } from "./page.js";
 
+/** The page's small-screen layout (drive.css: the stage is the screen), where the world takes the room left. */
+const FIT = matchMedia("(max-width: 899px), (max-height: 560px)");
+
 function drawShapes(ctx, shapes, map) {
   for (const s of shapes) {
     ctx.beginPath();
@@ -29,15 +32,23 @@ export function draw(state) {
   const [x0, y0, x1, y1] = kind.view.bounds;
   const ratio = window.devicePixelRatio || 1;
   const width = canvas.clientWidth || 320;
-  const height = Math.min(width * (y1 - y0) / (x1 - x0), window.innerHeight * (window.innerWidth >= 900 ? 0.8 : 0.5));
+  let height;
+  if (FIT.matches) {  // a phone: the stage gives the world what its controls leave (drive.css)
+    canvas.style.height = "";
+    height = canvas.clientHeight || width;
+  } else {
+    height = Math.min(width * (y1 - y0) / (x1 - x0), window.innerHeight * 0.8);
+    canvas.style.height = `${height}px`;
+  }
   if (canvas.width !== Math.round(width * ratio) || canvas.height !== Math.round(height * ratio)) {
     canvas.width = Math.round(width * ratio);
     canvas.height = Math.round(height * ratio);
-    canvas.style.height = `${height}px`;
   }
+  // The whole drawing in sight, centred: what moves in it (the rover) can never leave the view.
   const scale = Math.min(canvas.width / (x1 - x0), canvas.height / (y1 - y0));
   const left = (canvas.width - scale * (x1 - x0)) / 2;
-  const map = (x, y) => [left + (x - x0) * scale, canvas.height - (y - y0) * scale];  // y up
+  const bottom = (canvas.height - scale * (y1 - y0)) / 2;
+  const map = (x, y) => [left + (x - x0) * scale, canvas.height - bottom - (y - y0) * scale];  // y up
   map.scale = scale;
   const ctx = canvas.getContext("2d");
   ctx.clearRect(0, 0, canvas.width, canvas.height);

@@ -190,3 +190,21 @@ def test_a_pendulum_kept_before_its_environment_kept_observations_comes_back() -
     world.restore_env({"theta": 1.0, "angular_velocity": -0.5, "actions": {"torque": 0.4}})
     assert world.observations == {"cos_theta": math.cos(1.0), "sin_theta": math.sin(1.0), "angular_velocity": -0.5}
     assert world.env.state == [1.0, -0.5] and world.actions == {"torque": 0.4} and world.angle == pytest.approx(1.0)
+
+
+def drawn_points(shapes):
+    for s in shapes:
+        if s["shape"] == "circle":
+            yield from ((s["x"] - s["r"], s["y"] - s["r"]), (s["x"] + s["r"], s["y"] + s["r"]))
+        else:
+            yield from s["points"]
+
+
+@pytest.mark.parametrize("position", [-1.2, -0.5, 0.59, 0.6])
+def test_the_car_is_drawn_inside_its_view_at_either_end_of_the_track(position):
+    """At the goal half the car was past the view's right edge: the drive page and the scene cut it off."""
+    world = make_world("mountain_car", "car", seed=0)
+    world.env.reset(options={"position": position, "velocity": 0.0})
+    x0, y0, x1, y1 = world.view.bounds
+    for x, y in drawn_points(world.drawing()):
+        assert x0 <= x <= x1 and y0 <= y <= y1, (position, x, y)
