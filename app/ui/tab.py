@@ -68,6 +68,16 @@ PANELS_AFTER_S = 0.4
 NONE = "(none)"
 
 
+def known(camera: Any, name: str) -> float | None:
+    """A client camera's ``aspect`` (its canvas's width over height) or ``fov``, or ``None`` before the
+    browser said it (viser's handle asserts it has heard from the client)."""
+    try:
+        value = float(getattr(camera, name))
+    except (AssertionError, AttributeError, ZeroDivisionError, TypeError):
+        return None
+    return value if math.isfinite(value) and value > 0 else None
+
+
 class Tab:
     """The panel and scene of one browser tab (``gui``, ``scene``: a client's; or the server's, for all)."""
 
@@ -96,6 +106,9 @@ class Tab:
         self._frame_at = 0.0
         self._figures_at = 0.0
         self._drawn_world: str | None = None
+        self._fitted_aspect: float | None = None
+        if camera is not None and hasattr(camera, "on_update"):
+            camera.on_update(self._camera_moved)
         gui.configure_theme(control_width="large", show_share_button=False)
         gui.main_panel.dock_right()  # the panel beside the scene, not over it: the scene fills the rest
         gui.main_panel.set_width(640)  # room for legible plots
@@ -276,17 +289,31 @@ class Tab:
     # -- the scene --------------------------------------------------------------------------------------
 
     def _fit_camera(self, kind: str) -> None:
-        """The camera square on the world's drawing, close enough for it to fill the view."""
+        """The camera square on the world's drawing, close enough for it to fill the view (all of it: the
+        camera's aspect is the canvas's, left of the panel, once the browser has told it)."""
         x0, y0, x1, y1 = WORLDS[kind].view.bounds
         scale = SIZE / max(x1 - x0, y1 - y0)
         w, h = (x1 - x0) * scale, (y1 - y0) * scale
         camera = self.camera if self.camera is not None else self.ui.server.initial_camera
-        fov = getattr(camera, "fov", None) or math.radians(50)
-        aspect = getattr(camera, "aspect", None) or 1.5
-        distance = 1.08 * max(h / 2, w / 2 / aspect) / math.tan(fov / 2)
+        fov = known(camera, "fov") or math.radians(50)
+        aspect = known(camera, "aspect")
+        self._fitted_aspect = aspect
+        distance = 1.08 * max(h / 2, w / 2 / (aspect or 1.5)) / math.tan(fov / 2)
         setattr(camera, "up_direction" if hasattr(camera, "up_direction") else "up", (0.0, 1.0, 0.0))
         camera.position = (w / 2, h / 2, distance)  # then where it looks (a client's camera moves its look_at along)
         camera.look_at = (w / 2, h / 2, 0.0)
+
+    def _camera_moved(self, camera: Any) -> None:
+        """A client's camera reported (its first report, a move, a resize of its canvas): framed again when its
+        aspect is other than the one the world was framed for. The first framing came before the browser
+        told the canvas's size, for a wide one, and missed half of the car's hill."""
+        aspect = known(camera, "aspect")
+        if aspect is None or self.kind is None:
+            return
+        if self._fitted_aspect is None or abs(aspect - self._fitted_aspect) > 0.02 * self._fitted_aspect:
+            with self.ui.lock:
+                if self.kind is not None:
+                    self._fit_camera(self.kind)
 
     def _draw(self, owner: WorldOwner, state: dict[str, Any]) -> None:
         fresh = self.kind != state["kind"] or state["id"] != self._drawn_world

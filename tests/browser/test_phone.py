@@ -86,9 +86,10 @@ def test_upright_and_sideways_the_world_both_pads_and_the_badges_are_in_sight_an
     left, right = (page.locator(f"#pad-{w}").bounding_box() for w in ("left", "right"))
     cdp = page.context.new_cdp_session(page)
     points = [centre(left), centre(right)]
-    cdp.send("Input.dispatchTouchEvent", {"type": "touchStart", "touchPoints": [{**p, "id": i} for i, p in enumerate(points)]})
+    touches = lambda where: [{**p, "id": i} for i, p in enumerate(where)]  # noqa: E731
+    cdp.send("Input.dispatchTouchEvent", {"type": "touchStart", "touchPoints": touches(points)})
     up = [centre(left, -left["height"] * 0.4), centre(right, -right["height"] * 0.4)]
-    cdp.send("Input.dispatchTouchEvent", {"type": "touchMove", "touchPoints": [{**p, "id": i} for i, p in enumerate(up)]})
+    cdp.send("Input.dispatchTouchEvent", {"type": "touchMove", "touchPoints": touches(up)})
     try:
         held = lambda: page.evaluate("window.drive.current()")["tutor"] or {}  # noqa: E731
         assert wait_until(lambda: held().get("left", 0) > 50 and held().get("right", 0) > 50), \
