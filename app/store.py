@@ -81,6 +81,10 @@ class Batch:
     steps: int | None = None
     env: dict[str, Any] | None = None
     snapshots: dict[str, dict[str, Any]] | None = None
+    #: What the UI draws over the world and a person expects to find again: where agents were created
+    #: and the recent trail (:meth:`app.worlds.World.marks_state`); saved with the snapshots, not every
+    #: change (it changes at every step, and is only a picture).
+    marks: dict[str, Any] | None = None
 
 
 @dataclass
@@ -99,6 +103,7 @@ class SavedWorld:
     devices: bool = False
     #: Steps its record holds (fewer than ``next_seq`` once episodes were discarded).
     records: int = 0
+    marks: dict[str, Any] | None = None
 
 
 def _file_identity(path: str) -> tuple[int, int] | None:
@@ -149,6 +154,8 @@ class Store:
         worlds = {row[1] for row in self._db.execute("PRAGMA table_info(worlds)")}
         if "devices" not in worlds:  # every world of an older database learns in the server's process
             self._db.execute("ALTER TABLE worlds ADD COLUMN devices INTEGER NOT NULL DEFAULT 0")
+        if "marks" not in worlds:  # an older database kept no marks: its worlds start with none
+            self._db.execute("ALTER TABLE worlds ADD COLUMN marks TEXT")
         have = {row[1] for row in self._db.execute("PRAGMA table_info(steps)")}
         for name, (decl, fill) in STEP_COLUMNS.items():
             if name not in have:
@@ -308,7 +315,8 @@ class Store:
 
     def write(self, batches: list[Batch]) -> None:
         """Write ``batches`` in one transaction."""
-        batches = [b for b in batches if b.records or b.env is not None or b.snapshots is not None]
+        batches = [b for b in batches if b.records or b.env is not None or b.snapshots is not None
+                   or b.marks is not None]
         if not batches:
             return
         with self._writing():
@@ -326,6 +334,8 @@ class Store:
                     if b.env is not None:
                         db.execute("UPDATE worlds SET mode = ?, steps = ?, env = ? WHERE id = ?",
                                    (b.mode, b.steps, json.dumps(b.env), b.world_id))
+                    if b.marks is not None:
+                        db.execute("UPDATE worlds SET marks = ? WHERE id = ?", (json.dumps(b.marks), b.world_id))
                     if b.snapshots is not None:
                         db.executemany(
                             "INSERT OR REPLACE INTO snapshots (world_id, learner, snapshot) VALUES (?, ?, ?)",
@@ -371,16 +381,17 @@ class Store:
     def load(self) -> list[SavedWorld]:
         """Every saved world, oldest first."""
         with self._lock:
-            rows = self._db.execute("SELECT id, kind, seed, realtime, mode, steps, env, devices FROM worlds "
+            rows = self._db.execute("SELECT id, kind, seed, realtime, mode, steps, env, devices, marks FROM worlds "
                                     "ORDER BY created").fetchall()
             out = []
-            for wid, kind, seed, realtime, mode, steps, env, devices in rows:
+            for wid, kind, seed, realtime, mode, steps, env, devices, marks in rows:
                 snaps = {n: json.loads(s) for n, s in self._db.execute(
                     "SELECT learner, snapshot FROM snapshots WHERE world_id = ?", (wid,))}
                 (count, held) = self._db.execute("SELECT COALESCE(MAX(seq) + 1, 0), COUNT(*) FROM steps "
                                                  "WHERE world_id = ?", (wid,)).fetchone()
                 out.append(SavedWorld(wid, kind, seed, bool(realtime), mode, steps,
-                                      None if env is None else json.loads(env), snaps, count, bool(devices), held))
+                                      None if env is None else json.loads(env), snaps, count, bool(devices), held,
+                                      None if marks is None else json.loads(marks)))
         return out
 
     # -- the record -------------------------------------------------------------------------------------

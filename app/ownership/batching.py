@@ -70,6 +70,7 @@ class Pending:
         every = SNAPSHOT_EVERY_S * max(1.0, agents / SNAPSHOT_AGENTS)
         if self.taught or (self.acted and now - self.saved_at >= every):
             batch.snapshots = {n: learner.to_dict() for n, learner in world.learners.items()}
+            batch.marks = world.marks_state()
             self.taught = self.acted = False
             self.saved_at = now
         return batch

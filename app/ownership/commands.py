@@ -134,9 +134,15 @@ class Commands:
             return self.world.where()
 
     def marks(self) -> list[tuple[float, float]]:
-        """Where Context agents were created (for the UI)."""
+        """Where Context agents were created (for the UI; kept with the world, across restarts)."""
         with self.lock:
             return list(self.world.creations)
+
+    def trail(self) -> list[tuple[float, float]]:
+        """Where the world was at its latest decisions, and where it is now (the UI's trail; kept with the
+        world: a page opened anew, or a server restarted, finds it again)."""
+        with self.lock:
+            return [*self.world.trail, self.world.where()]
 
     def set_paused(self, paused: bool) -> dict[str, Any]:
         """Pause or resume a real-time world; a pause ends the episode."""

@@ -166,11 +166,13 @@ class Recording:
             self.store.flush(lambda: [self.collect()], lambda b: self.requeue(b))
 
     def restore(self, mode: str, steps: int, env: Mapping[str, Any] | None,
-                snapshots: Mapping[str, Mapping[str, Any]]) -> None:
+                snapshots: Mapping[str, Mapping[str, Any]], marks: Mapping[str, Any] | None = None) -> None:
         """Put back what the store kept (at start-up)."""
         w = self.world
         w.mode = mode
         w.steps = steps
+        if marks is not None:
+            w.restore_marks(marks)
         for name, snap in snapshots.items():
             if name in w.learners and w.devices is None:  # a device keeps its own, newer, in its own file
                 w.put_learner(name, Alex.from_dict(snap))

@@ -147,7 +147,7 @@ class Registry:
             owner = WorldOwner(world, self.store, next_seq=s.next_seq, rate=self.rates.get(s.kind),
                                clock=self._clock_for(world),
                                max_records=self.max_records, records=s.records)
-            owner.restore(s.mode, s.steps, s.env, s.snapshots)
+            owner.restore(s.mode, s.steps, s.env, s.snapshots, s.marks)
             with self._lock:
                 self._owners[s.id] = owner
         with self._lock:

@@ -140,49 +140,64 @@ def _chart_title(world: str) -> str:
     return f"Teaching{f' {world}' if world else ''}, minute by minute"
 
 
-def _series(rows: Sequence[dict[str, Any]], learners: Sequence[str],
-            tallies: Sequence[str]) -> list[tuple[str, int, list[Any], list[Any]]]:
-    """The charts' series in their order: (name, row of the plot, minutes, values)."""
+def _series(rows: Sequence[dict[str, Any]], learners: Sequence[str], tallies: Sequence[str],
+            episodes: Sequence[dict[str, Any]] = ()) -> list[tuple[str, int, list[Any], list[Any]]]:
+    """The charts' series in their order: (name, row of the plot, minutes or episodes, values)."""
     minutes = [r["minute"] + 1 for r in rows]
-    series = []
+    numbers = [e["episode"] for e in episodes]
+    # Per episode: what the kind tallies (a reset starts the boxes at 0 again: here each episode keeps its
+    # own), or, for a kind that tallies nothing, how long the episode took.
+    series = [(f"{k} in the episode", 1, numbers, [e["tally"].get(k, 0) for e in episodes]) for k in tallies] \
+        or [("decisions in the episode", 1, numbers, [e["steps"] for e in episodes])]
     for k in tallies:
         for mode, name in (("autonomy", f"{k}: ALEX alone"), ("demonstration", f"{k}: demonstration")):
             # A minute with no decision in the mode has no rate in it (a gap, not a zero).
             ys = [r["gained"].get(k, {}).get(mode, 0) if r["decisions"].get(mode) else None for r in rows]
-            series.append((name, 1, minutes, ys))
-    series.append(("demonstrated", 2, minutes, [r["demonstrated"] for r in rows]))
-    series.append(("corrections", 2, minutes, [r["corrected"] for r in rows]))
-    series += [(f"agents: {name}", 3, minutes, [r["agents"].get(name) for r in rows]) for name in learners]
+            series.append((name, 2, minutes, ys))
+    series.append(("demonstrated", 3, minutes, [r["demonstrated"] for r in rows]))
+    series.append(("corrections", 3, minutes, [r["corrected"] for r in rows]))
+    series += [(f"agents: {name}", 4, minutes, [r["agents"].get(name) for r in rows]) for name in learners]
     return series
 
 
-def teaching_chart(rows: Sequence[dict[str, Any]], learners: Sequence[str], world: str = "") -> go.Figure:
-    """Minute by minute: the tally per mode, demonstrations and corrections, agents per learner (of ``world``,
-    named in the title: a glance tells which world the charts are of).
+def _tallies(rows: Sequence[dict[str, Any]], episodes: Sequence[dict[str, Any]]) -> list[str]:
+    return sorted({k for r in rows for k in r["gained"]} | {k for e in episodes for k in e["tally"]})
+
+
+def teaching_chart(rows: Sequence[dict[str, Any]], learners: Sequence[str], world: str = "",
+                   episodes: Sequence[dict[str, Any]] = ()) -> go.Figure:
+    """Episode by episode, what the kind tallies (:meth:`app.ownership.owner.WorldOwner.episodes`); then minute
+    by minute: the tally per mode, demonstrations and corrections, agents per learner (of ``world``, named
+    in the title: a glance tells which world the charts are of).
 
     Every series has a colour of its own (:data:`SERIES`, given in order: no two lines look alike),
     every plot its axis titles, and before the first minute the plots say so instead of showing empty
     frames."""
-    tallies = sorted({k for r in rows for k in r["gained"]})
-    series = _series(rows, learners, tallies)
+    tallies = _tallies(rows, episodes)
+    series = _series(rows, learners, tallies, episodes)
     colours = iter(SERIES * (1 + len(series) // len(SERIES)))
-    fig = make_subplots(rows=3, cols=1, shared_xaxes=True, vertical_spacing=0.09,
-                        subplot_titles=[f"{', '.join(tallies) or 'tally'} per minute",
+    per_episode = f"{', '.join(tallies)} per episode" if tallies else "decisions per episode"
+    fig = make_subplots(rows=4, cols=1, vertical_spacing=0.08, row_heights=[0.7, 1, 1, 1],
+                        subplot_titles=[per_episode, f"{', '.join(tallies) or 'tally'} per minute",
                                         "tutor's actions per minute", "Context agents"])
     for name, row, xs, ys in series:
         colour = next(colours)
-        if row == 2:
+        if row in (1, 3):
             fig.add_trace(go.Bar(x=xs, y=ys, name=name, marker={"color": colour}), row=row, col=1)
         else:
             fig.add_trace(go.Scatter(x=xs, y=ys, mode="lines+markers", name=name, line={"color": colour}),
                           row=row, col=1)
-    fig.update_xaxes(title_text="minute of the world's time", row=3, col=1)
-    for row, title in enumerate((f"{', '.join(tallies) or 'tally'} per minute", "actions", "agents"), start=1):
+    fig.update_xaxes(title_text="episode", row=1, col=1, dtick=1)
+    for row in (2, 3):  # the minutes' plots share their axis (zoom one, the others follow)
+        fig.update_xaxes(matches="x2", showticklabels=False, row=row, col=1)
+    fig.update_xaxes(matches="x2", title_text="minute of the world's time", row=4, col=1)
+    for row, title in enumerate((", ".join(tallies) or "decisions", f"{', '.join(tallies) or 'tally'} per minute",
+                                 "actions", "agents"), start=1):
         fig.update_yaxes(title_text=title, row=row, col=1, rangemode="tozero")
-    if not rows:
+    if not rows and not episodes:
         fig.add_annotation(text="no data yet: the charts begin with the world's first minute", showarrow=False,
                            xref="paper", yref="paper", x=0.5, y=0.5, font={"size": 15, "color": "#555"})
-    fig.update_layout(height=560, margin=MARGIN, font=FONT, barmode="group", legend={"orientation": "h", "y": -0.12},
+    fig.update_layout(height=700, margin=MARGIN, font=FONT, barmode="group", legend={"orientation": "h", "y": -0.12},
                       title={"text": _chart_title(world), "x": 0.02})
     return fig
 
@@ -196,15 +211,16 @@ class TeachingChart:
     def __init__(self) -> None:
         self._figures: dict[tuple[Any, ...], go.Figure] = {}
 
-    def figure(self, rows: Sequence[dict[str, Any]], learners: Sequence[str], world: str = "") -> go.Figure:
-        tallies = sorted({k for r in rows for k in r["gained"]})
-        key = (tuple(learners), tuple(tallies), bool(rows))
+    def figure(self, rows: Sequence[dict[str, Any]], learners: Sequence[str], world: str = "",
+               episodes: Sequence[dict[str, Any]] = ()) -> go.Figure:
+        tallies = _tallies(rows, episodes)
+        key = (tuple(learners), tuple(tallies), bool(rows or episodes))
         fig = self._figures.get(key)
         if fig is None:
-            fig = self._figures[key] = teaching_chart(rows, learners, world)
+            fig = self._figures[key] = teaching_chart(rows, learners, world, episodes)
             return fig
         with fig.batch_update():
-            for trace, (_, _, xs, ys) in zip(fig.data, _series(rows, learners, tallies), strict=True):
+            for trace, (_, _, xs, ys) in zip(fig.data, _series(rows, learners, tallies, episodes), strict=True):
                 trace.x, trace.y = xs, ys
             fig.layout.title.text = _chart_title(world)
         return fig

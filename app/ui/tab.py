@@ -9,12 +9,13 @@ in tabs of its own:
   ``add_html`` runs no script, an iframe does, and ``allow="gamepad"`` lets it read a gamepad), and the
   episodes: their list, *discard* (the learners rebuilt from the rest) and *forget* (fresh learners).
 - **Agents** and **Policy map**: :mod:`app.ui.agents`.
-- **Charts**: :func:`app.ui.plots.teaching_chart`.
+- **Charts**: :func:`app.ui.plots.teaching_chart` (episode by episode, then minute by minute).
 - **Worlds**: every world; a new one of any kind, and deleting the one shown (asked twice).
 
 The scene shows the world as its kind declares it (:mod:`app.ui.scene`: the arena from above, the car on
 its hill and the pendulum from the side), with its recent trail and a mark where each Context agent was
-created, the camera fitted to it. Every change goes through the worlds' owners.
+created (both kept with the world: a page opened anew or a server restarted finds them again), the camera
+fitted to it. Every change goes through the worlds' owners.
 """
 
 from __future__ import annotations
@@ -23,7 +24,6 @@ import html
 import math
 import threading
 import time
-from collections import deque
 from typing import Any, Protocol
 from urllib.parse import quote
 
@@ -57,7 +57,6 @@ PANEL_HZ = 3.0  # the inspector and the policy map
 #: read, and every change is a layout and a paint of the panel.
 FIGURES_HZ = 4.0
 CHART_S = 2.0  # the charts and the episodes
-TRAIL = 400
 #: How long after the camera is placed the drive page's frame is put in (see :meth:`Tab.select`).
 FRAME_AFTER_S = 0.2
 #: After a new world's scene: its charts (the Charts tab may be the one open), then the inspector and
@@ -90,7 +89,6 @@ class Tab:
         self.selected: str | None = None
         self.kind: str | None = None
         self.drawer: SceneDrawer | None = None
-        self.trail: deque[tuple[float, float]] = deque(maxlen=TRAIL)
         self._panel_at = self._chart_at = 0.0
         self._last_moment: Any = None
         #: Set on the refresh thread while it puts the server's values in the controls: their callbacks
@@ -143,7 +141,7 @@ class Tab:
                 self.said = gui.add_markdown("")
         self.agents_panel = AgentsPanel(gui, agents, policy)
         with charts:
-            self.chart = gui.add_plotly(teaching_chart([], ()), aspect=0.75)
+            self.chart = gui.add_plotly(teaching_chart([], ()), aspect=1.0)
         with worlds:
             self.world_list = gui.add_markdown("")
             self.new_kind = gui.add_dropdown("Kind", KINDS, initial_value=FIRST)
@@ -245,7 +243,6 @@ class Tab:
         with self.ui.lock:
             self.selected = None if world_id == NONE else world_id
             self.kind = None  # the next refresh rebuilds the scene and the panel for this world
-            self.trail.clear()
         self.ui.views.show(self.view, self.selected)  # the drive page in the frame follows at once
         owner = self._owner()
         if owner is None:
@@ -332,10 +329,7 @@ class Tab:
         drawer = self.drawer
         assert drawer is not None
         drawer.show(state["drawing"])
-        place = owner.where()
-        if not self.trail or self.trail[-1] != place:
-            self.trail.append(place)
-        drawer.path("/world/trail", self.trail, (30, 30, 30), 0.004)
+        drawer.path("/world/trail", owner.trail(), (30, 30, 30), 0.004)
         drawer.points("/world/created", owner.marks(), (200, 30, 200))
         self._show_figures(state, fresh)
 
@@ -373,7 +367,8 @@ class Tab:
                          f"late decisions {late}")
         return "  \n".join(lines)
 
-    def _episodes(self, owner: WorldOwner) -> None:
+    def _episodes(self, owner: WorldOwner) -> list[dict[str, Any]]:
+        """The Episodes folder's table; the episodes, for the charts."""
         episodes = owner.episodes()
         tallies = sorted({k for e in episodes for k in e["tally"]})
         head = "| episode | decisions | s | demonstrated | corrected |" + "".join(f" {k} |" for k in tallies)
@@ -384,6 +379,7 @@ class Tab:
             rows.append(f"| {e['episode']}{mark} | {e['steps']} | {seconds} | {e['demonstrated']} | {e['corrected']} |"
                         + "".join(f" {e['tally'].get(k, 0)} |" for k in tallies))
         self.episodes.content = "\n".join(rows) if episodes else "_nothing recorded yet_"
+        return episodes
 
     def refresh(self) -> None:
         """Called by the UI's refresh thread: the scene when the world moved, the panels now and then."""
@@ -406,8 +402,9 @@ class Tab:
                 self.agents_panel.update(owner)
             if now - self._chart_at >= CHART_S:
                 self._chart_at = now
-                self._episodes(owner)
-                self.chart.figure = self._charts.figure(owner.history_rows(), owner.world.learner_names, owner.world.id)
+                episodes = self._episodes(owner)
+                self.chart.figure = self._charts.figure(owner.history_rows(), owner.world.learner_names, owner.world.id,
+                                                        episodes)
             elif self._frame is not None and now >= self._frame_at:  # the drive page, after the camera (select)
                 if self.drive.content != self._frame:
                     self.drive.content = self._frame

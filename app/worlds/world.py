@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 import secrets
+from collections import deque
 from collections.abc import Callable, Hashable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
@@ -209,6 +210,7 @@ class World:
     learner_names: ClassVar[tuple[str, ...]] = ()
     rest: ClassVar[dict[str, Hashable | None]] = {}
     MAX_MARKS = 2000
+    TRAIL = 400
 
     def __init_subclass__(cls, abstract: bool = False, **kwargs: Any) -> None:
         """A kind's declaration is checked when its module is read: a mistake in a new kind's file is
@@ -240,6 +242,8 @@ class World:
         self.actions: dict[str, Hashable | None] = {n: None for n in self.learner_names}
         #: Where the world was when a learner created a Context agent (the most recent :attr:`MAX_MARKS`).
         self.creations: list[tuple[float, float]] = []
+        #: Where it was at its latest :attr:`TRAIL` decisions (what the UI draws as its trail).
+        self.trail: deque[tuple[float, float]] = deque(maxlen=self.TRAIL)
 
     @property
     def learners(self) -> Mapping[str, Learner]:
@@ -288,6 +292,23 @@ class World:
         ``sim/``) is reset the Gymnasium way, ``reset(seed=...)`` giving the first observations."""
         self.observations, _ = self.env.reset(seed=self.seed)
         self.actions = {n: None for n in self.learner_names}
+
+    def marks_state(self) -> dict[str, Any]:
+        """The creation marks and the trail, to keep (rounded: they are a picture)."""
+        return {"created": [[round(x, 5), round(y, 5)] for x, y in self.creations],
+                "trail": [[round(x, 5), round(y, 5)] for x, y in self.trail]}
+
+    def restore_marks(self, saved: Mapping[str, Any]) -> None:
+        """The marks and trail kept (:meth:`marks_state`); what does not look like them is left out."""
+        def points(key: str) -> list[tuple[float, float]]:
+            out = []
+            for p in saved.get(key) or ():
+                if isinstance(p, (list, tuple)) and len(p) == 2 and all(isinstance(v, (int, float)) for v in p):
+                    out.append((float(p[0]), float(p[1])))
+            return out
+
+        self.creations = points("created")[-self.MAX_MARKS:]
+        self.trail = deque(points("trail"), maxlen=self.TRAIL)
 
     def where(self) -> tuple[float, float]:
         """A 2-D place in the drawing's units, for marks and trails: the car on its hill, the rover."""
@@ -387,9 +408,12 @@ class World:
             decision = learner.last_decision
             feedback[name] = decision.feedback.name.lower() if decision else "none"
             created = created or (decision is not None and decision.created is not None)
+        place = self.where()
         if created:
-            self.creations.append(self.where())
+            self.creations.append(place)
             del self.creations[: -self.MAX_MARKS]
+        if not self.trail or self.trail[-1] != place:
+            self.trail.append(place)
         self.actions = applied
         return Step(self.steps, self.mode, asked.observations, asked.tutor, applied, feedback, self.tally(), episode)
 

@@ -527,3 +527,36 @@ def test_a_database_replaced_under_a_running_server_is_left_alone(tmp_path: Path
         taught = learned(client, car)
     with serve(tmp_path) as client:
         assert learned(client, car) == taught and len(record(client, car)) == 13
+
+
+def test_the_creation_marks_and_the_trail_come_back_after_a_restart(tmp_path: Path) -> None:
+    """What the UI draws over a world (where agents were created, the recent trail) is the world's: a page
+    opened anew, or a server restarted, finds them as they were; forgetting the learners clears the marks."""
+    with serve(tmp_path) as client:
+        arena = create(client, "arena", seed=4)["id"]
+        step(client, arena, {"left": 70.0, "right": 40.0}, steps=12)
+        step(client, arena, {"left": -30.0, "right": 30.0}, steps=4)
+        owner = client.app.state.registry.get(arena)
+        marks, trail = owner.marks(), owner.trail()
+        assert len(marks) > 0 and len(trail) >= 16
+    with serve(tmp_path) as client:
+        owner = client.app.state.registry.get(arena)
+        for kept, was in ((owner.marks(), marks), (owner.trail(), trail)):
+            assert len(kept) == len(was) and all(p == pytest.approx(q, abs=1e-5) for p, q in zip(kept, was))
+        assert client.post(f"/api/worlds/{arena}/learners/forget").status_code == 200
+        assert owner.marks() == []
+    with serve(tmp_path) as client:
+        assert client.app.state.registry.get(arena).marks() == []
+
+
+def test_a_world_of_a_database_without_marks_starts_with_none(tmp_path: Path) -> None:
+    with serve(tmp_path) as client:
+        arena = create(client, "arena", seed=4)["id"]
+        step(client, arena, {"left": 70.0, "right": 40.0}, steps=6)
+    with sqlite3.connect(tmp_path / "t.db") as db:  # as an older server left it: no marks column
+        db.execute("ALTER TABLE worlds DROP COLUMN marks")
+    with serve(tmp_path) as client:
+        owner = client.app.state.registry.get(arena)
+        assert owner.marks() == [] and len(owner.trail()) == 1  # only where it is now
+        step(client, arena, {"left": 70.0, "right": 40.0}, steps=2)
+        assert len(owner.trail()) == 3

@@ -322,3 +322,14 @@ def test_without_a_broker_the_device_choice_is_off():
         assert server.open_tab(server.server.gui, server.server.scene).new_devices.disabled
     finally:
         server.stop()
+
+
+def test_a_tab_opened_anew_draws_the_trail_and_the_marks_its_world_kept(server):
+    """The trail and the creation marks are the world's, not the tab's: a page reloaded finds them."""
+    owner = server.registry.get("arena-2")
+    owner.step(8, {"left": 100.0, "right": 60.0})
+    tab = server.open_tab(server.server.gui, server.server.scene)
+    tab.selector.value = "arena-2"
+    assert wait_for(lambda: tab.kind == "arena" and "/world/trail" in tab.drawer.handles)
+    assert len(tab.drawer.handles["/world/trail"].points) >= 8  # a segment per step at least
+    assert wait_for(lambda: "/world/created" in tab.drawer.handles)
