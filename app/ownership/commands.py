@@ -114,6 +114,7 @@ class Commands:
             # would be recorded under the same step number.
             self._end_partial_period()
             self.world.reset()
+            self.world.trail.clear()  # the trail is the episode's: no line from where it ended to its start
             self.history.reset()
             self.end_episode()
 

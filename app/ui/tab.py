@@ -63,7 +63,7 @@ FRAME_AFTER_S = 0.2
 #: the policy map. Each Plotly figure holds a browser without a GPU for a few hundred milliseconds; one
 #: after the other, every view has the new world within a second.
 CHART_AFTER_S = 0.1
-PANELS_AFTER_S = 0.4
+PANELS_AFTER_S = 0.6
 NONE = "(none)"
 
 

@@ -333,3 +333,11 @@ def test_a_tab_opened_anew_draws_the_trail_and_the_marks_its_world_kept(server):
     assert wait_for(lambda: tab.kind == "arena" and "/world/trail" in tab.drawer.handles)
     assert len(tab.drawer.handles["/world/trail"].points) >= 8  # a segment per step at least
     assert wait_for(lambda: "/world/created" in tab.drawer.handles)
+
+
+def test_a_reset_starts_the_trail_anew_and_keeps_the_marks(server):
+    owner = server.registry.get("arena-2")
+    owner.step(6, {"left": 100.0, "right": 60.0})
+    marks = owner.marks()
+    owner.reset()
+    assert owner.trail() == [owner.where()] and owner.marks() == marks
