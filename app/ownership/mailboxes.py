@@ -19,7 +19,27 @@ from typing import Any
 GONE: dict[str, Any] = {"gone": True}
 
 
-class Subscriber:
+class Newest:
+    """A mailbox of one on an event loop: offered from any thread, read on the loop, only the newest kept
+    (an older item is of no use once a newer came)."""
+
+    def __init__(self, loop: asyncio.AbstractEventLoop) -> None:
+        self.loop = loop
+        self.queue: asyncio.Queue[Any] = asyncio.Queue(maxsize=1)
+
+    def offer(self, item: Any) -> None:
+        def put() -> None:
+            if self.queue.full():
+                self.queue.get_nowait()
+            self.queue.put_nowait(item)
+
+        try:
+            self.loop.call_soon_threadsafe(put)
+        except RuntimeError:  # the loop is closed: the connection is gone
+            pass
+
+
+class Subscriber(Newest):
     """A WebSocket's mailbox: the newest state, delivered on its event loop (older ones are dropped).
 
     :attr:`delivered_at` is when its connection last took a state (:meth:`delivered`): a client that
@@ -27,8 +47,7 @@ class Subscriber:
     """
 
     def __init__(self, loop: asyncio.AbstractEventLoop) -> None:
-        self.loop = loop
-        self.queue: asyncio.Queue[dict[str, Any]] = asyncio.Queue(maxsize=1)
+        super().__init__(loop)
         self.delivered_at = time.monotonic()
         #: Called (on any thread) when the connection is dropped to make room; it must close it at once.
         self.on_evict: Callable[[], None] | None = None
@@ -44,17 +63,6 @@ class Subscriber:
                 self.loop.call_soon_threadsafe(self.on_evict)
             except RuntimeError:
                 pass
-
-    def offer(self, state: dict[str, Any]) -> None:
-        def put() -> None:
-            if self.queue.full():
-                self.queue.get_nowait()
-            self.queue.put_nowait(state)
-
-        try:
-            self.loop.call_soon_threadsafe(put)
-        except RuntimeError:  # the loop is closed: the connection is gone
-            pass
 
 
 class Mailboxes:

@@ -7,8 +7,8 @@ frame was made for. So the frame is made once per tab, with the tab's *view* (a 
 nobody else), and listens on ``WS /api/views/{view}/live``: the tab's choice is pushed to it, and the
 page moves its own connection to the new world (:mod:`app.api.routes.views`).
 
-Written from the UI's threads, read by the API's event loop: each listener is an asyncio queue fed with
-``call_soon_threadsafe``, holding only the latest choice (an older one is of no use once a newer came).
+Written from the UI's threads, read by the API's event loop: each listener is a mailbox of one
+(:class:`app.ownership.mailboxes.Newest`) holding only the latest choice.
 """
 
 from __future__ import annotations
@@ -16,26 +16,12 @@ from __future__ import annotations
 import asyncio
 import secrets
 import threading
-from dataclasses import dataclass, field
+
+from .mailboxes import Newest
 
 
-@dataclass(eq=False)
-class Listener:
-    """One page listening to a view: its queue of the worlds chosen (only the latest kept)."""
-
-    loop: asyncio.AbstractEventLoop
-    queue: asyncio.Queue[str | None] = field(default_factory=lambda: asyncio.Queue(maxsize=1))
-
-    def offer(self, world_id: str | None) -> None:
-        def put() -> None:
-            if self.queue.full():
-                self.queue.get_nowait()
-            self.queue.put_nowait(world_id)
-
-        try:
-            self.loop.call_soon_threadsafe(put)
-        except RuntimeError:  # the loop is closed: the connection is gone
-            pass
+class Listener(Newest):
+    """One page listening to a view: the world chosen last (``None``: none, or the view closed)."""
 
 
 class Views:
