@@ -151,19 +151,19 @@ def test_the_controls_show_what_the_keys_and_a_gamepad_hold(server, browser):
     assert page.locator("#controls").get_attribute("data-drive") == "arcade"
     page.keyboard.down("ArrowUp")
     page.keyboard.down("ArrowRight")
-    page.wait_for_timeout(900)  # both keys ramped to full
+    full = {"left": 100, "right": 25}  # both keys ramped to full: forward, and a turn right (TURN 0.6)
+    assert wait_until(lambda: page.evaluate("window.drive.current()")["tutor"] == full, timeout=3)
     assert wait_until(lambda: knob(page, "pad-arcade")[1] < -40 and knob(page, "pad-arcade")[0] > 40, timeout=2)
-    tutor = page.evaluate("window.drive.current()")["tutor"]
-    assert page.locator("#pad-arcade output").inner_text() == f"{tutor['left']} / {tutor['right']}"
+    assert wait_until(lambda: page.locator("#pad-arcade output").inner_text() == "100 / 25", timeout=2)
     page.keyboard.up("ArrowUp")
     page.keyboard.up("ArrowRight")
     assert wait_until(lambda: max(map(abs, knob(page, "pad-arcade"))) < 1, timeout=2)
     assert page.locator("#pad-arcade output").inner_text() == "–"
     page.click("#drive-mode")  # a pad per wheel: each follows its keys
     page.keyboard.down("w")
-    page.wait_for_timeout(900)
+    assert wait_until(lambda: page.evaluate("window.drive.current()")["tutor"] == {"left": 100}, timeout=3)
     assert wait_until(lambda: knob(page, "pad-left")[1] < -40 and abs(knob(page, "pad-right")[1]) < 1, timeout=2)
-    assert page.locator("#pad-left output").inner_text() == "100"
+    assert wait_until(lambda: page.locator("#pad-left output").inner_text() == "100", timeout=2)
     page.keyboard.up("w")
     assert wait_until(lambda: abs(knob(page, "pad-left")[1]) < 1, timeout=2)
     page.click("#drive-mode")

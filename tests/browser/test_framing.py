@@ -61,7 +61,7 @@ def assert_framed(page, colour: tuple[int, int, int], within_s: float = 5.0) -> 
         wrong = framing(scene_pixels(page), colour)
         if wrong is None:
             return
-        page.wait_for_timeout(250)
+        page.wait_for_timeout(250)  # the poll's interval: the browser's drawing, which no clock of ours drives
     raise AssertionError(wrong)
 
 

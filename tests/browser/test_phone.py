@@ -32,7 +32,9 @@ def open_phone(browser, base: str, world: str, size: tuple[int, int], mode: str)
     page = context.new_page()
     page.goto(f"{base}/static/drive.html?world={world}")
     page.wait_for_function("window.drive && window.drive.connected() && window.drive.state() !== null", timeout=10000)
-    page.wait_for_timeout(300)  # the first drawing, at the page's final size
+    # drawn at the page's own size (the canvas's pixels are its box's)
+    page.wait_for_function("(() => { const c = document.getElementById('view'); return c.width > 0 && "
+                           "Math.abs(c.width - c.clientWidth * devicePixelRatio) < 2; })()", timeout=10000)
     return page
 
 
@@ -94,9 +96,9 @@ def test_upright_and_sideways_the_world_both_pads_and_the_badges_are_in_sight_an
         held = lambda: page.evaluate("window.drive.current()")["tutor"] or {}  # noqa: E731
         assert wait_until(lambda: held().get("left", 0) > 50 and held().get("right", 0) > 50), \
             (held(), left, right, page.locator("#pad-left").bounding_box())
-        before = httpx.get(f"{server}/api/worlds/arena-2").json()["rover"]
-        assert wait_until(lambda: httpx.get(f"{server}/api/worlds/arena-2").json()["rover"] != before)
-        page.wait_for_timeout(500)  # driving: the page's drawing follows
+        before = httpx.get(f"{server}/api/worlds/arena-2").json()["step"]
+        # driving, several decisions on: the page has drawn the rover moving all along
+        assert wait_until(lambda: page.evaluate("window.drive.state().step") >= before + 3)
         check_layout(page, size)
         shot(page, f"phone-{orientation}-held")
     finally:

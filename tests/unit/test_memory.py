@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from alex import Alex
 from alex.memory import Demonstrations
+from alex.signals import MIN_SCALE
 
 
 def test_it_keeps_everything_while_it_has_room_then_a_uniform_sample():
@@ -45,16 +46,24 @@ situations = st.lists(st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.sampled_f
 
 @settings(max_examples=60, deadline=None)
 @given(situations, st.sampled_from([0.0, 0.05, 0.3]))
+@example([(0.0, 1.0, "a"), (0.0, 0.9999999999999999, "b")], 0.05)  # (found by a CI run: 1 ulp apart)
+@example([(0.0, 1.0, "a"), (0.0, 0.999, "b")], 0.05)  # apart: told apart
 def test_no_agent_holds_a_situation_the_tutor_showed_with_another_action(shown, width):
     """Growth, creation and merging never take in a kept point labelled otherwise (the memory is
-    larger than the demonstration here, so every point shown is kept). Two equal situations shown with
-    two actions are the one exception: nothing tells them apart."""
+    larger than the demonstration here, so every point shown is kept). Two situations shown with two
+    actions that the learner cannot tell apart are the one exception: equal ones, or closer than its
+    resolution (a signal's scale is floored at ``MIN_SCALE`` of its values' magnitude, so a new agent
+    is never narrower than that: 0.0 and 1 ulp below 1.0 shown as two actions are one situation to it)."""
     a = Alex(seed=0, initial_width=width)
     for x, y, act in shown:
         a.step({"x": x, "y": y}, act)
+
+    def apart(p: tuple[float, float], q: tuple[float, float]) -> bool:
+        return any(abs(u - v) > MIN_SCALE * max(1.0, abs(u), abs(v)) for u, v in zip(p, q))
+
     labels: dict[tuple[float, float], set[str]] = {}
-    for x, y, act in shown:
-        labels.setdefault((x, y), set()).add(act)
+    for x, y, _ in shown:
+        labels[(x, y)] = {act for u, v, act in shown if not apart((x, y), (u, v))}
     for agent in a.agents:
         for (x, y), acts in labels.items():
             if len(acts) == 1 and agent.is_valid({"x": x, "y": y}):
