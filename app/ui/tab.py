@@ -59,10 +59,10 @@ FIGURES_HZ = 4.0
 CHART_S = 2.0  # the charts and the episodes
 #: How long after the camera is placed the drive page's frame is put in (see :meth:`Tab.select`).
 FRAME_AFTER_S = 0.2
-#: After a new world's scene: its charts (the Charts tab may be the one open), then the inspector and
-#: the policy map. Each Plotly figure holds a browser without a GPU for a few hundred milliseconds; one
-#: after the other, every view has the new world within a second.
-CHART_AFTER_S = 0.1
+#: After a new world's scene: its charts at once (the Charts tab may be the one open), the inspector and
+#: the policy map later. Each Plotly figure holds a browser without a GPU for a few hundred milliseconds;
+#: one after the other, every view has the new world within a second (``bench/ui_switch.py``).
+CHART_AFTER_S = 0.0
 PANELS_AFTER_S = 0.6
 NONE = "(none)"
 
