@@ -204,7 +204,7 @@ def teaching_chart(rows: Sequence[dict[str, Any]], learners: Sequence[str], worl
 
 class TeachingChart:
     """:func:`teaching_chart` for one tab, its figures kept: a new minute, or a world of the same learners
-    and tallies, only gives the kept figure its new numbers and title. Making a figure of three plots
+    and tallies, only gives the kept figure its new numbers and title. Making a figure of its four plots
     takes Plotly about 80 ms of Python (under the interpreter's lock the worlds step with); new numbers,
     about 5."""
 
