@@ -32,7 +32,7 @@ import sqlite3
 import threading
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from .worlds.step import Step
@@ -58,6 +58,10 @@ CREATE TABLE IF NOT EXISTS snapshots (
 CREATE TABLE IF NOT EXISTS steps (
     world_id TEXT NOT NULL REFERENCES worlds(id) ON DELETE CASCADE, seq INTEGER NOT NULL,
     record TEXT NOT NULL, PRIMARY KEY (world_id, seq)
+);
+CREATE TABLE IF NOT EXISTS endings (
+    world_id TEXT NOT NULL REFERENCES worlds(id) ON DELETE CASCADE, episode INTEGER NOT NULL,
+    observations TEXT NOT NULL, PRIMARY KEY (world_id, episode)
 );
 """
 #: Columns of ``steps`` added since the first schema, with what fills them in an older database.
@@ -85,6 +89,8 @@ class Batch:
     #: and the recent trail (:meth:`app.worlds.World.marks_state`); saved with the snapshots, not every
     #: change (it changes at every step, and is only a picture).
     marks: dict[str, Any] | None = None
+    #: Episodes that ended, with the observations they ended on (what their last record led to).
+    endings: list[tuple[int, dict[str, float]]] = field(default_factory=list)
 
 
 @dataclass
@@ -316,7 +322,7 @@ class Store:
     def write(self, batches: list[Batch]) -> None:
         """Write ``batches`` in one transaction."""
         batches = [b for b in batches if b.records or b.env is not None or b.snapshots is not None
-                   or b.marks is not None]
+                   or b.marks is not None or b.endings]
         if not batches:
             return
         with self._writing():
@@ -331,6 +337,8 @@ class Store:
                         "VALUES (?, ?, ?, ?, ?, ?)",
                         [(b.world_id, b.first_seq + i, json.dumps(r.to_json()), r.episode, r.tutored, r.mode)
                          for i, r in enumerate(b.records)])
+                    db.executemany("INSERT OR REPLACE INTO endings (world_id, episode, observations) VALUES (?, ?, ?)",
+                                   [(b.world_id, e, json.dumps(obs)) for e, obs in b.endings])
                     if b.env is not None:
                         db.execute("UPDATE worlds SET mode = ?, steps = ?, env = ? WHERE id = ?",
                                    (b.mode, b.steps, json.dumps(b.env), b.world_id))
@@ -378,11 +386,12 @@ class Store:
             self._db.execute("DELETE FROM worlds WHERE id = ?", (world_id,))
             self._memories = {k: v for k, v in self._memories.items() if k[0] != world_id}
 
-    def load(self) -> list[SavedWorld]:
-        """Every saved world, oldest first."""
+    def load(self, world_id: str | None = None) -> list[SavedWorld]:
+        """Every saved world, oldest first (or only ``world_id``: none if there is no such world)."""
+        where, args = ("WHERE id = ? ", (world_id,)) if world_id is not None else ("", ())
         with self._lock:
             rows = self._db.execute("SELECT id, kind, seed, realtime, mode, steps, env, devices, marks FROM worlds "
-                                    "ORDER BY created").fetchall()
+                                    f"{where}ORDER BY created", args).fetchall()
             out = []
             for wid, kind, seed, realtime, mode, steps, env, devices, marks in rows:
                 snaps = {n: json.loads(s) for n, s in self._db.execute(
@@ -430,8 +439,16 @@ class Store:
     def discard(self, world_id: str, episode: int) -> int:
         """Remove an episode's steps from the record; returns how many there were (0: no such episode)."""
         with self._writing():
+            self._db.execute("DELETE FROM endings WHERE world_id = ? AND episode = ?", (world_id, episode))
             return self._db.execute("DELETE FROM steps WHERE world_id = ? AND episode = ?",
                                     (world_id, episode)).rowcount
+
+    def endings(self, world_id: str) -> dict[int, dict[str, float]]:
+        """Per ended episode, the observations it ended on (none for an episode ended before they were kept)."""
+        with self._lock:
+            rows = self._db.execute("SELECT episode, observations FROM endings WHERE world_id = ?",
+                                    (world_id,)).fetchall()
+        return {episode: json.loads(obs) for episode, obs in rows}
 
     def records(self, world_id: str, chunk: int = 2000, after: int = 0) -> Iterator[tuple[int, Step]]:
         """Every recorded step of a world, in order, each after its ``seq`` (``after``: from that ``seq`` on;

@@ -35,3 +35,17 @@ def secured(tmp_path):
     users = {"rover-a": "s3cret-a", "rover-b": "s3cret-b"}
     with Mosquitto(tmp_path / "secured", users=users, worlds={"rover-a": ["rover-a"], "rover-b": ["rover-b"]}) as m:
         yield m
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _minari_data_root(tmp_path_factory: pytest.TempPathFactory):
+    """Minari datasets written by any test (the API's fuzzing too) go to a temporary root, never the
+    user's ``~/.minari`` (a test may set its own)."""
+    root = tmp_path_factory.mktemp("minari")
+    before = os.environ.get("MINARI_DATASETS_PATH")
+    os.environ["MINARI_DATASETS_PATH"] = str(root)
+    yield root
+    if before is None:
+        os.environ.pop("MINARI_DATASETS_PATH", None)
+    else:
+        os.environ["MINARI_DATASETS_PATH"] = before

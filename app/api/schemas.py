@@ -193,6 +193,9 @@ class DemonstrationStep(BaseModel):
     episode: int = 0
     mode: str | None = Field(None, description="the world's mode at this step (null: recorded before modes were)")
     tally: dict[str, int] = Field(default_factory=dict)
+    reward: float = Field(0.0, description="what the simulation gave for the applied actions over the step's period")
+    terminated: bool = Field(False, description="the step ended the simulation's episode in a terminal state")
+    truncated: bool = Field(False, description="the step ended the simulation's episode at its time limit")
 
 
 class Episode(BaseModel):
@@ -235,3 +238,17 @@ class Failing(BaseModel):
 
     status: Literal["failing"]
     detail: str
+
+
+class DatasetRequest(Request):
+    dataset_id: Annotated[str, StringConstraints(min_length=1, max_length=200)] = Field(
+        description="Minari's (namespace/)name-v(version), such as alex/mountain-car-v0")
+
+
+class DatasetExported(BaseModel):
+    """A world's record written as a Minari dataset."""
+
+    dataset_id: str
+    path: str = Field(description="where it is, under Minari's data root (MINARI_DATASETS_PATH)")
+    episodes: int
+    steps: int

@@ -70,7 +70,7 @@ class ArenaWorld(World):
 
     def advance(self, actions: Mapping[str, Hashable | None], parts: int = 1) -> None:
         command = tuple(0.0 if actions.get(w) is None else float(actions[w]) for w in WHEELS)  # type: ignore[arg-type]
-        self.env.drive(command, Arena.STEP_S / parts)
+        self.reward += self.env.drive(command, Arena.STEP_S / parts)  # the boxes collected
 
     def end_period(self) -> None:
         self.observations = self.env.end_period()

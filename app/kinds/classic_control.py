@@ -41,11 +41,16 @@ class ClassicWorld(World, abstract=True):
     def advance(self, actions: Mapping[str, Hashable | None], parts: int = 1) -> None:
         action = self.env_action(actions)
         if action is not None:
-            self.observations, *_ = self.env.step(action)
+            self.observations, reward, *_ = self.env.step(action)
+            self.reward += reward
 
     @property
-    def done(self) -> bool:
-        return self.env.done
+    def terminated(self) -> bool:
+        return self.env.terminated
+
+    @property
+    def truncated(self) -> bool:
+        return self.env.truncated
 
     def env_state(self) -> dict[str, Any]:
         return {"state": self.env.state, "observations": dict(self.observations), "episode_steps": self.env.steps,

@@ -50,11 +50,12 @@ class MountainCarWorld(World):
 
     def advance(self, actions: Mapping[str, Hashable | None], parts: int = 1) -> None:
         a = actions["motor"]
-        self.observations, *_ = self.env.step(0 if a is None else int(a))  # type: ignore[arg-type]
+        self.observations, reward, *_ = self.env.step(0 if a is None else int(a))  # type: ignore[arg-type]
+        self.reward += reward
 
     @property
-    def done(self) -> bool:
-        return self.env.done
+    def terminated(self) -> bool:
+        return self.env.done  # the goal (its time limit is out of reach: the world goes on until reset)
 
     def where(self) -> tuple[float, float]:
         return self.env.position, MountainCar.height(self.env.position)

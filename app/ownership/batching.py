@@ -35,6 +35,8 @@ class Pending:
         self.world_id = world_id
         self._now = now
         self.records: list[Step] = []
+        #: Episodes ended since the last batch, with the observations they ended on.
+        self.endings: list[tuple[int, dict[str, float]]] = []
         self.seq = next_seq
         #: The world's mode, steps or simulation changed.
         self.dirty = False
@@ -55,20 +57,30 @@ class Pending:
         if not self.taught and (step.tutored or any(learner.learn_in_autonomy for learner in world.learners.values())):
             self.taught = True
 
+    def end(self, episode: int, observations: dict[str, float]) -> None:
+        """``episode`` ended where the world observes ``observations``."""
+        self.endings.append((episode, dict(observations)))
+        self.dirty = True
+
     def batch(self, world: World, *, in_period: bool, paused: bool, episode: int = 0) -> Batch:
         """The records and, if anything changed, the state to save (``in_period``: a real-time period
-        has begun, its decision recorded but not yet counted)."""
-        batch = Batch(self.world_id, self.seq, self.records)
+        has begun, its decision made but not yet recorded; the learners' snapshots wait for its record,
+        so that what they learned is never ahead of the record a replay reads).
+
+        The saved simulation carries the world's observations now (``observations``): those the last
+        record led to, the ending of the episode under way so far."""
+        batch = Batch(self.world_id, self.seq, self.records, endings=self.endings)
         self.seq += len(self.records)
-        self.records = []
+        self.records, self.endings = [], []
         if self.dirty:
-            batch.mode, batch.steps = world.mode, world.steps + (1 if in_period else 0)
-            batch.env = {**world.env_state(), "paused": paused, "episode": episode}
+            batch.mode, batch.steps = world.mode, world.steps
+            batch.env = {**world.env_state(), "observations": dict(world.observations), "paused": paused,
+                         "episode": episode}
             self.dirty = False
         now = self._now()
         agents = sum(learner.agent_count for learner in world.learners.values())
         every = SNAPSHOT_EVERY_S * max(1.0, agents / SNAPSHOT_AGENTS)
-        if self.taught or (self.acted and now - self.saved_at >= every):
+        if not in_period and (self.taught or (self.acted and now - self.saved_at >= every)):
             batch.snapshots = {n: learner.to_dict() for n, learner in world.learners.items()}
             batch.marks = world.marks_state()
             self.taught = self.acted = False
@@ -77,6 +89,7 @@ class Pending:
 
     def requeue(self, batch: Batch) -> None:
         self.records = batch.records + self.records
+        self.endings = batch.endings + self.endings
         self.seq = batch.first_seq
         if batch.env is not None:
             self.dirty = True

@@ -113,10 +113,10 @@ class Commands:
             # A real-time period begun has its decision recorded: it counts as a step, or the next decision
             # would be recorded under the same step number.
             self._end_partial_period()
+            self.end_episode()  # where it ended is kept as the episode's last observations, before the reset
             self.world.reset()
             self.world.trail.clear()  # the trail is the episode's: no line from where it ended to its start
             self.history.reset()
-            self.end_episode()
 
         return self._command(run)
 
@@ -152,6 +152,7 @@ class Commands:
             if not paused and self.paused and self.world.realtime:
                 self._room_for(1)
             if paused and not self.paused:
+                self._end_partial_period()  # the decision under way belongs to the episode that ends
                 self.end_episode()
             self.paused = bool(paused)
             self.paused_after_restart = False

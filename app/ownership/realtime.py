@@ -101,8 +101,9 @@ class RealTime:
         return None
 
     def _tick_end(self, asked: Asked, live: Mapping[str, Hashable | None] | None) -> None:
-        """Under the lock: the decision ``asked`` recorded, and the period's first part driven."""
-        self._record(self.world.decided(asked, self.episode))
+        """Under the lock: the decision ``asked`` made, and the period's first part driven (the decision is
+        recorded when its period is over, with what the simulation gave: :meth:`_finish_period`)."""
+        self.world.decided(asked, self.episode)
         self._drive(live)
 
     def _drive(self, live: Mapping[str, Hashable | None] | None) -> None:
@@ -114,14 +115,20 @@ class RealTime:
         w.advance(command, w.PARTS)
         self._part += 1
         if self._part == w.PARTS:
-            w.finish()
-            self._part = 0
+            self._finish_period()
+
+    def _finish_period(self) -> None:
+        """The decision period is over: its decision recorded, with its reward and whether it ended."""
+        self._part = 0
+        record = self.world.finish()
+        if record is not None:
+            self._record(record)
 
     def _end_partial_period(self) -> None:
-        """Before a whole step by hand on a real-time world: close the period its loop had begun."""
+        """Before a whole step by hand, a reset or a stop of a real-time world: close the period its loop
+        had begun (recorded as it went so far)."""
         if self._part:
-            self.world.finish()
-            self._part = 0
+            self._finish_period()
 
     def start(self) -> None:
         """Have the clock step the world at :attr:`rate` (``PARTS`` ticks a period), if it is a real-time world."""
@@ -137,6 +144,7 @@ class RealTime:
         self.clock.remove(self)
         with self.lock:  # a tick under way ends first; none starts after
             self._running = False
+            self._end_partial_period()  # the decision under way is recorded: a clean stop loses nothing
             self.pending.closing()
         if self._own_clock:
             self.clock.stop()

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 from alex import Alex
 
+from ..datasets import Exported, Now, export_world
 from ..store import Batch
 from ..worlds.step import Step
 
@@ -50,10 +51,16 @@ class Recording:
     _part: int
     _command: Callable[..., dict[str, Any]]
 
-    def end_episode(self) -> None:
+    def end_episode(self, ending: bool = True) -> None:
         """The records from now on belong to a new episode (a reset or a pause ends one; LeRobot's
-        recording loop: a stretch of teaching to keep or to discard as a whole). Under :attr:`lock`."""
+        recording loop: a stretch of teaching to keep or to discard as a whole). Under :attr:`lock`.
+
+        The episode's ending, the observations where the world is when it ends (the last record's
+        outcome: a dataset's episode holds one observation more than actions), is kept with it, before a
+        reset moves the world (``ending=False``: the episode was discarded, there is nothing to keep)."""
         if self._episode_used:
+            if ending:
+                self.pending.end(self.episode, self.world.observations)
             self.episode += 1
             self._episode_used = False
             self.pending.mark()
@@ -87,8 +94,21 @@ class Recording:
                 raise KeyError(f"world {self.world.id} has no episode {episode}")
             self.records -= removed
             if episode == self.episode:  # what comes next is not the discarded episode's
-                self.end_episode()
+                self.end_episode(ending=False)
         return self.replay()
+
+    def export_dataset(self, dataset_id: str, directory: str | None = None) -> Exported:
+        """The world's recorded episodes as Minari dataset ``dataset_id`` (:func:`app.datasets.export_world`):
+        the record flushed and where the world is read in one moment; what it does after is not in it.
+        ``DatasetError`` if it cannot be made (nothing written); ``KeyError`` for a world without a record."""
+        if self.store is None:
+            raise KeyError(f"world {self.world.id} keeps no record (the server runs without a database)")
+        with self.store.flushing(), self.lock:
+            self.flush()
+            # A real-time decision under way is not recorded yet: the world still observes what the last
+            # record led to.
+            now = Now(self.episode, dict(self.world.observations), self.pending.seq)
+        return export_world(self.store, self.world.id, dataset_id, directory, now)
 
     def replay(self, name: str | None = None) -> dict[str, Any]:
         """Feed the whole recorded demonstration to fresh learners (all, or ``name``) and keep them.
@@ -150,7 +170,7 @@ class Recording:
         if not self.lock.acquire(timeout=COLLECT_WAIT_S):
             return Batch(self.world.id, self.pending.seq, [])
         try:
-            return self.pending.batch(self.world, in_period=bool(self._part), paused=self.paused,
+            return self.pending.batch(self.world, in_period=self.world.deciding, paused=self.paused,
                                       episode=self.episode)
         finally:
             self.lock.release()

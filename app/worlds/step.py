@@ -1,9 +1,11 @@
 """One decision of a world, as a typed record: made once where the step happens, read everywhere.
 
-:meth:`app.worlds.World.decided` makes a :class:`Step`; its owner gives it its episode; the batching
-(:mod:`app.ownership.batching`) and the history (:mod:`app.ownership.history`) read it; the store writes it as
-JSON (:meth:`Step.to_json`) and reads it back (:meth:`Step.from_json`) for a replay, the episodes and
-the API's demonstration pages. The tutor's input was checked once, at the edge (``World.check_tutor``),
+:meth:`app.worlds.World.decided` makes a :class:`Step` and :meth:`app.worlds.World.finish` completes it with
+what the simulation gave (its reward, whether it ended) when the period is over; its owner gives it its
+episode and records it then; the batching (:mod:`app.ownership.batching`) and the history
+(:mod:`app.ownership.history`) read it; the store writes it as JSON (:meth:`Step.to_json`) and reads it back
+(:meth:`Step.from_json`) for a replay, the episodes, the API's demonstration pages and the datasets exported
+from it (:mod:`app.datasets`). The tutor's input was checked once, at the edge (``World.check_tutor``),
 before it got here.
 """
 
@@ -38,6 +40,13 @@ class Step:
     tally: dict[str, int] = field(default_factory=dict)
     #: The episode it belongs to (a reset or a pause ends one).
     episode: int = 0
+    #: What the simulation gave for the applied actions over the decision's period (Gymnasium's reward,
+    #: summed over the period's parts; the arena's boxes collected), and whether it ended the
+    #: simulation's episode: by a terminal state (``terminated``: the car at its goal, the pole fallen) or
+    #: by its time limit (``truncated``). A record is made when its period is over, so these are known.
+    reward: float = 0.0
+    terminated: bool = False
+    truncated: bool = False
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -56,11 +65,15 @@ class Step:
         """The record as the store keeps it and the API shows it."""
         return {"step": self.step, "mode": self.mode, "observations": dict(self.observations),
                 "tutor": dict(self.tutor), "applied": dict(self.applied), "feedback": dict(self.feedback),
-                "tally": dict(self.tally), "episode": self.episode}
+                "tally": dict(self.tally), "episode": self.episode, "reward": self.reward,
+                "terminated": self.terminated, "truncated": self.truncated}
 
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> Step:
-        """A record the store kept (one from before modes, tallies or episodes were kept: their defaults)."""
+        """A record the store kept (one from before modes, tallies, episodes or rewards were kept: their
+        defaults)."""
         return cls(step=int(d["step"]), mode=d.get("mode") or "demonstration", observations=dict(d["observations"]),
                    tutor=dict(d["tutor"]), applied=dict(d.get("applied") or {}), feedback=dict(d.get("feedback") or {}),
-                   tally=dict(d.get("tally") or {}), episode=int(d.get("episode", 0)))
+                   tally=dict(d.get("tally") or {}), episode=int(d.get("episode", 0)),
+                   reward=float(d.get("reward") or 0.0), terminated=bool(d.get("terminated", False)),
+                   truncated=bool(d.get("truncated", False)))

@@ -28,7 +28,7 @@ import math
 import secrets
 from collections import deque
 from collections.abc import Callable, Hashable, Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, ClassVar
 
 from alex import Alex, Interval
@@ -244,6 +244,10 @@ class World:
         self.creations: list[tuple[float, float]] = []
         #: Where it was at its latest :attr:`TRAIL` decisions (what the UI draws as its trail).
         self.trail: deque[tuple[float, float]] = deque(maxlen=self.TRAIL)
+        #: What the simulation gave since the last decision (a kind's :meth:`advance` adds its rewards).
+        self.reward = 0.0
+        #: The record of the decision whose period is under way (completed by :meth:`finish`).
+        self._open: Step | None = None
 
     @property
     def learners(self) -> Mapping[str, Learner]:
@@ -315,8 +319,24 @@ class World:
         raise NotImplementedError
 
     @property
-    def done(self) -> bool:
+    def deciding(self) -> bool:
+        """A decision was made and its period is not over: its record is not complete yet."""
+        return self._open is not None
+
+    @property
+    def terminated(self) -> bool:
+        """The simulation is in a terminal state (the car at its goal, the pole fallen)."""
         return False
+
+    @property
+    def truncated(self) -> bool:
+        """The simulation reached its time limit (the cart-pole's 500 steps)."""
+        return False
+
+    @property
+    def done(self) -> bool:
+        """The episode is over: no decision until a reset."""
+        return self.terminated or self.truncated
 
     def extra_state(self) -> dict[str, Any]:
         """The values of :attr:`fields` now."""
@@ -376,15 +396,21 @@ class World:
 
     def step(self, tutor: Mapping[str, Hashable | None], episode: int = 0) -> Step:
         """One whole decision cycle with checked tutor actions; returns the step's record (in ``episode``)."""
-        record = self.decide(tutor, episode)
+        self.decide(tutor, episode)
         self.advance(self.actions)
-        self.finish()
+        record = self.finish()
+        assert record is not None
         return record
 
-    def finish(self) -> None:
-        """End the decision period begun by :meth:`decide`."""
+    def finish(self) -> Step | None:
+        """End the decision period begun by :meth:`decide`; returns its record, completed with what the
+        simulation gave over the period (``None`` if no decision began it)."""
         self.end_period()
         self.steps += 1
+        record, self._open = self._open, None
+        if record is None:
+            return None
+        return replace(record, reward=float(self.reward), terminated=self.terminated, truncated=self.truncated)
 
     def decide(self, tutor: Mapping[str, Hashable | None], episode: int = 0) -> Step:
         """The learners' decision on the current observations (the simulation does not move yet)."""
@@ -400,7 +426,7 @@ class World:
 
     def decided(self, asked: Asked, episode: int = 0) -> Step:
         """The decision ``asked`` is over: its actions are the world's, and its record (in ``episode``, as
-        its owner counts them) is returned."""
+        its owner counts them) is returned; :meth:`finish` completes it at the end of the period."""
         applied = asked.applied()
         feedback: dict[str, str] = {}
         created = False
@@ -415,7 +441,10 @@ class World:
         if not self.trail or self.trail[-1] != place:
             self.trail.append(place)
         self.actions = applied
-        return Step(self.steps, self.mode, asked.observations, asked.tutor, applied, feedback, self.tally(), episode)
+        self.reward = 0.0
+        self._open = Step(self.steps, self.mode, asked.observations, asked.tutor, applied, feedback, self.tally(),
+                          episode)
+        return self._open
 
     def state(self) -> dict[str, Any]:
         """The world's state as the API serves it."""

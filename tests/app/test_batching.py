@@ -25,6 +25,19 @@ def test_a_taught_learner_goes_with_the_next_batch() -> None:
     assert batch.snapshots is not None and len(batch.records) == 1 and batch.env is not None
 
 
+def test_the_snapshots_wait_while_a_decision_is_under_way_until_its_record_is_made() -> None:
+    world = make_world("mountain_car", "w", seed=0)
+    pending = Pending("w")
+    pending.record(world.step(world.check_tutor({"motor": 1})), world)
+    world.decide(world.check_tutor({"motor": 1}))  # a real-time period begun: its learning not yet recorded
+    batch = pending.batch(world, in_period=world.deciding, paused=False)
+    assert batch.snapshots is None and len(batch.records) == 1 and batch.steps == 1
+    world.advance(world.actions)
+    pending.record(world.finish(), world)
+    batch = pending.batch(world, in_period=world.deciding, paused=False)
+    assert batch.snapshots is not None and len(batch.records) == 1 and batch.steps == 2
+
+
 def test_an_acting_learner_is_saved_every_so_often_and_less_often_the_bigger_it_is(
         monkeypatch: pytest.MonkeyPatch) -> None:
     world = make_world("mountain_car", "w", seed=0)

@@ -10,10 +10,10 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from . import episodes, health, kinds, learners, live, record, views, worlds
+from . import datasets, episodes, health, kinds, learners, live, record, views, worlds
 
 router = APIRouter(prefix="/api")
-for _part in (health, kinds, worlds, learners, record, episodes, live, views):
+for _part in (health, kinds, worlds, learners, record, episodes, datasets, live, views):
     router.include_router(_part.router)
 
 __all__ = ["router"]
