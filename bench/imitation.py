@@ -732,6 +732,156 @@ def run_rover(tutor: str, seeds: Sequence[int], windows: int = 3, supervise: flo
     return TaskResult(f"rover-{tutor}", "boxes", rows, time.perf_counter() - start)
 
 
+# -- a Minari dataset ---------------------------------------------------------------------------------------
+
+@dataclass
+class DatasetResult:
+    """The imitators on a dataset's episodes: per learner kind, agreement with the held-out episodes'
+    actions and (when the dataset's environment can be made) the return on unseen seeds."""
+
+    dataset_id: str
+    train: int  # episodes taught
+    held_out: int  # episodes compared with
+    names: tuple[str, ...]  # the dataset's learners (action columns)
+    agreement: dict[str, float]
+    returns: dict[str, list[float]]
+    sizes: dict[str, int]
+    us: dict[str, float]
+    dataset_return: float  # the mean return of the dataset's own episodes
+    seconds: float = 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"dataset_id": self.dataset_id, "train_episodes": self.train, "held_out_episodes": self.held_out,
+                "learners": list(self.names), "agreement": self.agreement, "returns": self.returns,
+                "sizes": self.sizes, "us_per_decision": self.us, "dataset_return": self.dataset_return,
+                "seconds": self.seconds}
+
+
+def dataset_learners(reading: Any, seed: int, absent: bool) -> dict[str, dict[str, Imitator]]:
+    """Per learner kind, one imitator per dataset learner: ALEX as the dataset's learners are made
+    (:meth:`app.datasets.teach.Reading.learners`), the others on the same signals and action spaces."""
+    out: dict[str, dict[str, Imitator]] = {"ALEX": {n: AlexImitator(a) for n, a in reading.learners(seed).items()}}
+    out["tree"], out["1-NN"], out["hoeffding"] = {}, {}, {}
+    for i, (name, space) in enumerate(reading.spaces.items()):
+        continuous = isinstance(space, Interval)
+        bounds = (space.low, space.high) if continuous else None
+        out["tree"][name] = make_tree(continuous, reading.signals, seed * 8 + i, bounds)
+        out["1-NN"][name] = make_nearest(continuous, reading.signals, absent, bounds)
+        out["hoeffding"][name] = make_hoeffding(continuous, bounds)
+    return out
+
+
+def _taught_on(reading: Any, imitators: dict[str, Imitator], episode: Any, alex: bool) -> None:
+    """ALEX takes every step as the dataset's learners do (an idle one decides alone); the others only
+    the labelled steps (a batch learner's fit and a tree's learn_one have no use for the rest)."""
+    from app.datasets.teach import teach_episode
+
+    if alex:
+        teach_episode(reading, imitators, episode)
+        return
+    obs, labels = np.asarray(episode.observations, dtype=np.float64), reading.labels(episode)
+    for t in range(len(labels)):
+        x = reading.observations(obs[t])
+        for i, (name, learner) in enumerate(imitators.items()):
+            if not np.isnan(labels[t, i]):
+                learner.step(x, reading.action(name, labels[t, i]))
+
+
+def _agree(reading: Any, name: str, proposal: Hashable | None, action: float) -> bool:
+    if proposal is None:
+        return False
+    space = reading.spaces[name]
+    if isinstance(space, Interval):
+        return abs(float(proposal) - action) <= CONTINUOUS_TOLERANCE * (space.high - space.low)  # type: ignore[arg-type]
+    return proposal == reading.action(name, action)
+
+
+def _env_action(env: gym.Env, reading: Any, actions: dict[str, Hashable | None]) -> Any:
+    if any(a is None for a in actions.values()):
+        raise ValueError(f"a learner gave no action on {env.spec.id if env.spec else 'the environment'}")
+    if isinstance(env.action_space, gym.spaces.Discrete):
+        return int(next(iter(actions.values())))  # type: ignore[call-overload]
+    space = env.action_space
+    return np.clip(np.array([float(a) for a in actions.values()], dtype=space.dtype), space.low, space.high)  # type: ignore[arg-type]
+
+
+def run_dataset(dataset_id: str, eval_seeds: Sequence[int], holdout: float = 0.25, seed: int = 0,
+                directory: str | None = None, log: Callable[[str], None] = lambda _m: None) -> DatasetResult:
+    """Every imitator taught the dataset's first episodes in order, compared with the held-out last ones
+    (``holdout`` of them, at least one when there are two or more) step by step, and run from ``eval_seeds``
+    in the dataset's environment when it can be made (each from a copy of it as taught)."""
+    from app.datasets.teach import read
+
+    start = time.perf_counter()
+    reading, episodes = read(dataset_id, directory)
+    held = min(len(episodes) - 1, max(1 if len(episodes) > 1 else 0, round(holdout * len(episodes))))
+    train, test = episodes[:len(episodes) - held], episodes[len(episodes) - held:]
+    absent = any(np.isnan(np.asarray(e.observations, dtype=np.float64)).any() for e in episodes)
+    imitators = dataset_learners(reading, seed, absent)
+    for kind, parts in imitators.items():
+        for episode in train:
+            _taught_on(reading, parts, episode, kind == "ALEX")
+        for p in parts.values():
+            p.settle()
+    log(f"{dataset_id}: {len(train)} episodes taught at {time.perf_counter() - start:.0f} s")
+    agreement, sizes, us, returns = {}, {}, {}, {}
+    for kind, parts in imitators.items():
+        hits = total = 0
+        for episode in test:
+            obs, taken = np.asarray(episode.observations, dtype=np.float64), reading.actions(episode)
+            for t in range(len(taken)):
+                x = reading.observations(obs[t])
+                for i, (name, learner) in enumerate(parts.items()):
+                    hits += _agree(reading, name, learner.propose(x), float(taken[t, i]))
+                    total += 1
+        agreement[kind] = hits / total if total else math.nan
+        sizes[kind] = sum(p.size() for p in parts.values())
+    env = None
+    if reading.dataset.spec.env_spec is not None:
+        try:
+            env = reading.dataset.recover_environment()
+        except Exception as e:  # an environment this machine cannot make: offline figures only
+            log(f"{dataset_id}: its environment cannot be made here ({e}); agreement only")
+    for kind, parts in imitators.items():
+        returns[kind], seconds, calls = [], 0.0, 0
+        for s in eval_seeds if env is not None else ():
+            alone = {n: copy.deepcopy(p) for n, p in parts.items()}
+            for p in alone.values():
+                p.reset_meter()
+            obs, _ = env.reset(seed=int(s))
+            total_reward = 0.0
+            while True:
+                x = reading.observations(np.asarray(obs, dtype=np.float64))
+                obs, reward, terminated, truncated, _ = env.step(_env_action(env, reading,
+                                                                             {n: p.step(x) for n, p in alone.items()}))
+                total_reward += float(reward)
+                if terminated or truncated:
+                    break
+            returns[kind].append(total_reward)
+            seconds += sum(p.seconds for p in alone.values())
+            calls += sum(p.calls for p in alone.values())
+        us[kind] = 1e6 * seconds / calls if calls else math.nan
+        log(f"{dataset_id}: {kind} done at {time.perf_counter() - start:.0f} s")
+    dataset_return = float(np.mean([np.sum(e.rewards) for e in episodes]))
+    return DatasetResult(dataset_id, len(train), len(test), tuple(reading.spaces), agreement, returns, sizes, us,
+                         dataset_return, time.perf_counter() - start)
+
+
+def dataset_report(result: DatasetResult, eval_seeds: Sequence[int]) -> str:
+    lines = [[kind, f"{100 * result.agreement[kind]:.1f}" if math.isfinite(result.agreement[kind]) else "-",
+              f"{np.mean(result.returns[kind]):.1f} +- {np.std(result.returns[kind]):.1f}" if result.returns[kind]
+              else "-", str(result.sizes[kind]), f"{result.us[kind]:.0f}" if math.isfinite(result.us[kind]) else "-"]
+             for kind in result.agreement]
+    seeds = f"seeds {min(eval_seeds)}-{max(eval_seeds)}" if eval_seeds else "no seeds"
+    return "\n".join([
+        f"dataset {result.dataset_id}: learners {', '.join(result.names)}; taught {result.train} episodes, "
+        f"compared with {result.held_out} held out",
+        _table(["learner", "agreement %", f"return ({len(eval_seeds)} unseen {seeds})", "size", "us/decision"], lines),
+        f"agreement: held-out steps where the learner proposes the dataset's action (a number: within "
+        f"{100 * CONTINUOUS_TOLERANCE:.0f}% of its range); the dataset's own episodes: return {result.dataset_return:.1f}",
+        f"wall time {result.seconds:.0f} s"])
+
+
 # -- the report --------------------------------------------------------------------------------------------------
 
 def _figure(result: TaskResult, cell: Cell, corrections: bool = False) -> str:
@@ -864,9 +1014,27 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--windows", type=int, default=1, help="rover: 5-minute autonomous windows per session")
     parser.add_argument("--quick", action="store_true",
                         help="a smoke run: 3 starts, one draw, small budgets, one rover session (collector unless asked)")
+    parser.add_argument("--dataset", metavar="DATASET_ID",
+                        help="instead of the tasks: the imitators on a Minari dataset's episodes")
+    parser.add_argument("--eval-seeds", type=int, nargs="*", default=list(range(TEST_SEED0, TEST_SEED0 + 10)),
+                        help="--dataset: the unseen seeds its environment is run from (default 10000-10009)")
+    parser.add_argument("--holdout", type=float, default=0.25, help="--dataset: the share of its last episodes held out")
+    parser.add_argument("--dir", help="--dataset: Minari's data root (default: MINARI_DATASETS_PATH or ~/.minari/datasets)")
     parser.add_argument("--json", metavar="FILE", help="write every figure to FILE")
     parser.add_argument("--out", default="bench-results", help="folder for the PNGs")
     args = parser.parse_args(argv)
+    if args.dataset:
+        from app.datasets import DatasetError
+
+        try:
+            result = run_dataset(args.dataset, args.eval_seeds, args.holdout, directory=args.dir,
+                                 log=lambda m: print(m, file=sys.stderr, flush=True))
+        except DatasetError as e:
+            raise SystemExit(f"imitation.py --dataset: {e}") from None
+        print(dataset_report(result, args.eval_seeds))
+        if args.json:
+            Path(args.json).write_text(json.dumps({"dataset": result.to_dict()}, indent=1))
+        return
     demos, corrections = DEMOS, CORRECTION_EPISODES
     if args.quick:
         args.tests, args.repeats, args.rover_seeds, args.windows = min(args.tests, 3), 1, 1, 1

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import contextlib
 import io
-from collections.abc import Hashable, Mapping, Sequence
+from collections.abc import Hashable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -102,42 +102,85 @@ def _checked(dataset: Any) -> list[Any]:
     return episodes
 
 
-def teach_dataset(dataset_id: str, directory: str | None = None, seed: int = 0) -> Taught:
-    """Fresh learners taught from every episode of dataset ``dataset_id`` in order (see the module
-    docstring); ``seed`` seeds learners the dataset does not carry."""
+@dataclass
+class Reading:
+    """How a dataset's episodes are read as learners' steps: the signals' names, the learners' action spaces,
+    the kind they are the kind's of (``None``: generic names) and the learners it carries (our own export)."""
+
+    dataset: Any
+    signals: tuple[str, ...]
+    spaces: dict[str, Any]
+    kind: type[World] | None
+    carried: Mapping[str, Any] | None
+
+    def learners(self, seed: int = 0) -> dict[str, Alex]:
+        """Fresh learners: the ones the dataset carries, else the kind's (seeded by ``seed``), else one per
+        action column on its space."""
+        if self.carried is not None:
+            return {n: Alex.from_dict(self.carried[n]["snapshot"]) for n in self.spaces}
+        if self.kind is not None:
+            return self.kind(f"dataset {self.dataset.spec.dataset_id}", seed, False).make_learners()
+        return {n: Alex(seed=seed * len(self.spaces) + i, action_space=sp) for i, (n, sp) in enumerate(self.spaces.items())}
+
+    def labels(self, episode: Any) -> np.ndarray:
+        """Per step and learner, the action it is taught (NaN: none, the learner decided alone): the
+        tutor's (our export's ``tutor`` info), or every action of a dataset made elsewhere."""
+        n = len(episode.actions)
+        if self.carried is not None and isinstance(episode.infos, Mapping) and "tutor" in episode.infos:
+            return np.asarray(episode.infos["tutor"], dtype=np.float64).reshape(n, len(self.spaces))
+        return action_columns(self.dataset.action_space, episode.actions).astype(np.float64)
+
+    def actions(self, episode: Any) -> np.ndarray:
+        """Per step and learner, the action that was taken (what a held-out episode is compared with)."""
+        return action_columns(self.dataset.action_space, episode.actions).astype(np.float64)
+
+    def observations(self, row: np.ndarray) -> dict[str, float]:
+        return observations_of(self.signals, row)
+
+    def action(self, name: str, value: float) -> Hashable:
+        return as_action(self.spaces[name], value)
+
+
+def read(dataset_id: str, directory: str | None = None) -> tuple[Reading, list[Any]]:
+    """Dataset ``dataset_id`` read for learners, and its episodes (checked: see the module docstring)."""
     dataset = load(dataset_id, directory)
     episodes = _checked(dataset)
     kind = _kind_of(dataset)
-    ours = dataset.storage.metadata.get(META) if kind is not None else None
-    carried = isinstance(ours, Mapping) and ours.get("kind") == kind.kind  # type: ignore[union-attr]
+    ours = dataset.storage.metadata.get(META)
+    carried = ours.get("learners") if kind is not None and isinstance(ours, Mapping) and ours.get("kind") == kind.kind \
+        else None
     if kind is not None:
-        signals: Sequence[str] = kind.signals
-        if carried:
-            learners = {n: Alex.from_dict(ours["learners"][n]["snapshot"]) for n in kind.learner_names}  # type: ignore[index]
-        else:
-            learners = kind(f"dataset {dataset_id}", seed, False).make_learners()
-        spaces_ = {n: c.space for n, c in kind.controls.items()}
-    else:
-        signals = tuple(f"obs_{i}" for i in range(dataset.observation_space.shape[0]))
-        all_actions = np.concatenate([action_columns(dataset.action_space, ep.actions) for ep in episodes])
-        spaces_ = learner_spaces(dataset.action_space, all_actions)
-        learners = {n: Alex(seed=seed * len(spaces_) + i, action_space=sp) for i, (n, sp) in enumerate(spaces_.items())}
-    names = list(learners)
-    taught = Taught(learners, tuple(signals), kind.kind if kind else None, labels={n: 0 for n in names})
+        return Reading(dataset, tuple(kind.signals), {n: c.space for n, c in kind.controls.items()}, kind, carried), \
+            episodes
+    signals = tuple(f"obs_{i}" for i in range(dataset.observation_space.shape[0]))
+    every = np.concatenate([action_columns(dataset.action_space, ep.actions) for ep in episodes])
+    return Reading(dataset, signals, learner_spaces(dataset.action_space, every), None, None), episodes
+
+
+def teach_dataset(dataset_id: str, directory: str | None = None, seed: int = 0) -> Taught:
+    """Fresh learners taught from every episode of dataset ``dataset_id`` in order (see the module
+    docstring); ``seed`` seeds learners the dataset does not carry."""
+    reading, episodes = read(dataset_id, directory)
+    learners = reading.learners(seed)
+    taught = Taught(learners, reading.signals, reading.kind.kind if reading.kind else None,
+                    labels={n: 0 for n in learners})
     for ep in episodes:
-        obs = np.asarray(ep.observations, dtype=np.float64)
-        n = len(ep.actions)
-        if carried and isinstance(ep.infos, Mapping) and "tutor" in ep.infos:
-            labels = np.asarray(ep.infos["tutor"], dtype=np.float64).reshape(n, len(names))
-        else:
-            labels = action_columns(dataset.action_space, ep.actions).astype(np.float64)
-        for t in range(n):
-            x = observations_of(signals, obs[t])
-            for i, name in enumerate(names):
-                a = labels[t, i]
-                tutor: Hashable | None = None if np.isnan(a) else as_action(spaces_[name], a)
-                learners[name].step(x, tutor)
-                taught.labels[name] += tutor is not None
+        taught.steps += teach_episode(reading, learners, ep, taught.labels)
         taught.episodes += 1
-        taught.steps += n
     return taught
+
+
+def teach_episode(reading: Reading, learners: Mapping[str, Any], episode: Any,
+                  counted: dict[str, int] | None = None) -> int:
+    """Every step of ``episode`` as one decision cycle of each learner, ``step(observations, label)``
+    (anything with ALEX's ``step``); returns the steps, counting the labels given into ``counted``."""
+    obs = np.asarray(episode.observations, dtype=np.float64)
+    labels = reading.labels(episode)
+    for t in range(len(labels)):
+        x = reading.observations(obs[t])
+        for i, (name, learner) in enumerate(learners.items()):
+            tutor = None if np.isnan(labels[t, i]) else reading.action(name, labels[t, i])
+            learner.step(x, tutor)
+            if counted is not None:
+                counted[name] += tutor is not None
+    return len(labels)

@@ -10,7 +10,8 @@ in tabs of its own:
   episodes: their list, *discard* (the learners rebuilt from the rest) and *forget* (fresh learners).
 - **Agents** and **Policy map**: :mod:`app.ui.agents`.
 - **Charts**: :func:`app.ui.plots.teaching_chart` (episode by episode, then minute by minute).
-- **Worlds**: every world; a new one of any kind, and deleting the one shown (asked twice).
+- **Worlds**: every world; a new one of any kind, deleting the one shown (asked twice), and exporting its
+  record as a Minari dataset.
 
 The scene shows the world as its kind declares it (:mod:`app.ui.scene`: the arena from above, the car on
 its hill and the pendulum from the side), with its recent trail and a mark where each Context agent was
@@ -31,6 +32,7 @@ import viser
 
 from ..kinds import FIRST, KINDS, WORLDS
 from ..ownership.owner import WorldOwner
+from ..datasets import DatasetError
 from ..ownership.registry import Registry, TooManyWorlds
 from ..ownership.views import Views
 from .agents import AgentsPanel
@@ -151,6 +153,12 @@ class Tab:
                                                 hint="each learner an alex-device process on the server's broker")
             self.create = gui.add_button("New world")
             self.delete = gui.add_button("Delete this world", color="red")
+            with gui.add_folder("Export as dataset"):
+                self.dataset_id = gui.add_text("Dataset id", "", hint="Minari's (namespace/)name-v(version), under "
+                                               "the server's MINARI_DATASETS_PATH; empty: alex/<world>-v0")
+                self.export = gui.add_button("Export as dataset", hint="the shown world's recorded episodes as a "
+                                             "Minari dataset (alex-dataset teach takes it back)")
+                self.exported = gui.add_markdown("")
 
         self.selector.on_update(lambda _: self.select(self.selector.value))
         self.autonomy.on_update(self._moved("autonomy", lambda o: o.set_mode(
@@ -164,6 +172,7 @@ class Tab:
         self.replay.on_click(lambda _: self._command(lambda o: o.replay(), said="the record replayed"))
         self.create.on_click(lambda _: self._create())
         self.delete.on_click(lambda _: self._ask_delete())
+        self.export.on_click(lambda _: self._export())
 
     def _moved(self, name: str, fn: Any) -> Any:
         def moved(_: Any) -> None:
@@ -202,6 +211,20 @@ class Tab:
             self.world_list.content += f"\n\n**refused:** {html.escape(str(e))}"
             return
         self.select(owner.world.id)
+
+    def _export(self) -> None:
+        """The shown world's record as a Minari dataset; what was written, or why nothing was, said below."""
+        owner = self._owner()
+        if owner is None:
+            return
+        dataset_id = self.dataset_id.value.strip() or f"alex/{owner.world.id}-v0"
+        try:
+            out = owner.export_dataset(dataset_id)
+        except (DatasetError, KeyError) as e:
+            self.exported.content = f"**refused:** {html.escape(str(e.args[0] if e.args else e))}"
+            return
+        self.exported.content = (f"**{html.escape(out.dataset_id)}**: {out.episodes} episodes, {out.steps} steps, "
+                                 f"in `{html.escape(out.path)}`")
 
     def _ask_delete(self) -> None:
         owner = self._owner()

@@ -341,3 +341,28 @@ def test_a_reset_starts_the_trail_anew_and_keeps_the_marks(server):
     marks = owner.marks()
     owner.reset()
     assert owner.trail() == [owner.where()] and owner.marks() == marks
+
+
+def test_the_worlds_tab_exports_the_shown_worlds_record_as_a_dataset(tmp_path, monkeypatch):
+    pytest.importorskip("minari")
+    from app.store import Store
+
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
+    store = Store(str(tmp_path / "t.db"))
+    registry = Registry(store=store)
+    registry.create("mountain_car", seed=0)
+    server = TeachingUI(registry, "127.0.0.1", free_port(), api_port=8000)
+    try:
+        tab = server.open_tab(server.server.gui, server.server.scene)
+        assert wait_for(lambda: tab.selected == "mountain-car-1")
+        tab._export()
+        assert "refused" in tab.exported.content and "no recorded episode" in tab.exported.content
+        registry.get("mountain-car-1").step(12, {"motor": 1})
+        tab._export()
+        assert "alex/mountain-car-1-v0" in tab.exported.content and "12 steps" in tab.exported.content
+        assert (tmp_path / "minari" / "alex" / "mountain-car-1-v0").is_dir()
+        tab._export()  # the same id again: Minari never overwrites a dataset
+        assert "already" in tab.exported.content
+    finally:
+        server.stop()
+        store.close()

@@ -168,3 +168,26 @@ def test_a_regressors_output_is_clipped_into_the_action_range():
     tree.step({"a": 1.0}, 150.0)  # a label beyond the range, so that the mean is too
     assert tree.propose({"a": 1.0}) == 100.0 and tree.step({"a": 1.0}) == 100.0
     assert im.make_tree(True, ["a"], 0).step({"a": 1.0}, 150.0) == 150.0  # a tutor's label is applied as given
+
+
+@pytest.mark.filterwarnings("ignore::UserWarning")
+def test_on_a_minari_dataset_every_imitator_is_compared_on_held_out_episodes_and_unseen_seeds(tmp_path, monkeypatch):
+    minari = pytest.importorskip("minari")
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path))
+    env = minari.DataCollector(gym.make("CartPole-v1"))
+    task = im.GYM_TASKS["cartpole"]
+    for seed in range(3):
+        state, _ = env.reset(seed=seed)
+        while True:
+            state, _, terminated, truncated, _ = env.step(task.tutor(state))
+            if terminated or truncated:
+                break
+    env.create_dataset("tests/cartpole-v0", algorithm_name="the bench's cart-pole tutor")
+    result = im.run_dataset("tests/cartpole-v0", eval_seeds=TEST_SEEDS)
+    assert (result.train, result.held_out, result.names) == (2, 1, ("push",))
+    assert set(result.agreement) == set(im.LEARNERS) and all(0 <= a <= 1 for a in result.agreement.values())
+    assert result.agreement["ALEX"] > 0.9, result.agreement
+    assert all(len(r) == TESTS for r in result.returns.values()) and result.dataset_return == 500.0
+    assert result.returns["ALEX"] == [500.0] * TESTS  # taught two of the tutor's episodes, it balances
+    report = im.dataset_report(result, TEST_SEEDS)
+    assert "ALEX" in report and "1-NN" in report and "held out" in report
