@@ -780,6 +780,7 @@ def _taught_on(reading: Any, imitators: dict[str, Imitator], episode: Any, alex:
         teach_episode(reading, imitators, episode)
         return
     obs, labels = np.asarray(episode.observations, dtype=np.float64), reading.labels(episode)
+    obs = obs.reshape(len(obs), -1)
     for t in range(len(labels)):
         x = reading.observations(obs[t])
         for i, (name, learner) in enumerate(imitators.items()):
@@ -801,6 +802,8 @@ def _env_action(env: gym.Env, reading: Any, actions: dict[str, Hashable | None])
         raise ValueError(f"a learner gave no action on {env.spec.id if env.spec else 'the environment'}")
     if isinstance(env.action_space, gym.spaces.Discrete):
         return int(next(iter(actions.values())))  # type: ignore[call-overload]
+    if isinstance(env.action_space, gym.spaces.MultiDiscrete):
+        return np.array([int(a) for a in actions.values()], dtype=env.action_space.dtype)  # type: ignore[call-overload]
     space = env.action_space
     return np.clip(np.array([float(a) for a in actions.values()], dtype=space.dtype), space.low, space.high)  # type: ignore[arg-type]
 
@@ -808,13 +811,14 @@ def _env_action(env: gym.Env, reading: Any, actions: dict[str, Hashable | None])
 def run_dataset(dataset_id: str, eval_seeds: Sequence[int], holdout: float = 0.25, seed: int = 0,
                 directory: str | None = None, log: Callable[[str], None] = lambda _m: None) -> DatasetResult:
     """Every imitator taught the dataset's first episodes in order, compared with the held-out last ones
-    (``holdout`` of them, at least one when there are two or more) step by step, and run from ``eval_seeds``
+    (``holdout`` of them, at least one when there are two or more; none for 0) step by step, and run from ``eval_seeds``
     in the dataset's environment when it can be made (each from a copy of it as taught)."""
     from app.datasets.teach import read
 
     start = time.perf_counter()
     reading, episodes = read(dataset_id, directory)
-    held = min(len(episodes) - 1, max(1 if len(episodes) > 1 else 0, round(holdout * len(episodes))))
+    n = len(episodes)
+    held = 0 if holdout <= 0 or n < 2 else min(n - 1, max(1, round(holdout * n)))
     train, test = episodes[:len(episodes) - held], episodes[len(episodes) - held:]
     absent = any(np.isnan(np.asarray(e.observations, dtype=np.float64)).any() for e in episodes)
     imitators = dataset_learners(reading, seed, absent)
@@ -829,6 +833,7 @@ def run_dataset(dataset_id: str, eval_seeds: Sequence[int], holdout: float = 0.2
         hits = total = 0
         for episode in test:
             obs, taken = np.asarray(episode.observations, dtype=np.float64), reading.actions(episode)
+            obs = obs.reshape(len(obs), -1)
             for t in range(len(taken)):
                 x = reading.observations(obs[t])
                 for i, (name, learner) in enumerate(parts.items()):

@@ -10,9 +10,10 @@ rover's two wheels in [-100, 100]; a learner of choices between its least and gr
 learner's action is its control's rest (what drove the simulation).
 
 A dataset made elsewhere is read the other way (:func:`learner_spaces`): a ``Discrete`` action space is
-one learner ``action``; a one-dimensional ``Box`` one learner per column (``action`` alone,
-``action_0``, ``action_1``, ... for several); its observations must be a one-dimensional ``Box``
-(``obs_0``, ``obs_1``, ...). Images, dictionaries and tuples are refused with what they are.
+one learner ``action``; a one-dimensional ``Box`` or ``MultiDiscrete`` one learner per column (``action``
+alone, ``action_0``, ``action_1``, ... for several); its observations must be a one-dimensional ``Box``
+(``obs_0``, ``obs_1``, ...) or a ``Discrete`` number (``obs_0``). Images, dictionaries and tuples are
+refused with what they are.
 """
 
 from __future__ import annotations
@@ -53,8 +54,8 @@ def observation_row(signals: Sequence[str], observations: Mapping[str, float]) -
 
 
 def observations_of(signals: Sequence[str], row: np.ndarray) -> dict[str, float]:
-    """A row back as observations: a NaN (or non-finite) entry is an absent signal."""
-    return {s: float(v) for s, v in zip(signals, row) if np.isfinite(v)}
+    """A row (or one number) back as observations: a NaN (or non-finite) entry is an absent signal."""
+    return {s: float(v) for s, v in zip(signals, np.atleast_1d(row)) if np.isfinite(v)}
 
 
 def same_space(a: spaces.Space, b: spaces.Space) -> bool:
@@ -68,17 +69,25 @@ def same_space(a: spaces.Space, b: spaces.Space) -> bool:
 
 
 def refuse_unusable(observation: spaces.Space, action: spaces.Space) -> None:
-    """``DatasetError`` naming the space no learner can take: observations that are not a flat vector
-    (images, dicts, tuples), actions that are neither ``Discrete`` nor a flat ``Box``."""
-    if not isinstance(observation, spaces.Box) or len(observation.shape) != 1:
+    """``DatasetError`` naming the space no learner can take: observations that are neither a flat vector
+    nor one number (images, dicts, tuples), actions that are not ``Discrete``, a flat ``MultiDiscrete`` or
+    a flat ``Box``."""
+    flat = isinstance(observation, spaces.Box) and len(observation.shape) == 1
+    if not (flat or isinstance(observation, spaces.Discrete)):
         what = f"a Box of shape {observation.shape} (an image?)" if isinstance(observation, spaces.Box) else observation
         raise DatasetError(f"its observation space is {what}: ALEX learns from a flat vector of numbers "
-                           "(a one-dimensional Box), one signal per entry")
-    if isinstance(action, spaces.Box) and len(action.shape) == 1:
+                           "(a one-dimensional Box, one signal per entry) or a Discrete number")
+    if isinstance(action, (spaces.Box, spaces.MultiDiscrete)) and len(action.shape) == 1:
         return
     if not isinstance(action, spaces.Discrete):
-        raise DatasetError(f"its action space is {action}: ALEX's learners take a Discrete action or a "
-                           "one-dimensional Box (one learner per column)")
+        raise DatasetError(f"its action space is {action}: ALEX's learners take a Discrete action, or a "
+                           "one-dimensional Box or MultiDiscrete (one learner per column)")
+
+
+def signal_names(observation: spaces.Space) -> tuple[str, ...]:
+    """``obs_0``, ``obs_1``, ...: one per entry of a flat ``Box``, one for a ``Discrete`` observation."""
+    n = 1 if isinstance(observation, spaces.Discrete) else observation.shape[0]
+    return tuple(f"obs_{i}" for i in range(n))
 
 
 def learner_spaces(action: spaces.Space, actions: np.ndarray) -> dict[str, Any]:
@@ -89,6 +98,8 @@ def learner_spaces(action: spaces.Space, actions: np.ndarray) -> dict[str, Any]:
         return {"action": frozenset(range(start, start + int(action.n)))}
     n = action.shape[0]
     names = ["action"] if n == 1 else [f"action_{i}" for i in range(n)]
+    if isinstance(action, spaces.MultiDiscrete):
+        return {name: frozenset(range(int(s0), int(s0) + int(k))) for name, s0, k in zip(names, action.start, action.nvec)}
     out: dict[str, Any] = {}
     for i, name in enumerate(names):
         low, high = float(action.low[i]), float(action.high[i])

@@ -34,7 +34,7 @@ from ..worlds.world import World
 from . import DatasetError, MissingDataset, data_root, require_minari
 from .export import META
 from .spaces import (action_columns, action_space, as_action, learner_spaces, observations_of, refuse_unusable,
-                     same_space)
+                     same_space, signal_names)
 
 
 @dataclass
@@ -152,7 +152,7 @@ def read(dataset_id: str, directory: str | None = None) -> tuple[Reading, list[A
     if kind is not None:
         return Reading(dataset, tuple(kind.signals), {n: c.space for n, c in kind.controls.items()}, kind, carried), \
             episodes
-    signals = tuple(f"obs_{i}" for i in range(dataset.observation_space.shape[0]))
+    signals = signal_names(dataset.observation_space)
     every = np.concatenate([action_columns(dataset.action_space, ep.actions) for ep in episodes])
     return Reading(dataset, signals, learner_spaces(dataset.action_space, every), None, None), episodes
 
@@ -176,6 +176,7 @@ def teach_episode(reading: Reading, learners: Mapping[str, Any], episode: Any,
     (anything with ALEX's ``step``); returns the steps, counting the labels given into ``counted``."""
     obs = np.asarray(episode.observations, dtype=np.float64)
     labels = reading.labels(episode)
+    obs = obs.reshape(len(obs), -1)
     for t in range(len(labels)):
         x = reading.observations(obs[t])
         for i, (name, learner) in enumerate(learners.items()):

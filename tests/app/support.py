@@ -79,6 +79,14 @@ def step(client: TestClient, world_id: str, tutor: dict[str, Any] | None = None,
 mountain_car_tutor = MountainCarWorld.scripted_tutor()
 
 
+def to_the_goal(client: TestClient, world_id: str) -> dict[str, Any]:
+    """The paper's tutor drives the car until it is done (at the goal); its state then."""
+    state = client.get(f"/api/worlds/{world_id}").json()
+    while not state["done"]:
+        state = step(client, world_id, mountain_car_tutor(state["observations"]))
+    return state
+
+
 def teach_mountain_car(client: TestClient, world_id: str, steps: int) -> dict[str, Any]:
     """``steps`` demonstrations of the paper's tutor, one request each; the last state."""
     state = client.get(f"/api/worlds/{world_id}").json()

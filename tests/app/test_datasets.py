@@ -23,7 +23,7 @@ from app.datasets import cli
 from app.kinds.arena import ArenaWorld
 from sim import tutors
 
-from .support import create, mountain_car_tutor, record, serve, step
+from .support import create, mountain_car_tutor, record, serve, step, to_the_goal
 
 from app.ownership.clock import Clock
 
@@ -60,16 +60,17 @@ def run_cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, s
     return code, out.out, out.err
 
 
-def taught_car(client: TestClient) -> tuple[str, list[dict[str, Any]], list[dict[str, Any]]]:
-    """A car taught over REST: two episodes kept (the second one under way), a third discarded; returns
-    its id, its record and where it was when each kept episode ended."""
+def taught_car(client: TestClient, discard: int = 2) -> tuple[str, list[dict[str, Any]], list[dict[str, Any]]]:
+    """A car taught over REST three episodes (40, 30 and 25 steps, the last under way), ``discard`` of
+    them discarded; returns its id, its record and where it was when each kept episode ended."""
     wid = create(client, "mountain_car")["id"]
-    ends = [teach(client, wid, 40)]
-    client.post(f"/api/worlds/{wid}/reset")
-    teach(client, wid, 25)
-    client.post(f"/api/worlds/{wid}/reset")
-    ends.append(teach(client, wid, 30))
-    assert client.delete(f"/api/worlds/{wid}/episodes/1").status_code == 200  # the middle one
+    ends = []
+    for i, steps in enumerate((40, 30, 25)):
+        ends.append(teach(client, wid, steps))
+        if i < 2:
+            client.post(f"/api/worlds/{wid}/reset")
+    assert client.delete(f"/api/worlds/{wid}/episodes/{discard}").status_code == 200
+    del ends[discard]
     return wid, record(client, wid), ends
 
 
@@ -119,11 +120,11 @@ def is_the_record(dataset: Any, steps: list[dict[str, Any]], ends: list[dict[str
 def test_the_cli_exports_from_the_database_what_the_server_kept(tmp_path: Path,
                                                                capsys: pytest.CaptureFixture[str]) -> None:
     with serve(tmp_path) as client:
-        wid, steps, ends = taught_car(client)
+        wid, steps, ends = taught_car(client, discard=1)  # the middle one: the second kept is under way
     code, out, err = run_cli(capsys, "export", "--db", str(tmp_path / "t.db"), "--world", wid, "alex/car-v1",
                              "--dir", str(tmp_path / "elsewhere"))
     assert code == 0, err
-    assert "2 episodes, 70 steps" in out and str(tmp_path / "elsewhere") in out
+    assert "2 episodes, 65 steps" in out and str(tmp_path / "elsewhere") in out
     with cli.data_root(tmp_path / "elsewhere"):
         is_the_record(minari.load_dataset("alex/car-v1"), steps, ends)
     code, out, err = run_cli(capsys, "list", "--dir", str(tmp_path / "elsewhere"))
@@ -136,9 +137,7 @@ def test_the_cli_exports_from_the_database_what_the_server_kept(tmp_path: Path,
 def test_an_episode_the_simulation_ended_is_terminated(tmp_path: Path) -> None:
     with serve(tmp_path) as client:
         wid = create(client, "mountain_car")["id"]
-        state = client.get(f"/api/worlds/{wid}").json()
-        while not state["done"]:
-            state = step(client, wid, mountain_car_tutor(state["observations"]))
+        to_the_goal(client, wid)
         assert client.post(f"/api/worlds/{wid}/dataset", json={"dataset_id": "alex/goal-v0"}).status_code == 201
     episode = next(minari.load_dataset("alex/goal-v0").iterate_episodes())
     assert episode.terminations[-1] and not episode.terminations[:-1].any() and not episode.truncations.any()
@@ -225,6 +224,18 @@ def test_a_dataset_of_no_kind_teaches_learners_with_generic_names(tmp_path: Path
     learners = {n: Alex.from_dict(s) for n, s in json.loads((tmp_path / "s.json").read_text()).items()}
     assert list(learners) == ["action_0", "action_1"]
     assert all(set(a.ranges) <= {"obs_0", "obs_1", "obs_2"} for a in learners["action_0"].agents)
+
+
+def test_a_discrete_observation_is_one_signal_and_a_multidiscrete_action_one_learner_per_column(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    cells = np.array([0, 1, 2, 6, 10, 14, 15])  # a path across a 4 x 4 grid, FrozenLake's way
+    dataset_from("tests/grid-v0", spaces.Discrete(16), spaces.MultiDiscrete([4, 2]), cells,
+                 np.array([[2, 0], [2, 0], [1, 1], [1, 1], [1, 1], [2, 0]]))
+    code, out, err = run_cli(capsys, "teach", "tests/grid-v0", "--out", str(tmp_path / "s.json"))
+    assert code == 0, err
+    learners = {n: Alex.from_dict(s) for n, s in json.loads((tmp_path / "s.json").read_text()).items()}
+    assert list(learners) == ["action_0", "action_1"]
+    assert learners["action_0"].propose({"obs_0": 1.0}) == 2 and learners["action_1"].propose({"obs_0": 10.0}) == 1
 
 
 @pytest.mark.parametrize("observation_space, observations, what", [

@@ -25,7 +25,7 @@ from app.worlds.step import Step
 
 from tests.net import wait_until
 
-from .support import agents, create, mountain_car_tutor, record, serve, step, teach_mountain_car
+from .support import agents, create, mountain_car_tutor, record, serve, step, teach_mountain_car, to_the_goal
 
 #: tests.net's poller, with 10 s for what waits on a flush or a redraw
 _until = partial(wait_until, timeout=10.0)
@@ -152,9 +152,7 @@ def blank(client: TestClient, kind: str, learner: str, seed: int = 0) -> dict[st
 def test_replay_makes_the_same_learners(tmp_path: Path) -> None:
     with serve(tmp_path) as client:
         car = create(client, "mountain_car")["id"]
-        state = client.get(f"/api/worlds/{car}").json()
-        while not state["done"]:
-            state = step(client, car, mountain_car_tutor(state["observations"]))
+        to_the_goal(client, car)
         client.post(f"/api/worlds/{car}/reset")
         step(client, car, steps=40)  # alone, after the demonstration
         original = learned(client, car)
