@@ -91,6 +91,8 @@ class Batch:
     marks: dict[str, Any] | None = None
     #: Episodes that ended, with the observations they ended on (what their last record led to).
     endings: list[tuple[int, dict[str, float]]] = field(default_factory=list)
+    #: Records written before, again (completed since: a real-time decision's outcome), by ``seq``.
+    rewrites: list[tuple[int, Step]] = field(default_factory=list)
 
 
 @dataclass
@@ -322,7 +324,7 @@ class Store:
     def write(self, batches: list[Batch]) -> None:
         """Write ``batches`` in one transaction."""
         batches = [b for b in batches if b.records or b.env is not None or b.snapshots is not None
-                   or b.marks is not None or b.endings]
+                   or b.marks is not None or b.endings or b.rewrites]
         if not batches:
             return
         with self._writing():
@@ -335,8 +337,13 @@ class Store:
                     db.executemany(
                         "INSERT OR REPLACE INTO steps (world_id, seq, record, episode, tutored, mode) "
                         "VALUES (?, ?, ?, ?, ?, ?)",
-                        [(b.world_id, b.first_seq + i, json.dumps(r.to_json()), r.episode, r.tutored, r.mode)
-                         for i, r in enumerate(b.records)])
+                        [(b.world_id, seq, json.dumps(r.to_json()), r.episode, r.tutored, r.mode)
+                         for seq, r in enumerate(b.records, b.first_seq)])
+                    # A completed record goes over the one written, never in place of one discarded since.
+                    db.executemany("UPDATE steps SET record = ?, episode = ?, tutored = ?, mode = ? "
+                                   "WHERE world_id = ? AND seq = ?",
+                                   [(json.dumps(r.to_json()), r.episode, r.tutored, r.mode, b.world_id, seq)
+                                    for seq, r in b.rewrites])
                     db.executemany("INSERT OR REPLACE INTO endings (world_id, episode, observations) VALUES (?, ?, ?)",
                                    [(b.world_id, e, json.dumps(obs)) for e, obs in b.endings])
                     if b.env is not None:

@@ -35,6 +35,8 @@ class Pending:
         self.world_id = world_id
         self._now = now
         self.records: list[Step] = []
+        #: Records already batched and completed since (a real-time decision's, at the end of its period).
+        self.rewrites: list[tuple[int, Step]] = []
         #: Episodes ended since the last batch, with the observations they ended on.
         self.endings: list[tuple[int, dict[str, float]]] = []
         self.seq = next_seq
@@ -50,12 +52,22 @@ class Pending:
         self.dirty = self.dirty or saves
         self.taught = self.taught or teaches
 
-    def record(self, step: Step, world: World) -> None:
-        """A decision's record; whether it taught is asked only until one did."""
+    def record(self, step: Step, world: World) -> int:
+        """A decision's record; returns its ``seq``. Whether it taught is asked only until one did."""
         self.records.append(step)
         self.dirty = self.acted = True
         if not self.taught and (step.tutored or any(learner.learn_in_autonomy for learner in world.learners.values())):
             self.taught = True
+        return self.seq + len(self.records) - 1
+
+    def complete(self, seq: int, step: Step) -> None:
+        """The record ``seq`` is ``step`` now (completed with its period's outcome): in place while it
+        waits, written again over the one saved if it went with a batch already."""
+        if seq >= self.seq:
+            self.records[seq - self.seq] = step
+        else:
+            self.rewrites.append((seq, step))
+        self.dirty = True
 
     def end(self, episode: int, observations: dict[str, float]) -> None:
         """``episode`` ended where the world observes ``observations``."""
@@ -64,23 +76,22 @@ class Pending:
 
     def batch(self, world: World, *, in_period: bool, paused: bool, episode: int = 0) -> Batch:
         """The records and, if anything changed, the state to save (``in_period``: a real-time period
-        has begun, its decision made but not yet recorded; the learners' snapshots wait for its record,
-        so that what they learned is never ahead of the record a replay reads).
+        has begun, its decision recorded but not yet counted).
 
         The saved simulation carries the world's observations now (``observations``): those the last
-        record led to, the ending of the episode under way so far."""
-        batch = Batch(self.world_id, self.seq, self.records, endings=self.endings)
+        completed record led to, the ending of the episode under way so far."""
+        batch = Batch(self.world_id, self.seq, self.records, endings=self.endings, rewrites=self.rewrites)
         self.seq += len(self.records)
-        self.records, self.endings = [], []
+        self.records, self.endings, self.rewrites = [], [], []
         if self.dirty:
-            batch.mode, batch.steps = world.mode, world.steps
+            batch.mode, batch.steps = world.mode, world.steps + (1 if in_period else 0)
             batch.env = {**world.env_state(), "observations": dict(world.observations), "paused": paused,
                          "episode": episode}
             self.dirty = False
         now = self._now()
         agents = sum(learner.agent_count for learner in world.learners.values())
         every = SNAPSHOT_EVERY_S * max(1.0, agents / SNAPSHOT_AGENTS)
-        if not in_period and (self.taught or (self.acted and now - self.saved_at >= every)):
+        if self.taught or (self.acted and now - self.saved_at >= every):
             batch.snapshots = {n: learner.to_dict() for n, learner in world.learners.items()}
             batch.marks = world.marks_state()
             self.taught = self.acted = False
@@ -90,6 +101,7 @@ class Pending:
     def requeue(self, batch: Batch) -> None:
         self.records = batch.records + self.records
         self.endings = batch.endings + self.endings
+        self.rewrites = batch.rewrites + self.rewrites
         self.seq = batch.first_seq
         if batch.env is not None:
             self.dirty = True

@@ -65,7 +65,7 @@ class Commands:
     state: Callable[[], dict[str, Any]]
     live_state: Callable[..., dict[str, Any]]
     _room_for: Callable[[int], None]
-    _record: Callable[[Step], None]
+    _record: Callable[[Step], int]
     end_episode: Callable[[], None]
     _end_partial_period: Callable[[], None]
 

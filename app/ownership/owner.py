@@ -67,6 +67,9 @@ class WorldOwner(Commands, Recording, RealTime):
         #: Commands run so far: a decision waited for outside the lock is dropped if one ran meanwhile.
         self.changes = 0
         self._part = 0
+        #: The ``seq`` of the record of the real-time decision whose period is under way (completed with
+        #: what the simulation gave when the period ends), or ``None``.
+        self._open_seq: int | None = None
         self._running = False
         #: The episode the next record belongs to (:meth:`end_episode`), and whether it has one yet.
         self.episode = 0

@@ -43,7 +43,8 @@ class RealTime:
     mailboxes: Mailboxes
     live_state: Callable[..., dict[str, Any]]
     live_tutor: Callable[[], dict[str, Hashable | None] | None]
-    _record: Callable[[Step], None]
+    _record: Callable[[Step], int]
+    _open_seq: int | None
     end_episode: Callable[[], None]
 
     def tick(self, wait: bool = True, by_clock: bool = False) -> bool:
@@ -101,9 +102,9 @@ class RealTime:
         return None
 
     def _tick_end(self, asked: Asked, live: Mapping[str, Hashable | None] | None) -> None:
-        """Under the lock: the decision ``asked`` made, and the period's first part driven (the decision is
-        recorded when its period is over, with what the simulation gave: :meth:`_finish_period`)."""
-        self.world.decided(asked, self.episode)
+        """Under the lock: the decision ``asked`` recorded, and the period's first part driven (its record
+        is completed with what the simulation gave when the period is over: :meth:`_finish_period`)."""
+        self._open_seq = self._record(self.world.decided(asked, self.episode))
         self._drive(live)
 
     def _drive(self, live: Mapping[str, Hashable | None] | None) -> None:
@@ -118,11 +119,12 @@ class RealTime:
             self._finish_period()
 
     def _finish_period(self) -> None:
-        """The decision period is over: its decision recorded, with its reward and whether it ended."""
+        """The decision period is over: its record completed with its reward and whether it ended."""
         self._part = 0
         record = self.world.finish()
-        if record is not None:
-            self._record(record)
+        if record is not None and self._open_seq is not None:
+            self.pending.complete(self._open_seq, record)
+        self._open_seq = None
 
     def _end_partial_period(self) -> None:
         """Before a whole step by hand, a reset or a stop of a real-time world: close the period its loop

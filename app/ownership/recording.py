@@ -49,6 +49,8 @@ class Recording:
     paused: bool
     paused_after_restart: bool
     _part: int
+    _open_seq: int | None
+    _end_partial_period: Callable[[], None]
     _command: Callable[..., dict[str, Any]]
 
     def end_episode(self, ending: bool = True) -> None:
@@ -88,6 +90,7 @@ class Recording:
         if self.store is None:
             raise KeyError(f"world {self.world.id} keeps no record (the server runs without a database)")
         with self.store.flushing(), self.lock:
+            self._end_partial_period()  # a real-time decision under way is completed first, not after
             self.flush()  # the episode's records still pending go first, to be removed with the rest
             removed = self.store.discard(self.world.id, episode)
             if not removed:
@@ -105,9 +108,10 @@ class Recording:
             raise KeyError(f"world {self.world.id} keeps no record (the server runs without a database)")
         with self.store.flushing(), self.lock:
             self.flush()
-            # A real-time decision under way is not recorded yet: the world still observes what the last
-            # record led to.
-            now = Now(self.episode, dict(self.world.observations), self.pending.seq)
+            if self._open_seq is not None:  # a real-time decision under way: its outcome is not known yet
+                now = Now(self.episode, dict(self.world.observations), self._open_seq)
+            else:
+                now = Now(self.episode, dict(self.world.observations), self.pending.seq)
         return export_world(self.store, self.world.id, dataset_id, directory, now)
 
     def replay(self, name: str | None = None) -> dict[str, Any]:
@@ -152,13 +156,14 @@ class Recording:
                              f"{self.max_records} (ALEX_MAX_RECORDS): discard episodes, or delete the world, to "
                              f"record {steps} more")
 
-    def _record(self, step: Step) -> None:
+    def _record(self, step: Step) -> int:
         """A decision's record (made in the episode under way, :attr:`episode`): to save, and in the charts'
-        minute."""
+        minute; returns its ``seq``."""
         self.records += 1
         self._episode_used = True
-        self.pending.record(step, self.world)
+        seq = self.pending.record(step, self.world)
         self.history.add(step, self.world.rate, {n: a.agent_count for n, a in self.world.learners.items()})
+        return seq
 
     def collect(self) -> Batch:
         """The batch of new records and, if anything changed, the state to save (for the store;
@@ -170,7 +175,7 @@ class Recording:
         if not self.lock.acquire(timeout=COLLECT_WAIT_S):
             return Batch(self.world.id, self.pending.seq, [])
         try:
-            return self.pending.batch(self.world, in_period=self.world.deciding, paused=self.paused,
+            return self.pending.batch(self.world, in_period=bool(self._part), paused=self.paused,
                                       episode=self.episode)
         finally:
             self.lock.release()

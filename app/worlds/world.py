@@ -319,11 +319,6 @@ class World:
         raise NotImplementedError
 
     @property
-    def deciding(self) -> bool:
-        """A decision was made and its period is not over: its record is not complete yet."""
-        return self._open is not None
-
-    @property
     def terminated(self) -> bool:
         """The simulation is in a terminal state (the car at its goal, the pole fallen)."""
         return False

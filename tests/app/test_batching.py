@@ -25,17 +25,20 @@ def test_a_taught_learner_goes_with_the_next_batch() -> None:
     assert batch.snapshots is not None and len(batch.records) == 1 and batch.env is not None
 
 
-def test_the_snapshots_wait_while_a_decision_is_under_way_until_its_record_is_made() -> None:
+def test_a_record_completed_after_its_batch_is_written_again_and_one_still_waiting_is_replaced() -> None:
     world = make_world("mountain_car", "w", seed=0)
     pending = Pending("w")
-    pending.record(world.step(world.check_tutor({"motor": 1})), world)
-    world.decide(world.check_tutor({"motor": 1}))  # a real-time period begun: its learning not yet recorded
-    batch = pending.batch(world, in_period=world.deciding, paused=False)
-    assert batch.snapshots is None and len(batch.records) == 1 and batch.steps == 1
+    first = pending.record(world.decide(world.check_tutor({"motor": 1})), world)  # a real-time period begun
+    assert pending.batch(world, in_period=True, paused=False).records[0].reward == 0.0  # it went, incomplete
     world.advance(world.actions)
-    pending.record(world.finish(), world)
-    batch = pending.batch(world, in_period=world.deciding, paused=False)
-    assert batch.snapshots is not None and len(batch.records) == 1 and batch.steps == 2
+    done = world.finish()
+    pending.complete(first, done)
+    second = pending.record(world.decide(world.check_tutor({"motor": 1})), world)
+    world.advance(world.actions)
+    pending.complete(second, world.finish())
+    batch = pending.batch(world, in_period=False, paused=False)
+    assert batch.rewrites == [(0, done)] and done.reward < 0
+    assert [r.step for r in batch.records] == [1] and batch.records[0].reward < 0 and batch.first_seq == 1
 
 
 def test_an_acting_learner_is_saved_every_so_often_and_less_often_the_bigger_it_is(

@@ -302,22 +302,23 @@ def test_without_minari_the_commands_say_how_to_install_it(tmp_path: Path, monke
         assert r.status_code == 501 and ".[datasets]" in r.json()["detail"]
 
 
-def test_a_real_time_decision_is_recorded_when_its_period_is_over_and_a_pause_records_one_under_way(
+def test_a_real_time_decisions_record_is_completed_when_its_period_is_over_even_if_saved_before(
         tmp_path: Path) -> None:
     clock = Clock(manual=True)
     with serve(tmp_path, clock, rates={"arena": 4.0}) as client:
         wid = create(client, "arena", realtime=True)["id"]
         client.put(f"/api/worlds/{wid}/mode", json={"mode": "autonomy"})
         owner = client.app.state.registry.get(wid)
+        owner.world.env.drive = lambda *_: 1  # a box at every part of the period, as if they kept coming
         tick = 1.0 / (4.0 * ArenaWorld.PARTS)
-        clock.advance(tick / 2)  # the first tick: the decision, and the first part of its period
-        assert owner.records == 0
+        clock.advance(tick / 2)  # the first tick: the decision, recorded, and the first part of its period
+        owner.flush()  # saved while its period is under way: its outcome not known yet
+        assert [s["reward"] for s in record(client, wid)] == [0.0]
         clock.advance(tick * (ArenaWorld.PARTS - 1))  # the period's other parts: it is over
-        assert owner.records == 1
+        assert [s["reward"] for s in record(client, wid)] == [float(ArenaWorld.PARTS)]
         clock.advance(tick * 2)  # the next decision, its period under way
-        assert client.put(f"/api/worlds/{wid}/paused", json={"paused": True}).status_code == 200
-        assert owner.records == 2
-        steps = record(client, wid)
-        assert [s["episode"] for s in steps] == [0, 0] and [s["step"] for s in steps] == [0, 1]
         r = client.post(f"/api/worlds/{wid}/dataset", json={"dataset_id": "alex/live-v0"})
-        assert r.status_code == 201 and r.json()["steps"] == 2
+        assert r.status_code == 201 and r.json()["steps"] == 1  # the decision under way is not in it
+        assert client.put(f"/api/worlds/{wid}/paused", json={"paused": True}).status_code == 200
+        steps = record(client, wid)  # a pause ends the period: its record complete, in the episode that ended
+        assert [s["episode"] for s in steps] == [0, 0] and [s["reward"] for s in steps] == [5.0, 2.0]
