@@ -1,12 +1,12 @@
 """One decision of a world, as a typed record: made once where the step happens, read everywhere.
 
-:meth:`app.worlds.World.decided` makes a :class:`Step` and :meth:`app.worlds.World.finish` completes it with
-what the simulation gave (its reward, whether it ended) when the period is over; its owner gives it its
-episode and records it then; the batching (:mod:`app.ownership.batching`) and the history
-(:mod:`app.ownership.history`) read it; the store writes it as JSON (:meth:`Step.to_json`) and reads it back
-(:meth:`Step.from_json`) for a replay, the episodes, the API's demonstration pages and the datasets exported
-from it (:mod:`app.datasets`). The tutor's input was checked once, at the edge (``World.check_tutor``),
-before it got here.
+:meth:`app.worlds.World.decided` makes a :class:`Step` (its owner gives it its episode and records it) and
+:meth:`app.worlds.World.finish` completes it with what the simulation gave (its reward, whether it ended)
+when the period is over (the owner's record is completed then); the batching
+(:mod:`app.ownership.batching`) and the history (:mod:`app.ownership.history`) read it; the store writes
+it as JSON (:meth:`Step.to_json`) and reads it back (:meth:`Step.from_json`) for a replay, the episodes,
+the API's demonstration pages and the datasets exported from it (:mod:`app.datasets`). The tutor's input
+was checked once, at the edge (``World.check_tutor``), before it got here.
 """
 
 from __future__ import annotations
@@ -43,7 +43,8 @@ class Step:
     #: What the simulation gave for the applied actions over the decision's period (Gymnasium's reward,
     #: summed over the period's parts; the arena's boxes collected), and whether it ended the
     #: simulation's episode: by a terminal state (``terminated``: the car at its goal, the pole fallen) or
-    #: by its time limit (``truncated``). A record is made when its period is over, so these are known.
+    #: by its time limit (``truncated``). Known when its period is over: until then (a real-time
+    #: period under way) they are the defaults.
     reward: float = 0.0
     terminated: bool = False
     truncated: bool = False
