@@ -178,9 +178,10 @@ def export_world(store: Store, world_id: str, dataset_id: str, directory: str | 
     kind = WORLDS.get(world.kind)
     if kind is None:
         raise DatasetError(f"world {world_id!r} is of kind {world.kind!r}, which this version does not know")
-    if now is None:
+    if now is None:  # as the server last saved it; a real-time decision under way is left out (its outcome)
         env = world.env or {}
-        now = Now(int(env.get("episode", 0)), env.get("observations"), world.next_seq)
+        upto = env.get("open_seq")
+        now = Now(int(env.get("episode", 0)), env.get("observations"), world.next_seq if upto is None else int(upto))
     endings = store.endings(world_id)
     by_episode: dict[int, list[Step]] = {}
     for seq, step in store.records(world_id):
@@ -204,7 +205,7 @@ def export_world(store: Store, world_id: str, dataset_id: str, directory: str | 
         learners[name] = {"control": control.describe(), "snapshot": fresh.to_dict(), "column": i}
     steps = sum(b["steps"] for b in buffers)
     env_id = _gymnasium_env(kind)
-    with data_root(directory) as root:
+    with data_root(directory):
         path = get_dataset_path(dataset_id)
         if path.exists():
             raise DatasetExists(f"a dataset {dataset_id!r} is already at {path}: choose another id (or version)")
@@ -230,5 +231,4 @@ def export_world(store: Store, world_id: str, dataset_id: str, directory: str | 
             if isinstance(e, DatasetError):
                 raise
             raise DatasetError(f"Minari could not write dataset {dataset_id!r}: {e}") from e
-        del root
     return Exported(dataset_id, str(path), len(buffers), steps)

@@ -176,7 +176,7 @@ class Recording:
             return Batch(self.world.id, self.pending.seq, [])
         try:
             return self.pending.batch(self.world, in_period=bool(self._part), paused=self.paused,
-                                      episode=self.episode)
+                                      episode=self.episode, open_seq=self._open_seq)
         finally:
             self.lock.release()
 

@@ -303,7 +303,7 @@ def test_without_minari_the_commands_say_how_to_install_it(tmp_path: Path, monke
 
 
 def test_a_real_time_decisions_record_is_completed_when_its_period_is_over_even_if_saved_before(
-        tmp_path: Path) -> None:
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     clock = Clock(manual=True)
     with serve(tmp_path, clock, rates={"arena": 4.0}) as client:
         wid = create(client, "arena", realtime=True)["id"]
@@ -319,6 +319,10 @@ def test_a_real_time_decisions_record_is_completed_when_its_period_is_over_even_
         clock.advance(tick * 2)  # the next decision, its period under way
         r = client.post(f"/api/worlds/{wid}/dataset", json={"dataset_id": "alex/live-v0"})
         assert r.status_code == 201 and r.json()["steps"] == 1  # the decision under way is not in it
+        owner.flush()
+        # Nor from the database the server writes meanwhile (alex-dataset export beside a running server).
+        assert run_cli(capsys, "export", "--db", str(tmp_path / "t.db"), "--world", wid, "alex/live-v1")[0] == 0
+        assert minari.load_dataset("alex/live-v1").total_steps == 1
         assert client.put(f"/api/worlds/{wid}/paused", json={"paused": True}).status_code == 200
         steps = record(client, wid)  # a pause ends the period: its record complete, in the episode that ended
         assert [s["episode"] for s in steps] == [0, 0] and [s["reward"] for s in steps] == [5.0, 2.0]
