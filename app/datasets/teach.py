@@ -74,7 +74,12 @@ def _kind_of(dataset: Any) -> type[World] | None:
     """The kind whose names the dataset takes: named by our metadata, or by its environment and spaces."""
     ours = dataset.storage.metadata.get(META)
     if isinstance(ours, Mapping) and ours.get("kind") in WORLDS:
-        return WORLDS[ours["kind"]]
+        kind = WORLDS[ours["kind"]]
+        if dataset.observation_space.shape != (len(kind.signals),) or not same_space(dataset.action_space,
+                                                                                     action_space(kind.controls)):
+            raise DatasetError(f"its metadata names kind {kind.kind!r}, whose spaces are not the dataset's "
+                               f"({dataset.observation_space}, {dataset.action_space})")
+        return kind
     spec = dataset.spec.env_spec
     if spec is None:
         return None
@@ -117,7 +122,10 @@ class Reading:
         """Fresh learners: the ones the dataset carries, else the kind's (seeded by ``seed``), else one per
         action column on its space."""
         if self.carried is not None:
-            return {n: Alex.from_dict(self.carried[n]["snapshot"]) for n in self.spaces}
+            try:
+                return {n: Alex.from_dict(self.carried[n]["snapshot"]) for n in self.spaces}
+            except (KeyError, TypeError, ValueError) as e:
+                raise DatasetError(f"the learners its metadata carries are not usable ({e})") from None
         if self.kind is not None:
             return self.kind(f"dataset {self.dataset.spec.dataset_id}", seed, False).make_learners()
         return {n: Alex(seed=seed * len(self.spaces) + i, action_space=sp) for i, (n, sp) in enumerate(self.spaces.items())}
@@ -127,7 +135,10 @@ class Reading:
         tutor's (our export's ``tutor`` info), or every action of a dataset made elsewhere."""
         n = len(episode.actions)
         if self.carried is not None and isinstance(episode.infos, Mapping) and "tutor" in episode.infos:
-            return np.asarray(episode.infos["tutor"], dtype=np.float64).reshape(n, len(self.spaces))
+            tutor = np.asarray(episode.infos["tutor"], dtype=np.float64).reshape(n, len(self.spaces))
+            if np.isinf(tutor).any():
+                raise DatasetError(f"episode {episode.id}'s tutor actions hold an infinite value")
+            return tutor
         return action_columns(self.dataset.action_space, episode.actions).astype(np.float64)
 
     def actions(self, episode: Any) -> np.ndarray:

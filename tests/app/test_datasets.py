@@ -264,6 +264,14 @@ def test_nan_actions_and_a_missing_dataset_are_refused_and_nothing_written(
     assert out.read_text() == "{}"
 
 
+def test_a_dataset_whose_metadata_names_a_kind_of_other_spaces_is_refused(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    dataset_from("tests/claims-v0", spaces.Box(-1, 1, (3,)), spaces.Discrete(2), np.zeros((4, 3)), np.array([0, 1, 0]))
+    minari.load_dataset("tests/claims-v0").storage.update_metadata({"alex": {"kind": "mountain_car"}})
+    code, _, err = run_cli(capsys, "teach", "tests/claims-v0", "--out", str(tmp_path / "s.json"))
+    assert code == 2 and "names kind 'mountain_car'" in err and not (tmp_path / "s.json").exists()
+
+
 def test_refused_exports_say_why_and_write_nothing(tmp_path: Path, data_root: Path,
                                                    capsys: pytest.CaptureFixture[str]) -> None:
     with serve(tmp_path) as client:
