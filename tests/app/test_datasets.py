@@ -23,7 +23,8 @@ from app.datasets import cli
 from app.kinds.arena import ArenaWorld
 from sim import tutors
 
-from .support import create, mountain_car_tutor, record, serve, step, to_the_goal
+from .support import create, record, serve, step, to_the_goal
+from .support import teach_mountain_car as teach
 
 from app.ownership.clock import Clock
 
@@ -40,13 +41,6 @@ def data_root(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     root = tmp_path / "minari"
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(root))
     return root
-
-
-def teach(client: TestClient, wid: str, steps: int) -> dict[str, Any]:
-    state = client.get(f"/api/worlds/{wid}").json()
-    for _ in range(steps):
-        state = step(client, wid, mountain_car_tutor(state["observations"]))
-    return state
 
 
 def run_cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
