@@ -771,23 +771,6 @@ def dataset_learners(reading: Any, seed: int, absent: bool) -> dict[str, dict[st
     return out
 
 
-def _taught_on(reading: Any, imitators: dict[str, Imitator], episode: Any, alex: bool) -> None:
-    """ALEX takes every step as the dataset's learners do (an idle one decides alone); the others only
-    the labelled steps (a batch learner's fit and a tree's learn_one have no use for the rest)."""
-    from app.datasets.teach import teach_episode
-
-    if alex:
-        teach_episode(reading, imitators, episode)
-        return
-    obs, labels = np.asarray(episode.observations, dtype=np.float64), reading.labels(episode)
-    obs = obs.reshape(len(obs), -1)
-    for t in range(len(labels)):
-        x = reading.observations(obs[t])
-        for i, (name, learner) in enumerate(imitators.items()):
-            if not np.isnan(labels[t, i]):
-                learner.step(x, reading.action(name, labels[t, i]))
-
-
 def _agree(reading: Any, name: str, proposal: Hashable | None, action: float) -> bool:
     if proposal is None:
         return False
@@ -813,7 +796,7 @@ def run_dataset(dataset_id: str, eval_seeds: Sequence[int], holdout: float = 0.2
     """Every imitator taught the dataset's first episodes in order, compared with the held-out last ones
     (``holdout`` of them, at least one when there are two or more; none for 0) step by step, and run from ``eval_seeds``
     in the dataset's environment when it can be made (each from a copy of it as taught)."""
-    from app.datasets.teach import read
+    from app.datasets.teach import read, teach_episode
 
     start = time.perf_counter()
     reading, episodes = read(dataset_id, directory)
@@ -824,7 +807,9 @@ def run_dataset(dataset_id: str, eval_seeds: Sequence[int], holdout: float = 0.2
     imitators = dataset_learners(reading, seed, absent)
     for kind, parts in imitators.items():
         for episode in train:
-            _taught_on(reading, parts, episode, kind == "ALEX")
+            # ALEX takes every step as the dataset's learners do (an idle one decides alone); the others
+            # only the labelled ones (a batch learner's fit and a tree's learn_one have no use for the rest).
+            teach_episode(reading, parts, episode, idle=kind == "ALEX")
         for p in parts.values():
             p.settle()
     log(f"{dataset_id}: {len(train)} episodes taught at {time.perf_counter() - start:.0f} s")

@@ -55,7 +55,7 @@ def require_minari() -> ModuleType:
         import minari
     except ImportError:
         raise MinariMissing(f"datasets need Minari, an optional dependency: {INSTALL} "
-                            "(installs minari and h5py, about 12 MB)") from None
+                            "(installs minari, h5py and typer, about 13 MB)") from None
     return minari
 
 
@@ -72,6 +72,8 @@ def data_root(directory: str | os.PathLike[str] | None) -> Iterator[Path]:
         if directory is not None:
             os.environ["MINARI_DATASETS_PATH"] = str(Path(directory).resolve())
         try:
+            # Minari's own default, said here: its get_dataset_path() makes the directory as it answers, and
+            # a refused request writes nothing.
             root = os.environ.get("MINARI_DATASETS_PATH") or str(Path.home() / ".minari" / "datasets")
             yield Path(root)
         finally:

@@ -182,9 +182,10 @@ def teach_dataset(dataset_id: str, directory: str | None = None, seed: int = 0) 
 
 
 def teach_episode(reading: Reading, learners: Mapping[str, Any], episode: Any,
-                  counted: dict[str, int] | None = None) -> int:
+                  counted: dict[str, int] | None = None, idle: bool = True) -> int:
     """Every step of ``episode`` as one decision cycle of each learner, ``step(observations, label)``
-    (anything with ALEX's ``step``); returns the steps, counting the labels given into ``counted``."""
+    (anything with ALEX's ``step``; ``idle=False``: only the labelled steps, as a batch learner takes
+    them); returns the steps, counting the labels given into ``counted``."""
     obs = np.asarray(episode.observations, dtype=np.float64)
     labels = reading.labels(episode)
     obs = obs.reshape(len(obs), -1)
@@ -192,6 +193,8 @@ def teach_episode(reading: Reading, learners: Mapping[str, Any], episode: Any,
         x = reading.observations(obs[t])
         for i, (name, learner) in enumerate(learners.items()):
             tutor = None if np.isnan(labels[t, i]) else reading.action(name, labels[t, i])
+            if tutor is None and not idle:
+                continue
             learner.step(x, tutor)
             if counted is not None:
                 counted[name] += tutor is not None

@@ -74,19 +74,18 @@ class Pending:
         self.endings.append((episode, dict(observations)))
         self.dirty = True
 
-    def batch(self, world: World, *, in_period: bool, paused: bool, episode: int = 0,
-              open_seq: int | None = None) -> Batch:
-        """The records and, if anything changed, the state to save (``in_period``: a real-time period
-        has begun, its decision recorded but not yet counted; ``open_seq``: that record's ``seq``).
+    def batch(self, world: World, *, paused: bool, episode: int = 0, open_seq: int | None = None) -> Batch:
+        """The records and, if anything changed, the state to save (``open_seq``: a real-time period has
+        begun, its decision recorded as that ``seq`` but neither counted nor complete yet).
 
         The saved simulation carries the world's observations now (``observations``): those the last
-        completed record led to, the ending of the episode under way so far; and ``open_seq``, the
-        record not complete yet (``None``: none), which a dataset made from the database leaves out."""
+        completed record led to, the ending of the episode under way so far; and ``open_seq``, which a
+        dataset made from the database leaves out."""
         batch = Batch(self.world_id, self.seq, self.records, endings=self.endings, rewrites=self.rewrites)
         self.seq += len(self.records)
         self.records, self.endings, self.rewrites = [], [], []
         if self.dirty:
-            batch.mode, batch.steps = world.mode, world.steps + (1 if in_period else 0)
+            batch.mode, batch.steps = world.mode, world.steps + (0 if open_seq is None else 1)
             batch.env = {**world.env_state(), "observations": dict(world.observations), "paused": paused,
                          "episode": episode, "open_seq": open_seq}
             self.dirty = False

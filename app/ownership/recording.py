@@ -48,7 +48,6 @@ class Recording:
     _episode_used: bool
     paused: bool
     paused_after_restart: bool
-    _part: int
     _open_seq: int | None
     _end_partial_period: Callable[[], None]
     _command: Callable[..., dict[str, Any]]
@@ -108,10 +107,9 @@ class Recording:
             raise KeyError(f"world {self.world.id} keeps no record (the server runs without a database)")
         with self.store.flushing(), self.lock:
             self.flush()
-            if self._open_seq is not None:  # a real-time decision under way: its outcome is not known yet
-                now = Now(self.episode, dict(self.world.observations), self._open_seq)
-            else:
-                now = Now(self.episode, dict(self.world.observations), self.pending.seq)
+            # A real-time decision under way is left out: its outcome is not known yet.
+            upto = self.pending.seq if self._open_seq is None else self._open_seq
+            now = Now(self.episode, dict(self.world.observations), upto)
         return export_world(self.store, self.world.id, dataset_id, directory, now)
 
     def replay(self, name: str | None = None) -> dict[str, Any]:
@@ -175,8 +173,7 @@ class Recording:
         if not self.lock.acquire(timeout=COLLECT_WAIT_S):
             return Batch(self.world.id, self.pending.seq, [])
         try:
-            return self.pending.batch(self.world, in_period=bool(self._part), paused=self.paused,
-                                      episode=self.episode, open_seq=self._open_seq)
+            return self.pending.batch(self.world, paused=self.paused, episode=self.episode, open_seq=self._open_seq)
         finally:
             self.lock.release()
 
