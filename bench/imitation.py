@@ -796,6 +796,7 @@ def run_dataset(dataset_id: str, eval_seeds: Sequence[int], holdout: float = 0.2
     """Every imitator taught the dataset's first episodes in order, compared with the held-out last ones
     (``holdout`` of them, at least one when there are two or more; none for 0) step by step, and run from ``eval_seeds``
     in the dataset's environment when it can be made (each from a copy of it as taught)."""
+    from app.datasets.intake import registered_environment
     from app.datasets.teach import read, teach_episode
 
     start = time.perf_counter()
@@ -826,12 +827,12 @@ def run_dataset(dataset_id: str, eval_seeds: Sequence[int], holdout: float = 0.2
                     total += 1
         agreement[kind] = hits / total if total else math.nan
         sizes[kind] = sum(p.size() for p in parts.values())
-    env = None
-    if reading.dataset.spec.env_spec is not None:
-        try:
-            env = reading.dataset.recover_environment()
-        except Exception as e:  # an environment this machine cannot make: offline figures only
-            log(f"{dataset_id}: its environment cannot be made here ({e}); agreement only")
+    # A stranger's dataset names its environment: made only from Gymnasium's registry (never from the
+    # entry point the dataset's spec names, app.datasets.intake).
+    spec = reading.dataset.spec.env_spec
+    env, why = registered_environment(spec.id if spec is not None else None)
+    if env is None:
+        log(f"{dataset_id}: its environment is not made here ({why}); agreement only")
     for kind, parts in imitators.items():
         returns[kind], seconds, calls = [], 0.0, 0
         for s in eval_seeds if env is not None else ():

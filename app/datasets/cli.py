@@ -23,6 +23,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from . import DatasetError, data_root, export_world, require_minari, teach_dataset
+from .export import sweep_partials
 
 
 def check_database(path: str) -> None:
@@ -72,6 +73,7 @@ def _teach(args: argparse.Namespace) -> str:
 def _list(args: argparse.Namespace) -> str:
     minari = require_minari()
     with data_root(args.dir) as root:
+        sweep_partials(root)  # what an export killed while it wrote left behind
         found = sorted(minari.list_local_datasets()) if root.exists() else []
     return "\n".join([f"datasets under {root}:", *(f"  {d}" for d in found)] if found else [f"no dataset under {root}"])
 

@@ -23,10 +23,13 @@ from __future__ import annotations
 import contextlib
 import io
 import math
+import os
 import shutil
+import tempfile
 import warnings
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from importlib import metadata as importlib_metadata
 from typing import TYPE_CHECKING, Any
 
@@ -38,6 +41,7 @@ from ..kinds import WORLDS
 from ..worlds.step import Step
 from ..worlds.world import Choice, World
 from . import DatasetError, DatasetExists, NothingToExport, data_root, require_minari
+from .ids import check_id, dataset_path
 from .spaces import action_space, observation_row, observation_space, same_space
 
 if TYPE_CHECKING:
@@ -67,59 +71,88 @@ def version() -> str:
         return "unknown"
 
 
-def check_id(dataset_id: str) -> None:
-    """``DatasetError`` unless ``dataset_id`` is Minari's ``(namespace/)name-v(version)``."""
-    require_minari()
-    from minari.dataset.minari_dataset import parse_dataset_id
-
-    if not isinstance(dataset_id, str):
-        raise DatasetError(f"a dataset id is a string, not {dataset_id!r}")
-    try:
-        parse_dataset_id(dataset_id)
-    except (ValueError, TypeError):  # Minari 0.5.4 takes an id without a version, then fails reading it
-        raise DatasetError(f"dataset id {dataset_id!r} is not of Minari's form (namespace/)name-v(version), "
-                           "such as 'alex/mountain-car-v0'") from None
-
-
 def _moved(kind: type[World], step: Step) -> bool:
     """Whether the record drove the simulation (a learner with no rest action and none applied did not)."""
     return all(step.applied.get(n) is not None or c.rest is not None for n, c in kind.controls.items())
 
 
-def _action(kind: type[World], step: Step) -> list[float]:
-    out = []
-    for name, control in kind.controls.items():
-        a = step.applied.get(name)
-        out.append(float(control.rest if a is None else a))  # type: ignore[arg-type]
-    return out
+class _Episode:
+    """One recorded episode's Minari buffers, filled record by record into arrays that double as they fill
+    (an export holds one episode at a time, never the whole record's steps as objects)."""
+
+    def __init__(self, kind: type[World]) -> None:
+        self.kind = kind
+        self.n = 0
+        s, k = len(kind.signals), len(kind.learner_names)
+        self.observations = np.empty((64, s))
+        self.actions = np.empty((64, k))
+        self.tutor = np.empty((64, k))
+        self.rewards = np.empty(64)
+        self.flags = np.empty((64, 4), dtype=bool)  # terminated, truncated, tutored, corrected
+        self.steps = np.empty(64, dtype=np.int64)
+
+    def add(self, r: Step) -> None:
+        if self.n == len(self.rewards):
+            for name in ("observations", "actions", "tutor", "rewards", "flags", "steps"):
+                a = getattr(self, name)
+                setattr(self, name, np.concatenate((a, np.empty_like(a))))
+        i, kind = self.n, self.kind
+        self.observations[i] = observation_row(kind.signals, r.observations)
+        for j, (name, control) in enumerate(kind.controls.items()):
+            a, t = r.applied.get(name), r.tutor.get(name)
+            self.actions[i, j] = float(control.rest if a is None else a)  # type: ignore[arg-type]
+            self.tutor[i, j] = math.nan if t is None else float(t)  # type: ignore[arg-type]
+        self.rewards[i] = r.reward
+        self.flags[i] = (r.terminated, r.truncated, r.tutored, r.corrected)
+        self.steps[i] = r.step
+        self.n += 1
+
+    def buffer(self, ending: Mapping[str, float] | None) -> dict[str, Any] | None:
+        """The episode's buffers, ending where the world observed ``ending`` (``None``: unknown, an older
+        database: the last record's outcome is unknown, so it is left out, its observations the ending)."""
+        n = self.n
+        if ending is None:
+            if n < 2:
+                return None
+            n -= 1
+            last = self.observations[n]
+        else:
+            last = np.array(observation_row(self.kind.signals, ending), dtype=np.float64)
+        actions = self.actions[:n].copy()
+        if len(self.kind.learner_names) == 1 and isinstance(next(iter(self.kind.controls.values())), Choice):
+            actions = actions[:, 0].astype(np.int64)
+        flags = self.flags[:n]
+        truncations = flags[:, 1].copy()
+        if not flags[-1, 0]:
+            truncations[-1] = True  # ended by a reset or a pause, or still under way: cut, not finished
+        return {"observations": np.concatenate((self.observations[:n], last[None])), "actions": actions,
+                "rewards": self.rewards[:n].copy(), "terminations": flags[:, 0].copy(), "truncations": truncations,
+                "infos": {"tutored": flags[:, 2].copy(), "correction": flags[:, 3].copy(),
+                          "tutor": self.tutor[:n].copy(), "step": self.steps[:n].copy()},
+                "steps": n}
 
 
-def _episode(kind: type[World], records: list[Step], ending: Mapping[str, float] | None) -> dict[str, Any] | None:
-    """One Minari episode's buffers from its records and the observations it ended on (``None``: unknown)."""
-    if ending is None:  # an older database: the last record's outcome is unknown
-        if len(records) < 2:
-            return None
-        ending, records = records[-1].observations, records[:-1]
-    signals, names = kind.signals, kind.learner_names
-    n = len(records)
-    observations = np.array([observation_row(signals, r.observations) for r in records]
-                            + [observation_row(signals, ending)], dtype=np.float64)
-    actions = np.array([_action(kind, r) for r in records], dtype=np.float64)
-    if len(names) == 1 and isinstance(next(iter(kind.controls.values())), Choice):
-        actions = actions[:, 0].astype(np.int64)
-    terminations = np.array([r.terminated for r in records], dtype=bool)
-    truncations = np.array([r.truncated for r in records], dtype=bool)
-    if not terminations[-1]:
-        truncations[-1] = True  # ended by a reset or a pause, or still under way: cut, not finished
-    tutor = np.array([[math.nan if r.tutor.get(m) is None else float(r.tutor[m]) for m in names]  # type: ignore[arg-type]
-                      for r in records], dtype=np.float64)
-    return {"observations": observations, "actions": actions,
-            "rewards": np.array([r.reward for r in records], dtype=np.float64),
-            "terminations": terminations, "truncations": truncations,
-            "infos": {"tutored": np.array([r.tutored for r in records], dtype=bool),
-                      "correction": np.array([r.corrected for r in records], dtype=bool),
-                      "tutor": tutor, "step": np.array([r.step for r in records], dtype=np.int64)},
-            "steps": n}
+def _buffers(kind: type[World], store: Store, world_id: str, now: Now) -> Iterator[dict[str, Any]]:
+    """The record's episodes as Minari buffers, one at a time, in order (records are in ``seq`` order,
+    and an episode's are consecutive)."""
+    endings = store.endings(world_id)
+    episode, current = None, None
+    for seq, step in store.records(world_id):
+        if seq >= now.upto:
+            break
+        if not _moved(kind, step):
+            continue
+        if step.episode != episode:
+            if current is not None:
+                b = current.buffer(now.observations if episode == now.episode else endings.get(episode))
+                if b is not None:
+                    yield b
+            episode, current = step.episode, _Episode(kind)
+        current.add(step)
+    if current is not None:
+        b = current.buffer(now.observations if episode == now.episode else endings.get(episode))
+        if b is not None:
+            yield b
 
 
 def _gymnasium_env(kind: type[World]) -> str | None:
@@ -165,11 +198,13 @@ def export_world(store: Store, world_id: str, dataset_id: str, directory: str | 
     ``now``: where the world is (the server knows it; from a database alone, the saved simulation's
     observations and episode are). ``DatasetError`` (nothing written) for an unknown world, a world with
     nothing recorded (:class:`NothingToExport`), a malformed id or one already taken (:class:`DatasetExists`).
-    """
-    minari = require_minari()
-    from minari.data_collector import EpisodeBuffer
-    from minari.storage import get_dataset_path
 
+    The record is read and written an episode at a time (a world's record may hold a million steps), in a
+    folder of its own under the data root (:func:`partial_folder`), moved to the dataset's place only once
+    it is complete: a process killed while it writes leaves no dataset at that id, only the partial
+    folder, which the next export or listing removes (:func:`sweep_partials`).
+    """
+    require_minari()
     check_id(dataset_id)
     saved = store.load(world_id)
     if not saved:
@@ -182,20 +217,9 @@ def export_world(store: Store, world_id: str, dataset_id: str, directory: str | 
         env = world.env or {}
         upto = env.get("open_seq")
         now = Now(int(env.get("episode", 0)), env.get("observations"), world.next_seq if upto is None else int(upto))
-    endings = store.endings(world_id)
-    by_episode: dict[int, list[Step]] = {}
-    for seq, step in store.records(world_id):
-        if seq >= now.upto:
-            break
-        if _moved(kind, step):
-            by_episode.setdefault(step.episode, []).append(step)
-    buffers = []
-    for e, records in sorted(by_episode.items()):
-        ending = now.observations if e == now.episode else endings.get(e)
-        episode = _episode(kind, records, ending)
-        if episode is not None:
-            buffers.append(episode)
-    if not buffers:
+    buffers = _buffers(kind, store, world_id, now)
+    first = next(buffers, None)
+    if first is None:
         raise NothingToExport(f"world {world_id!r} has no recorded episode to export (teach it first)")
     made = None if all(n in world.snapshots for n in kind.learner_names) else kind(world_id, world.seed, False)
     learners = {}
@@ -203,32 +227,100 @@ def export_world(store: Store, world_id: str, dataset_id: str, directory: str | 
         # The world's learners as they started: their parameters and seed, nothing learned.
         fresh = Alex.from_dict(world.snapshots[name]).clone() if made is None else made.make_learners()[name]
         learners[name] = {"control": control.describe(), "snapshot": fresh.to_dict(), "column": i}
-    steps = sum(b["steps"] for b in buffers)
-    env_id = _gymnasium_env(kind)
-    with data_root(directory):
-        path = get_dataset_path(dataset_id)
+    world.snapshots.clear()  # what the learners learned is not needed while the record is written
+    meta = {"version": version(), "kind": kind.kind, "title": kind.title, "world": world_id, "seed": world.seed,
+            "signals": list(kind.signals), "learners": learners, "absent": "NaN",
+            "action_columns": list(kind.learner_names)}
+    with data_root(directory) as root:
+        path = dataset_path(root, dataset_id)
         if path.exists():
             raise DatasetExists(f"a dataset {dataset_id!r} is already at {path}: choose another id (or version)")
+        sweep_partials(root)
+        partial = partial_folder(root)
         try:
-            # Minari prints and warns of what a dataset made by a server has no value for (an author's email,
-            # a permalink, a separate evaluation environment).
-            with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
-                warnings.simplefilter("ignore", UserWarning)
-                dataset = minari.create_dataset_from_buffers(
-                    dataset_id,
-                    [EpisodeBuffer(id=i, **{k: v for k, v in b.items() if k != "steps"}) for i, b in enumerate(buffers)],
-                    env=env_id, action_space=action_space(kind.controls),
-                    observation_space=observation_space(kind.signals),
-                    algorithm_name="a tutor teaching ALEX (demonstrations and corrections)",
-                    author="ALEX teaching server",
-                    description=_description(kind, world_id, len(buffers), steps), requirements=[])
-                dataset.storage.update_metadata({META: {
-                    "version": version(), "kind": kind.kind, "title": kind.title, "world": world_id,
-                    "seed": world.seed, "signals": list(kind.signals), "learners": learners,
-                    "absent": "NaN", "action_columns": list(kind.learner_names)}})
+            episodes, steps = _write(kind, world_id, dataset_id, partial, first, buffers, meta)
+            _move_into_place(root, partial, dataset_id, path)
         except Exception as e:
-            shutil.rmtree(path, ignore_errors=True)  # nothing half-written stays behind
             if isinstance(e, DatasetError):
                 raise
             raise DatasetError(f"Minari could not write dataset {dataset_id!r}: {e}") from e
-    return Exported(dataset_id, str(path), len(buffers), steps)
+        finally:
+            shutil.rmtree(partial, ignore_errors=True)  # nothing half-written stays behind
+    return Exported(dataset_id, str(path), episodes, steps)
+
+
+def _write(kind: type[World], world_id: str, dataset_id: str, partial: Path, first: dict[str, Any],
+           rest: Iterator[dict[str, Any]], meta: dict[str, Any]) -> tuple[int, int]:
+    """The dataset written under ``partial`` (as its data root), an episode at a time; its episodes and steps."""
+    minari = require_minari()
+    from minari.data_collector import EpisodeBuffer
+
+    def buffer(i: int, b: dict[str, Any]) -> Any:
+        return EpisodeBuffer(id=i, **{k: v for k, v in b.items() if k != "steps"})
+
+    with data_root(partial), contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
+        # Minari prints and warns of what a dataset made by a server has no value for (an author's email,
+        # a permalink, a separate evaluation environment).
+        warnings.simplefilter("ignore", UserWarning)
+        dataset = minari.create_dataset_from_buffers(
+            dataset_id, [buffer(0, first)], env=_gymnasium_env(kind), action_space=action_space(kind.controls),
+            observation_space=observation_space(kind.signals),
+            algorithm_name="a tutor teaching ALEX (demonstrations and corrections)", author="ALEX teaching server",
+            description=_description(kind, world_id, 1, first["steps"]), requirements=[])
+        episodes, steps = 1, first["steps"]
+        for b in rest:
+            dataset.update_dataset_from_buffer([buffer(episodes, b)])
+            episodes, steps = episodes + 1, steps + b["steps"]
+        dataset.storage.update_metadata({META: meta, "description": _description(kind, world_id, episodes, steps)})
+    return episodes, steps
+
+
+#: The folders an export writes in before its dataset is complete: ``.alex-partial-<pid>-<random>`` under
+#: the data root (hidden: Minari lists no folder whose name starts with a dot).
+PARTIAL = ".alex-partial-"
+
+
+def partial_folder(root: Path) -> Path:
+    """A new folder for one export to write in (see :data:`PARTIAL`)."""
+    root.mkdir(parents=True, exist_ok=True)
+    return Path(tempfile.mkdtemp(prefix=f"{PARTIAL}{os.getpid()}-", dir=root))
+
+
+def sweep_partials(root: Path) -> list[Path]:
+    """Remove the partial folders of exports whose process is gone (killed while it wrote); returns them."""
+    gone = []
+    if not root.is_dir():
+        return gone
+    for folder in root.glob(f"{PARTIAL}*"):
+        pid = folder.name[len(PARTIAL):].split("-", 1)[0]
+        if pid.isdigit() and int(pid) != os.getpid() and not _alive(int(pid)):
+            shutil.rmtree(folder, ignore_errors=True)
+            gone.append(folder)
+    return gone
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
+
+
+def _move_into_place(root: Path, partial: Path, dataset_id: str, path: Path) -> None:
+    """The complete dataset moved from ``partial`` to ``path`` in one rename; its namespace made under
+    ``root`` as Minari makes one (``DatasetExists`` if another export got there first)."""
+    import minari.namespace
+
+    namespace = dataset_id.rsplit("/", 1)[0] if "/" in dataset_id else None
+    if namespace is not None and namespace not in minari.namespace.list_local_namespaces():
+        minari.namespace.create_namespace(namespace)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        os.rename(partial.joinpath(*dataset_id.split("/")), path)
+    except OSError:
+        if path.exists():
+            raise DatasetExists(f"a dataset {dataset_id!r} was written at {path} meanwhile: choose another id") from None
+        raise

@@ -31,8 +31,10 @@ from alex import Alex
 
 from ..kinds import WORLDS
 from ..worlds.world import World
-from . import DatasetError, MissingDataset, data_root, require_minari
+from ..worlds.limits import check_snapshot_size
+from . import DatasetError, data_root, require_minari
 from .export import META
+from .intake import vet
 from .spaces import (action_columns, action_space, as_action, learner_spaces, observations_of, refuse_unusable,
                      same_space, signal_names)
 
@@ -56,18 +58,17 @@ class Taught:
 
 
 def load(dataset_id: str, directory: str | None = None) -> Any:
-    """The Minari dataset ``dataset_id`` (under ``directory`` or Minari's data root), or ``MissingDataset``."""
+    """The Minari dataset ``dataset_id`` (under ``directory`` or Minari's data root), read only once it has
+    passed :func:`app.datasets.intake.vet` (``MissingDataset``; ``DatasetError`` naming what is wrong)."""
     minari = require_minari()
     with data_root(directory) as root:
+        data = vet(dataset_id, root)
         try:
             with contextlib.redirect_stdout(io.StringIO()):
-                return minari.load_dataset(dataset_id)
-        except FileNotFoundError:
-            there = sorted(minari.list_local_datasets()) if root.exists() else []
-            raise MissingDataset(f"no Minari dataset {dataset_id!r} under {root}"
-                                 + (f"; there: {', '.join(there)}" if there else " (none there)")) from None
-        except ValueError as e:  # a malformed id
-            raise DatasetError(f"cannot read dataset {dataset_id!r}: {e}") from None
+                return minari.MinariDataset(data)
+        except Exception as e:  # noqa: BLE001 - whatever Minari makes of a file that passed the checks
+            raise DatasetError(f"Minari cannot read dataset {dataset_id!r} ({type(e).__name__}: {str(e)[:100]})") \
+                from None
 
 
 def _kind_of(dataset: Any) -> type[World] | None:
@@ -93,7 +94,10 @@ def _kind_of(dataset: Any) -> type[World] | None:
 def _checked(dataset: Any) -> list[Any]:
     """Every episode, after the checks (spaces, finite actions, matching lengths)."""
     refuse_unusable(dataset.observation_space, dataset.action_space)
-    episodes = list(dataset.iterate_episodes())
+    try:
+        episodes = list(dataset.iterate_episodes())
+    except Exception as e:  # noqa: BLE001 - an array that passed the checks but cannot be read (a damaged chunk)
+        raise DatasetError(f"its episodes cannot be read ({type(e).__name__}: {str(e)[:100]})") from None
     if not episodes:
         raise DatasetError(f"dataset {dataset.spec.dataset_id!r} has no episode")
     for ep in episodes:
@@ -123,8 +127,14 @@ class Reading:
         action column on its space."""
         if self.carried is not None:
             try:
-                return {n: Alex.from_dict(self.carried[n]["snapshot"]) for n in self.spaces}
-            except (KeyError, TypeError, ValueError) as e:
+                out = {}
+                for n in self.spaces:
+                    snapshot = self.carried[n]["snapshot"]
+                    # Bounded as a snapshot put into a world is, before anything is built.
+                    check_snapshot_size(snapshot, self.signals)
+                    out[n] = Alex.from_dict(snapshot)
+                return out
+            except (KeyError, TypeError, ValueError, AttributeError) as e:
                 raise DatasetError(f"the learners its metadata carries are not usable ({e})") from None
         if self.kind is not None:
             return self.kind(f"dataset {self.dataset.spec.dataset_id}", seed, False).make_learners()
