@@ -25,6 +25,7 @@ True
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 from typing import Any
 
@@ -125,6 +126,17 @@ class Demonstrations:
             if rows.size == 0:
                 return rows
         return np.arange(self.n) if rows is None else rows
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> Demonstrations:
+        """A copy with arrays of its own that shares the last :meth:`to_dict` answer (never changed, only
+        replaced): a copy taken to be saved (:meth:`alex.Alex.clone_state`) is told unchanged by its ``x``
+        list as the original is."""
+        new = copy.copy(self)
+        memo[id(self)] = new
+        for name, value in vars(self).items():
+            if isinstance(value, np.ndarray):
+                setattr(new, name, value.copy())
+        return new
 
     # -- snapshots -------------------------------------------------------------------------------------
 

@@ -165,6 +165,8 @@ class Perception:
                     self._layouts.clear()
                 self._layouts[names] = layout
         widens = sig.widens(layout.colist, values)
+        if widens:
+            sig.check_widths(layout.colist, values)
         scale = sig.scale_with(layout.cols, np.array(values)) if widens else sig.scale()
         return Situation(names, values, layout, self._template, new, widens, scale)
 

@@ -62,6 +62,17 @@ class Signals:
                 return True
         return False
 
+    def check_widths(self, cols: list[int], values: list[float]) -> None:
+        """``ValueError`` naming the signal if observing ``values`` in ``cols`` would make its domain wider
+        than a double holds (``-1e308`` after ``1e308``): every width, distance and map is relative to a
+        domain's width, and an infinite one makes them infinite or NaN."""
+        low, high = self._low, self._high
+        for c, v in zip(cols, values):
+            lo, hi = min(low[c], v), max(high[c], v)
+            if lo < hi and not math.isfinite(hi - lo):
+                raise ValueError(f"signal {self.names[c]!r}: {v!r} would make its observed domain [{lo!r}, {hi!r}] "
+                                 "wider than a double holds")
+
     def observe(self, cols: list[int], values: list[float]) -> bool:
         """Widen the observed domains to include ``values``; return whether one of them grew."""
         if not self.widens(cols, values):

@@ -197,6 +197,14 @@ def check(params: Parameters, state: LearnerState) -> None:
     observed = np.isfinite(sig.low) & np.isfinite(sig.high) & (sig.low <= sig.high)
     if not observed.all():
         raise ValueError(f"signals: {sig.names[int(np.flatnonzero(~observed)[0])]!r} has no observed domain")
+    with np.errstate(over="ignore", invalid="ignore"):
+        wide = ~np.isfinite(sig.high - sig.low)
+        unbounded = ranged & ~(np.isfinite(lo - store.dlo[:n]) & np.isfinite(hi + store.dhi[:n]))
+    if wide.any():
+        raise ValueError(f"signals: {sig.names[int(np.flatnonzero(wide)[0])]!r} has a domain wider than a double "
+                         "holds (every width, distance and map is relative to it)")
+    if unbounded.any():
+        raise ValueError("agents: a validable range (a bound and its tracker's step) reaches beyond the doubles")
     for name, v in (("next_id", state.next_id), ("steps", state.steps), ("created_count", state.created_count),
                     ("destroyed_count", state.destroyed_count)):
         if not 0 <= v < 2**62:

@@ -39,6 +39,8 @@ from .api.security import (MAX_BODY_BYTES, BodyLimit, FiniteJSON, KnownHosts, Lo
 from .store import Store, StoreFailing
 
 DEFAULT_DB = "alex.db"
+#: Dataset exports a server writes at once (each reads a whole record; 40 at once held every thread).
+EXPORTS_AT_ONCE = 1
 #: The default bound on one world's record: a real-time car in autonomy for 14 hours, about 300 MB.
 MAX_RECORDS = 1_000_000
 #: The browser assets (the drive page), served at ``/static``.
@@ -137,7 +139,7 @@ def create_app(settings: Settings | None = None, clock: Clock | None = None) -> 
         if registry.restore() == 0 and settings.default_worlds:
             for kind in DEFAULT_KINDS:
                 registry.create(kind, seed=0, realtime=True)
-        store.start(registry.collect, registry.requeue)
+        store.start(registry.collect, registry.requeue, registry.save_learners)
         ui = None
         if settings.ui:
             from .ui.server import TeachingUI  # viser is imported only when the UI runs
@@ -171,6 +173,8 @@ def create_app(settings: Settings | None = None, clock: Clock | None = None) -> 
                   description="Worlds taught by demonstration: REST for scripted tutors, a WebSocket for live "
                               "state and input. The routes are the README's *The server*.", lifespan=lifespan)
     app.state.settings = settings
+    #: Dataset exports under way (``POST /api/worlds/{id}/dataset``): one at a time, the others a 503.
+    app.state.exports = threading.Semaphore(EXPORTS_AT_ONCE)
     app.add_middleware(FiniteJSON)
     app.add_middleware(BodyLimit, limit=settings.max_body)  # added after FiniteJSON: outside it, bounds what it reads
     app.add_middleware(TokenGate, token=settings.token)  # no body is read for someone without the token

@@ -1,9 +1,18 @@
 """Persistence in SQLite: worlds, learner snapshots and every recorded step survive a restart.
 
-The database runs in WAL mode. Writes are batched: a background thread flushes every
-:data:`FLUSH_S` seconds, one transaction per batch (the new step records of every world, and the
-snapshots of the learners that learned since the last batch), so a ``kill -9`` loses at most the last
-batch. Each world's steps are numbered (``seq``) from 0 for its life.
+The database runs in WAL mode. Records never wait for snapshots: a background thread flushes every
+:data:`FLUSH_S` seconds, one transaction per batch, the new step records of every world (and what changed
+of them: mode, steps, simulation, endings), so a ``kill -9`` loses at most the last quarter second of
+what was acknowledged, however large the learners. Each world's steps are numbered (``seq``) from 0 for
+its life.
+
+The learners' snapshots (costly: every agent) are written apart, by a second thread
+(:meth:`Store.start`'s ``save``, which the worlds' owners answer: :meth:`app.ownership.recording.Recording.save_learners`),
+each with ``upto``, the ``seq`` of the first record its learners have not learned from. At a restart the
+learners are their snapshot and then every record from ``upto`` on, learned again in order (what the
+learners did with them is deterministic), so a snapshot written less often than the records loses
+nothing the records hold. An 18,000-agent learner takes half a second to write: when snapshots went with
+the records in one transaction, 21-42 acknowledged steps up to 2.9 s old were lost at each ``kill -9``.
 
 Each step also carries, in columns of its own (so that a world's episodes are summed by the database, not
 by reading every record), its episode (:meth:`app.ownership.owner.WorldOwner.end_episode`), whether a tutor acted
@@ -31,13 +40,18 @@ import os
 import sqlite3
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 from .worlds.step import Step
 
-FLUSH_S = 0.5
+FLUSH_S = 0.25
+#: How often the snapshot thread asks the worlds whether their learners are due to be saved.
+SNAPSHOT_PASS_S = 0.5
+#: A snapshot's agents are encoded this many at a time: each piece holds the interpreter's lock for a few
+#: milliseconds (one ``json.dumps`` of 18,000 agents held it half a second, the records' flush waiting).
+ENCODE_AGENTS = 1000
 #: While writes fail, how often :meth:`Store.failing` tries one again (a fixed disk is found within it).
 PROBE_S = 1.0
 log = logging.getLogger(__name__)
@@ -75,8 +89,8 @@ STEP_COLUMNS = {
 
 @dataclass
 class Batch:
-    """What one world hands to a flush: its new records, its mode, step count and simulation if they
-    changed, and its learners' snapshots if they may have learned (:mod:`app.ownership.batching`)."""
+    """What one world hands to a flush: its new records, and its mode, step count and simulation if they
+    changed (:mod:`app.ownership.batching`). Its learners' snapshots go apart (:meth:`Store.write_snapshots`)."""
 
     world_id: str
     first_seq: int
@@ -84,11 +98,6 @@ class Batch:
     mode: str | None = None
     steps: int | None = None
     env: dict[str, Any] | None = None
-    snapshots: dict[str, dict[str, Any]] | None = None
-    #: What the UI draws over the world and a person expects to find again: where agents were created
-    #: and the recent trail (:meth:`app.worlds.World.marks_state`); saved with the snapshots, not every
-    #: change (it changes at every step, and is only a picture).
-    marks: dict[str, Any] | None = None
     #: Episodes that ended, with the observations they ended on (what their last record led to).
     endings: list[tuple[int, dict[str, float]]] = field(default_factory=list)
     #: Records written before, again (completed since: a real-time decision's outcome), by ``seq``.
@@ -112,6 +121,9 @@ class SavedWorld:
     #: Steps its record holds (fewer than ``next_seq`` once episodes were discarded).
     records: int = 0
     marks: dict[str, Any] | None = None
+    #: Per learner, the ``seq`` of the first record its snapshot has not learned from (``None``: a
+    #: snapshot from before this was kept, which holds everything: nothing is learned again).
+    uptos: dict[str, int | None] = field(default_factory=dict)
 
 
 def _file_identity(path: str) -> tuple[int, int] | None:
@@ -138,6 +150,8 @@ class Store:
             self._add_columns()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        self._saver: threading.Thread | None = None
+        self._save: Callable[[bool], None] | None = None
         #: Why the last write failed (``None``: it went through), and when writing was last tried.
         self._failure: str | None = None
         self._tried = 0.0
@@ -164,6 +178,9 @@ class Store:
             self._db.execute("ALTER TABLE worlds ADD COLUMN devices INTEGER NOT NULL DEFAULT 0")
         if "marks" not in worlds:  # an older database kept no marks: its worlds start with none
             self._db.execute("ALTER TABLE worlds ADD COLUMN marks TEXT")
+        snapshots = {row[1] for row in self._db.execute("PRAGMA table_info(snapshots)")}
+        if "upto" not in snapshots:  # an older database's snapshots were written with every record
+            self._db.execute("ALTER TABLE snapshots ADD COLUMN upto INTEGER")
         have = {row[1] for row in self._db.execute("PRAGMA table_info(steps)")}
         for name, (decl, fill) in STEP_COLUMNS.items():
             if name not in have:
@@ -258,10 +275,14 @@ class Store:
 
     # -- the flusher ------------------------------------------------------------------------------------
 
-    def start(self, collect: Callable[[], list[Batch]], requeue: Callable[[Batch], None] | None = None) -> None:
-        """Flush what ``collect()`` returns every :data:`FLUSH_S` seconds, in a background thread."""
+    def start(self, collect: Callable[[], list[Batch]], requeue: Callable[[Batch], None] | None = None,
+              save: Callable[[bool], None] | None = None) -> None:
+        """Flush what ``collect()`` returns every :data:`FLUSH_S` seconds, in a background thread; and, in a
+        second one, call ``save(False)`` every :data:`SNAPSHOT_PASS_S` (the worlds write the snapshots that
+        are due: :meth:`write_snapshots`), ``save(True)`` once at :meth:`close` (every one)."""
         self._collect = collect
         self._requeue = requeue
+        self._save = save
 
         def loop() -> None:
             failed = False
@@ -280,6 +301,18 @@ class Store:
 
         self._thread = threading.Thread(target=loop, name="alex-store", daemon=True)
         self._thread.start()
+        if save is not None:
+            self._saver = threading.Thread(target=self._save_loop, args=(save,), name="alex-snapshots", daemon=True)
+            self._saver.start()
+
+    def _save_loop(self, save: Callable[[bool], None]) -> None:
+        while not self._stop.wait(SNAPSHOT_PASS_S):
+            try:
+                save(False)
+            except StoreFailing:  # said by the records' flusher; the snapshots wait for the next pass
+                continue
+            except Exception:  # keep saving: one world's failure must not end the others' snapshots
+                log.exception("could not write snapshots to %s", self.path)
 
     def close(self) -> None:
         """Stop the flusher after a last flush and close the database. A database removed meanwhile is
@@ -300,7 +333,11 @@ class Store:
                                   self.path, target)
         if self._thread is not None:
             self._thread.join()
+            if self._saver is not None:
+                self._saver.join()
             self.flush(self._collect, self._requeue)
+            if self._save is not None:
+                self._save(True)  # a clean stop writes every learner as it is
         with self._lock:
             self._db.close()
 
@@ -323,8 +360,7 @@ class Store:
 
     def write(self, batches: list[Batch]) -> None:
         """Write ``batches`` in one transaction."""
-        batches = [b for b in batches if b.records or b.env is not None or b.snapshots is not None
-                   or b.marks is not None or b.endings or b.rewrites]
+        batches = [b for b in batches if b.records or b.env is not None or b.endings or b.rewrites]
         if not batches:
             return
         with self._writing():
@@ -349,35 +385,60 @@ class Store:
                     if b.env is not None:
                         db.execute("UPDATE worlds SET mode = ?, steps = ?, env = ? WHERE id = ?",
                                    (b.mode, b.steps, json.dumps(b.env), b.world_id))
-                    if b.marks is not None:
-                        db.execute("UPDATE worlds SET marks = ? WHERE id = ?", (json.dumps(b.marks), b.world_id))
-                    if b.snapshots is not None:
-                        db.executemany(
-                            "INSERT OR REPLACE INTO snapshots (world_id, learner, snapshot) VALUES (?, ?, ?)",
-                            [(b.world_id, n, self._encoded(b.world_id, n, s)) for n, s in b.snapshots.items()])
                 db.execute("COMMIT")
             except BaseException:
                 if db.in_transaction:
                     db.execute("ROLLBACK")
                 raise
 
-    def _encoded(self, world_id: str, learner: str, snapshot: dict[str, Any]) -> str:
-        """``snapshot`` as JSON, its memory of demonstrations encoded again only when it changed.
+    def write_snapshots(self, world_id: str, snapshots: Mapping[str, Mapping[str, Any]], upto: int,
+                        marks: Mapping[str, Any] | None = None) -> None:
+        """A world's learners' snapshots (and its marks: what the UI draws over it, saved with them, not at
+        every change), learned from every record before ``upto`` (see the module docstring). Encoded before
+        the database is held, written in one transaction; a world deleted meanwhile is left out."""
+        encoded = [(world_id, n, self._encoded(world_id, n, snap), upto) for n, snap in snapshots.items()]
+        drawn = None if marks is None else json.dumps(marks)
+        with self._writing():
+            db = self._db
+            db.execute("BEGIN")
+            try:
+                if db.execute("SELECT 1 FROM worlds WHERE id = ?", (world_id,)).fetchone() is not None:
+                    db.executemany("INSERT OR REPLACE INTO snapshots (world_id, learner, snapshot, upto) "
+                                   "VALUES (?, ?, ?, ?)", encoded)
+                    if drawn is not None:
+                        db.execute("UPDATE worlds SET marks = ? WHERE id = ?", (drawn, world_id))
+                db.execute("COMMIT")
+            except BaseException:
+                if db.in_transaction:
+                    db.execute("ROLLBACK")
+                raise
+
+    def _encoded(self, world_id: str, learner: str, snapshot: Mapping[str, Any]) -> str:
+        """``snapshot`` as JSON, its memory of demonstrations encoded again only when it changed, its agents
+        a piece at a time (:data:`ENCODE_AGENTS`).
 
         A learner acting on its own changes its agents' counters but not its memory, which is most of a
         taught learner's snapshot: with 200 taught worlds saved every few seconds, encoding their
         memories again was a third of the server's time. An unchanged memory is told by its ``x`` list,
         which :meth:`alex.memory.Demonstrations.to_dict` gives again until the memory changes (the list
         is kept here, so its identity cannot be reused)."""
+        parts = {k: v for k, v in snapshot.items() if k not in ("memory", "agents")}
+        rest = json.dumps(parts)
+        out = [rest[:-1]]
+        agents = snapshot.get("agents")
+        if isinstance(agents, list):
+            pieces = [json.dumps(agents[i:i + ENCODE_AGENTS])[1:-1] for i in range(0, len(agents), ENCODE_AGENTS)]
+            out.append(f'{", " if parts else ""}"agents": [{", ".join(p for p in pieces if p)}]')
         memory = snapshot.get("memory")
-        if not isinstance(memory, dict) or not isinstance(memory.get("x"), list):
-            return json.dumps(snapshot)
-        key = (world_id, learner)
-        kept = self._memories.get(key)
-        if kept is None or kept[0] is not memory["x"]:
-            kept = self._memories[key] = (memory["x"], json.dumps(memory))
-        rest = json.dumps({k: v for k, v in snapshot.items() if k != "memory"})
-        return f'{rest[:-1]}{", " if len(rest) > 2 else ""}"memory": {kept[1]}}}'
+        if isinstance(memory, dict) and isinstance(memory.get("x"), list):
+            key = (world_id, learner)
+            kept = self._memories.get(key)
+            if kept is None or kept[0] is not memory["x"]:
+                kept = self._memories[key] = (memory["x"], json.dumps(memory))
+            out.append(f'{", " if parts or isinstance(agents, list) else ""}"memory": {kept[1]}')
+        elif "memory" in snapshot:
+            out.append(f'{", " if parts or isinstance(agents, list) else ""}"memory": {json.dumps(snapshot["memory"])}')
+        return "".join(out) + "}"
 
     # -- worlds -----------------------------------------------------------------------------------------
 
@@ -401,13 +462,15 @@ class Store:
                                     f"{where}ORDER BY created", args).fetchall()
             out = []
             for wid, kind, seed, realtime, mode, steps, env, devices, marks in rows:
-                snaps = {n: json.loads(s) for n, s in self._db.execute(
-                    "SELECT learner, snapshot FROM snapshots WHERE world_id = ?", (wid,))}
+                snaps, uptos = {}, {}
+                for n, snap, upto in self._db.execute("SELECT learner, snapshot, upto FROM snapshots WHERE world_id = ?",
+                                                      (wid,)):
+                    snaps[n], uptos[n] = json.loads(snap), upto
                 (count, held) = self._db.execute("SELECT COALESCE(MAX(seq) + 1, 0), COUNT(*) FROM steps "
                                                  "WHERE world_id = ?", (wid,)).fetchone()
                 out.append(SavedWorld(wid, kind, seed, bool(realtime), mode, steps,
                                       None if env is None else json.loads(env), snaps, count, bool(devices), held,
-                                      None if marks is None else json.loads(marks)))
+                                      None if marks is None else json.loads(marks), uptos))
         return out
 
     # -- the record -------------------------------------------------------------------------------------

@@ -12,10 +12,21 @@ import socket
 from typing import Any
 
 from fastapi import HTTPException, Request, WebSocket
+from starlette.concurrency import run_in_threadpool
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-#: Largest request body accepted (a learner snapshot of several thousand agents fits).
+#: Largest request body accepted, by the one route that needs megabytes: a learner snapshot's ``PUT`` (a
+#: snapshot of several thousand agents fits).
 MAX_BODY_BYTES = 8 * 1024 * 1024
+#: Largest body of every other route: a world's creation, a step, a mode, a dataset's id take a few hundred
+#: bytes. An 8 MiB body to ``POST /api/worlds`` took seconds of the event loop to be refused as it was parsed
+#: and walked: now it is a 413 before it is read.
+SMALL_BODY_BYTES = 64 * 1024
+#: The routes whose body may take :data:`MAX_BODY_BYTES`: ``(method, path)``.
+LARGE_BODIES = (("PUT", re.compile(r"/api/worlds/[^/]+/learners/[^/]+/snapshot")),)
+#: A body longer than this is checked (and parsed, :func:`read_json_object`) in a worker thread: the
+#: event loop serves every live stream and health meanwhile.
+OFF_LOOP_BYTES = 64 * 1024
 
 
 def is_loopback(host: str) -> bool:
@@ -56,19 +67,28 @@ def websocket_token_ok(ws: WebSocket) -> bool:
 
 
 class BodyLimit:
-    """ASGI middleware: refuse a request body larger than ``limit`` bytes with 413, before reading it all."""
+    """ASGI middleware: refuse a request body larger than its route takes with 413, before reading it all:
+    ``limit`` bytes for the routes of :data:`LARGE_BODIES`, ``small`` (at most ``limit``) for every other."""
 
-    def __init__(self, app: ASGIApp, limit: int = MAX_BODY_BYTES) -> None:
+    def __init__(self, app: ASGIApp, limit: int = MAX_BODY_BYTES, small: int = SMALL_BODY_BYTES) -> None:
         self.app = app
         self.limit = limit
+        self.small = min(small, limit)
+
+    def bound(self, scope: Scope) -> int:
+        """The largest body the request's route takes."""
+        method, path = scope.get("method", ""), scope.get("path", "")
+        large = any(method == m and pattern.fullmatch(path) for m, pattern in LARGE_BODIES)
+        return self.limit if large else self.small
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
+        limit = self.bound(scope)
         declared = dict(scope.get("headers") or []).get(b"content-length")
-        if declared is not None and (not declared.isdigit() or int(declared) > self.limit):
-            await self._refuse(send)
+        if declared is not None and (not declared.isdigit() or int(declared) > limit):
+            await self._refuse(send, limit)
             return
         seen = 0
 
@@ -77,17 +97,17 @@ class BodyLimit:
             message = await receive()
             if message["type"] == "http.request":
                 seen += len(message.get("body", b""))
-                if seen > self.limit:
-                    raise BodyTooLarge(self.limit)
+                if seen > limit:
+                    raise BodyTooLarge(limit)
             return message
 
         try:
             await self.app(scope, limited, send)
         except BodyTooLarge:  # read outside a route (a route's body reading answers the HTTPException itself)
-            await self._refuse(send)
+            await self._refuse(send, limit)
 
-    async def _refuse(self, send: Send) -> None:
-        body = f'{{"detail": "request body larger than {self.limit} bytes"}}'.encode()
+    async def _refuse(self, send: Send, limit: int) -> None:
+        body = f'{{"detail": "request body larger than {limit} bytes, the most this route takes"}}'.encode()
         await send({"type": "http.response.start", "status": 413,
                     "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())]})
         await send({"type": "http.response.body", "body": body})
@@ -132,7 +152,8 @@ class FiniteJSON:
             if not message.get("more_body", False):
                 break
         body = b"".join(chunks)
-        constant = _non_finite(body)
+        # A large body (a snapshot) is read in a worker thread: the loop goes on serving the others.
+        constant = _non_finite(body) if len(body) <= OFF_LOOP_BYTES else await run_in_threadpool(_non_finite, body)
         if constant is not None:
             detail = json.dumps({"detail": f"body: not valid JSON ({constant})"}).encode()
             await send({"type": "http.response.start", "status": 422,
@@ -190,6 +211,22 @@ def _non_finite(body: bytes) -> str | None:
         elif isinstance(node, list):
             todo.extend((f"{where}.{i}" if where else str(i), v) for i, v in reversed(list(enumerate(node))))
     return None
+
+
+def read_json_object(body: bytes) -> dict[str, Any]:
+    """A request body that must be a JSON object, parsed (in a worker thread for a large one: the caller's
+    :func:`run_in_threadpool`); ``HTTPException`` 422 saying what is wrong, as the routes' own validation does."""
+    try:
+        doc = json.loads(body)
+    except UnicodeDecodeError:
+        raise HTTPException(422, detail="body: not valid JSON (not UTF-8 text)") from None
+    except RecursionError:
+        raise HTTPException(422, detail="body: not valid JSON (nested too deeply)") from None
+    except json.JSONDecodeError as e:
+        raise HTTPException(422, detail=f"body: not valid JSON ({e.msg} at character {e.pos})") from None
+    if not isinstance(doc, dict):
+        raise HTTPException(422, detail=f"body: Input should be a valid dictionary, not {type(doc).__name__}")
+    return doc
 
 
 class TokenGate:
@@ -366,10 +403,24 @@ async def _forbid(scope: Scope, send: Send, detail: str) -> None:
     await _refuse(scope, send, 403, detail)
 
 
+#: Bytes a WebSocket close frame's reason may take (RFC 6455: a control frame's 125 bytes, less the code's 2).
+CLOSE_REASON_BYTES = 123
+
+
+def close_reason(text: str) -> str:
+    """``text`` cut to fit a close frame (:data:`CLOSE_REASON_BYTES` of UTF-8, an ellipsis where it was cut):
+    a reason that names what a client sent (a world's id, a view's) is as long as the client makes it, and
+    a frame past the bound failed the close (1006) with a stack trace in the log for every connection."""
+    data = text.encode("utf-8", "replace")
+    if len(data) <= CLOSE_REASON_BYTES:
+        return text
+    return data[:CLOSE_REASON_BYTES - 3].decode("utf-8", "ignore") + "..."
+
+
 async def _refuse(scope: Scope, send: Send, status: int, detail: str) -> None:
     """An HTTP ``status`` with a JSON ``detail``; a WebSocket is closed with ``4000 + status`` instead."""
     if scope["type"] == "websocket":
-        await send({"type": "websocket.close", "code": 4000 + status, "reason": detail[:120]})
+        await send({"type": "websocket.close", "code": 4000 + status, "reason": close_reason(detail)})
         return
     body = json.dumps({"detail": detail}).encode()
     await send({"type": "http.response.start", "status": status,

@@ -1,11 +1,15 @@
-"""What a world has to save, batched for the store's flusher.
+"""What a world has to save: its records batched for the store's flusher, and when its snapshots are due.
 
 Every decision's record waits here until the next flush; the world's mode, step count and simulation go
-with every batch after a change; its learners' snapshots (the costly part: every agent) only after they
-may have learned (a tutor acted, a learner was replaced or replayed, a learner that learns in autonomy
-acted), or every :data:`SNAPSHOT_EVERY_S` (per :data:`SNAPSHOT_AGENTS` agents) while they only acted: a
-world in autonomy, or idle, does not re-write learners that learned nothing twice a second. A batch the
-store could not write comes back (:meth:`Pending.requeue`) and goes with the next one: nothing is lost.
+with every batch after a change. A batch the store could not write comes back (:meth:`Pending.requeue`)
+and goes with the next one: nothing is lost.
+
+Its learners' snapshots (the costly part: every agent) are written apart (:mod:`app.store`), and only
+when due (:meth:`Pending.snapshot_due`): after they may have learned (a tutor acted, a learner that learns
+in autonomy acted) every :data:`SNAPSHOT_TAUGHT_S`, or every :data:`SNAPSHOT_EVERY_S` while they only
+acted, each that much less often per :data:`SNAPSHOT_AGENTS` agents (writing a snapshot costs its size,
+and the records since it are learned again at a restart, which loses nothing). A learner replaced, forgotten
+or replayed is saved at once by the command that changed it (:meth:`app.ownership.recording.Recording.save_learners`).
 
 A :class:`Pending` is used under its world's lock: it has no lock of its own.
 """
@@ -20,8 +24,10 @@ from ..worlds.step import Step
 from ..worlds.world import World
 
 #: A learner that only acted (nothing taught: its agents' counters, its step count and its memory of
-#: stalls moved) is saved this often; one that was taught, at the next flush.
+#: stalls moved) is saved this often; one that was taught, this often (what a restart learns again from
+#: the records since is at most that much teaching).
 SNAPSHOT_EVERY_S = 10.0
+SNAPSHOT_TAUGHT_S = 0.5
 #: ... and that much less often per this many Context agents its world's learners hold: writing a
 #: snapshot costs its size (two 10k-agent learners: 0.64 s of ``to_dict`` and 0.75 s of JSON, which held
 #: up every other world each time), and what an acting learner would lose to a crash is only counters.
@@ -47,6 +53,11 @@ class Pending:
         self.taught = False
         self.acted = False
         self.saved_at = now()
+
+    @property
+    def next_seq(self) -> int:
+        """The ``seq`` the next record will have (every record before it is made, saved or waiting)."""
+        return self.seq + len(self.records)
 
     def mark(self, *, saves: bool = True, teaches: bool = False) -> None:
         self.dirty = self.dirty or saves
@@ -74,6 +85,19 @@ class Pending:
         self.endings.append((episode, dict(observations)))
         self.dirty = True
 
+    def snapshot_due(self, world: World) -> bool:
+        """Whether the learners are due to be saved (see the module docstring)."""
+        if not (self.taught or self.acted):
+            return False
+        agents = sum(learner.agent_count for learner in world.learners.values())
+        every = (SNAPSHOT_TAUGHT_S if self.taught else SNAPSHOT_EVERY_S) * max(1.0, agents / SNAPSHOT_AGENTS)
+        return self._now() - self.saved_at >= every
+
+    def snapshot_taken(self) -> None:
+        """The learners were copied to be saved: what they learn from now on is for the next snapshot."""
+        self.taught = self.acted = False
+        self.saved_at = self._now()
+
     def batch(self, world: World, *, paused: bool, episode: int = 0, open_seq: int | None = None) -> Batch:
         """The records and, if anything changed, the state to save (``open_seq``: a real-time period has
         begun, its decision recorded as that ``seq`` but neither counted nor complete yet).
@@ -89,14 +113,6 @@ class Pending:
             batch.env = {**world.env_state(), "observations": dict(world.observations), "paused": paused,
                          "episode": episode, "open_seq": open_seq}
             self.dirty = False
-        now = self._now()
-        agents = sum(learner.agent_count for learner in world.learners.values())
-        every = SNAPSHOT_EVERY_S * max(1.0, agents / SNAPSHOT_AGENTS)
-        if self.taught or (self.acted and now - self.saved_at >= every):
-            batch.snapshots = {n: learner.to_dict() for n, learner in world.learners.items()}
-            batch.marks = world.marks_state()
-            self.taught = self.acted = False
-            self.saved_at = now
         return batch
 
     def requeue(self, batch: Batch) -> None:
@@ -106,9 +122,8 @@ class Pending:
         self.seq = batch.first_seq
         if batch.env is not None:
             self.dirty = True
-        if batch.snapshots is not None:
-            self.taught = True
 
     def closing(self) -> None:
-        """The world stops: the last flush saves the learners whatever they did (a clean stop loses nothing)."""
+        """The world stops: its learners are saved whatever they did (a clean stop loses nothing)."""
         self.taught = self.taught or self.acted
+        self.saved_at = -float("inf")

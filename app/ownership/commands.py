@@ -68,6 +68,7 @@ class Commands:
     _record: Callable[[Step], int]
     end_episode: Callable[[], None]
     _end_partial_period: Callable[[], None]
+    save_learners: Callable[..., bool]
 
     def _command(self, change: Callable[[], None], *, saves: bool = True, teaches: bool = False) -> dict[str, Any]:
         """The one way a command runs: ``change()`` under the world's lock (a ``ValueError`` or
@@ -169,7 +170,9 @@ class Commands:
                 self.world.put_learner(n, self.world.learners[n].clone())
             self.world.creations.clear()
 
-        return self._command(run, teaches=True)
+        state = self._command(run, teaches=True)
+        self.save_learners(force=True)  # not made by the record: saved before the answer
+        return state
 
     def replace_learner(self, name: str, snapshot: Mapping[str, Any]) -> dict[str, Any]:
         """Put a learner rebuilt from ``snapshot`` in place of ``name`` (``ValueError``: nothing changes)."""
@@ -177,5 +180,7 @@ class Commands:
         def run() -> None:
             self.world.put_learner(name, usable_learner(self.world, name, snapshot))
 
-        return self._command(run, teaches=True)
+        state = self._command(run, teaches=True)
+        self.save_learners(force=True)  # not made by the record: saved before the answer
+        return state
 

@@ -63,6 +63,7 @@ class WorldOwner(Commands, Recording, RealTime):
         self.tutor = LiveTutor(world.rest, now=self.clock.now)
         self.mailboxes = Mailboxes()
         self.pending = Pending(world.id, next_seq, now=self.clock.now)
+        self._saving = threading.Lock()
         self.ticks = 0
         #: Commands run so far: a decision waited for outside the lock is dropped if one ran meanwhile.
         self.changes = 0

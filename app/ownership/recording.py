@@ -8,6 +8,7 @@ A part of :class:`app.ownership.owner.WorldOwner`: it uses the owner's ``world``
 from __future__ import annotations
 
 import contextlib
+import logging
 import threading
 from collections.abc import Callable, Iterable, Mapping
 from typing import TYPE_CHECKING, Any
@@ -26,6 +27,7 @@ if TYPE_CHECKING:
 
 #: How long the flusher waits for a busy world before leaving it for the next flush.
 COLLECT_WAIT_S = 0.1
+log = logging.getLogger(__name__)
 
 
 class RecordFull(Exception):
@@ -49,6 +51,8 @@ class Recording:
     paused: bool
     paused_after_restart: bool
     _open_seq: int | None
+    #: Held while a snapshot of the world is copied and written (:meth:`save_learners`).
+    _saving: threading.Lock
     _end_partial_period: Callable[[], None]
     _command: Callable[..., dict[str, Any]]
 
@@ -136,7 +140,22 @@ class Recording:
 
         # The store's flush lock first: the flusher takes it and then each world's lock.
         with self.store.flushing() if self.store is not None else contextlib.nullcontext():
-            return self._command(catch_up, teaches=True)
+            state = self._command(catch_up, teaches=True)
+        self.save_learners(force=True)  # rebuilt, not by the records after their snapshot: saved at once
+        return state
+
+    def _learn_since(self, since: Mapping[str, int]) -> int:
+        """Each learner of ``since`` taught again the records from its ``seq`` on, in order; returns how many
+        records were read."""
+        assert self.store is not None
+        learners = {n: self.world.learners[n] for n in since}
+        read = 0
+        for seq, step in self.store.records(self.world.id, after=min(since.values())):
+            for name, learner in learners.items():
+                if seq >= since[name]:
+                    learner.step(step.observations, step.tutor.get(name))
+            read += 1
+        return read
 
     @staticmethod
     def _learn(learners: dict[str, Alex], records: Iterable[tuple[int, Step]], after: int = 0) -> int:
@@ -187,17 +206,60 @@ class Recording:
         if self.store is not None:
             self.store.flush(lambda: [self.collect()], lambda b: self.requeue(b))
 
+    def save_learners(self, force: bool = False) -> bool:
+        """Write the learners' snapshots (and the world's marks) if they are due (:meth:`Pending.snapshot_due`)
+        or ``force``; returns whether it did. The learners are copied under the world's lock (milliseconds,
+        arrays), and made into JSON and written outside it (:meth:`app.store.Store.write_snapshots`), each
+        with the ``seq`` of the first record they have not learned from. One save of a world at a time: a
+        later copy is never overwritten by an earlier one."""
+        if self.store is None:
+            return False
+        with self._saving:
+            with self.lock:
+                if not (force or self.pending.snapshot_due(self.world)):
+                    return False
+                copies = {n: learner.clone_state() for n, learner in self.world.learners.items()}
+                upto = self.pending.next_seq
+                marks = self.world.marks_state()
+                self.pending.snapshot_taken()
+            try:
+                self.store.write_snapshots(self.world.id, {n: c.to_dict() for n, c in copies.items()}, upto, marks)
+            except BaseException:
+                with self.lock:
+                    self.pending.mark(teaches=True)  # not saved: it is due again at the next pass
+                raise
+        return True
+
     def restore(self, mode: str, steps: int, env: Mapping[str, Any] | None,
-                snapshots: Mapping[str, Mapping[str, Any]], marks: Mapping[str, Any] | None = None) -> None:
-        """Put back what the store kept (at start-up)."""
+                snapshots: Mapping[str, Mapping[str, Any]], marks: Mapping[str, Any] | None = None,
+                uptos: Mapping[str, int | None] | None = None) -> int:
+        """Put back what the store kept (at start-up): each learner its snapshot, then the records it had
+        not learned from yet (from its ``upto``: :mod:`app.store`) learned again in order. A learner with no
+        snapshot, or one this version cannot read (a domain past the doubles, refused since), is the
+        world's fresh learner taught the whole record again. Returns the records learned again."""
         w = self.world
         w.mode = mode
         w.steps = steps
         if marks is not None:
             w.restore_marks(marks)
-        for name, snap in snapshots.items():
-            if name in w.learners and w.devices is None:  # a device keeps its own, newer, in its own file
-                w.put_learner(name, Alex.from_dict(snap))
+        since: dict[str, int] = {}
+        for name in w.learner_names:
+            if w.devices is not None:  # a device keeps its own, newer, in its own file
+                break
+            snap, upto = snapshots.get(name), (uptos or {}).get(name)
+            try:
+                learner = Alex.from_dict(snap) if snap is not None else None
+            except ValueError as e:
+                log.error("world %s: the saved snapshot of learner %s cannot be read (%s): it is taught its whole "
+                          "record again", w.id, name, e)
+                learner = None
+            if learner is None:
+                since[name] = 0
+            else:
+                w.put_learner(name, learner)
+                if upto is not None:
+                    since[name] = upto
+        learned = self._learn_since(since) if since and self.store is not None else 0
         if env is not None:
             self.paused = bool(env.get("paused", False))
             if w.realtime and mode == "autonomy" and not self.paused:
@@ -206,4 +268,7 @@ class Recording:
             self.episode = int(env.get("episode", 0))
             self._episode_used = True
             w.restore_env(env)
+        if learned or any(upto == 0 for upto in since.values()):
+            self.save_learners(force=True)  # what was learned again is kept as a snapshot at once
+        return learned
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import logging
 import shutil
 import threading
 import time
@@ -19,8 +20,11 @@ from ..worlds.device_team import DeviceTeam
 from ..worlds.learners import Team
 from ..kinds import make_world
 from .owner import WorldOwner
-from ..store import Batch, Store
+from ..store import Batch, Store, StoreFailing
 from ..worlds.world import World
+
+
+log = logging.getLogger(__name__)
 
 
 class TooManyWorlds(Exception):
@@ -147,7 +151,7 @@ class Registry:
             owner = WorldOwner(world, self.store, next_seq=s.next_seq, rate=self.rates.get(s.kind),
                                clock=self._clock_for(world),
                                max_records=self.max_records, records=s.records)
-            owner.restore(s.mode, s.steps, s.env, s.snapshots, s.marks)
+            owner.restore(s.mode, s.steps, s.env, s.snapshots, s.marks, s.uptos)
             with self._lock:
                 self._owners[s.id] = owner
         with self._lock:
@@ -160,6 +164,18 @@ class Registry:
 
     def collect(self) -> list[Batch]:
         return [o.collect() for o in self.owners()]
+
+    def save_learners(self, force: bool = False) -> None:
+        """Every world's learners saved if they are due (``force``: all of them; the store's snapshot
+        thread and its close call it). One world that cannot be saved does not hold up the others; a
+        database that cannot be written (:class:`app.store.StoreFailing`) ends the pass."""
+        for owner in self.owners():
+            try:
+                owner.save_learners(force)
+            except StoreFailing:
+                raise
+            except Exception:
+                log.exception("could not save the learners of world %s", owner.world.id)
 
     def requeue(self, batch: Batch) -> None:
         """A batch the store could not write goes back to its world (if it still exists)."""

@@ -1,5 +1,6 @@
-"""What waits to be saved: a learner that was taught goes with the next batch; one that only acted, every
-``SNAPSHOT_EVERY_S``, and less often the more agents it holds (writing it costs its size)."""
+"""What waits to be saved: the records go with the next batch, never a snapshot; a learner that was taught
+is due to be saved every ``SNAPSHOT_TAUGHT_S``, one that only acted every ``SNAPSHOT_EVERY_S``, each less
+often the more agents it holds (writing it costs its size)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import time
 import pytest
 
 from alex import Alex
-from app.ownership.batching import SNAPSHOT_AGENTS, SNAPSHOT_EVERY_S, Pending
+from app.ownership.batching import SNAPSHOT_AGENTS, SNAPSHOT_EVERY_S, SNAPSHOT_TAUGHT_S, Pending
 from app.kinds import make_world
 
 
@@ -17,12 +18,19 @@ def acted(pending: Pending, world, seconds_ago: float) -> None:
     pending.saved_at = time.monotonic() - seconds_ago
 
 
-def test_a_taught_learner_goes_with_the_next_batch() -> None:
+def test_a_taught_learner_is_due_within_its_time_and_its_records_go_at_once() -> None:
     world = make_world("mountain_car", "w", seed=0)
-    pending = Pending("w")
+    now = [100.0]
+    pending = Pending("w", now=lambda: now[0])
+    assert not pending.snapshot_due(world)  # nothing done
     pending.record(world.step(world.check_tutor({"motor": 1})), world)
     batch = pending.batch(world, paused=False)
-    assert batch.snapshots is not None and len(batch.records) == 1 and batch.env is not None
+    assert len(batch.records) == 1 and batch.env is not None and pending.next_seq == 1
+    assert not pending.snapshot_due(world)
+    now[0] += SNAPSHOT_TAUGHT_S
+    assert pending.snapshot_due(world)
+    pending.snapshot_taken()
+    assert not pending.snapshot_due(world)
 
 
 def test_a_record_completed_after_its_batch_is_written_again_and_one_still_waiting_is_replaced() -> None:
@@ -46,15 +54,18 @@ def test_an_acting_learner_is_saved_every_so_often_and_less_often_the_bigger_it_
     world = make_world("mountain_car", "w", seed=0)
     pending = Pending("w")
     acted(pending, world, SNAPSHOT_EVERY_S / 2)
-    assert pending.batch(world, paused=False).snapshots is None
+    assert not pending.snapshot_due(world)
     acted(pending, world, SNAPSHOT_EVERY_S + 1)
-    assert pending.batch(world, paused=False).snapshots is not None
+    assert pending.snapshot_due(world)
     # A learner of 5 x SNAPSHOT_AGENTS agents: every 5 x SNAPSHOT_EVERY_S.
     monkeypatch.setattr(Alex, "agent_count", property(lambda self: 5 * SNAPSHOT_AGENTS))
     acted(pending, world, SNAPSHOT_EVERY_S + 1)
-    assert pending.batch(world, paused=False).snapshots is None
+    assert not pending.snapshot_due(world)
     acted(pending, world, 5 * SNAPSHOT_EVERY_S + 1)
-    assert pending.batch(world, paused=False).snapshots is not None
-    # Taught, it goes at once whatever its size.
+    assert pending.snapshot_due(world)
+    # Taught, it is due sooner, as much sooner per agent.
     pending.record(world.step(world.check_tutor({"motor": -1})), world)
-    assert pending.batch(world, paused=False).snapshots is not None
+    pending.saved_at = time.monotonic() - 5 * SNAPSHOT_TAUGHT_S - 0.01
+    assert pending.snapshot_due(world)
+    pending.saved_at = time.monotonic() - 4 * SNAPSHOT_TAUGHT_S
+    assert not pending.snapshot_due(world)

@@ -482,6 +482,8 @@ def test_a_flooding_socket_neither_stalls_another_worlds_stream_nor_goes_unbound
         monkeypatch.setattr(owner, "live_input", counted)
         monkeypatch.setattr("app.api.routes.live.MESSAGES_PER_S", 10 ** 9)  # unbounded: is it read fairly?
         monkeypatch.setattr("app.api.routes.live.BURST", 10 ** 9)
+        monkeypatch.setattr("app.api.routes.live.ADDRESS_MESSAGES_PER_S", 10 ** 9)  # nor its address's
+        monkeypatch.setattr("app.api.routes.live.ADDRESS_BURST", 10 ** 9)
         steps, code, _ = flood_beside_a_watched_stream(port, flooded, watched)
         assert code is None, "the flood was answered by a close"
         assert len(seen) == FLOOD

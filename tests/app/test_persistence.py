@@ -17,6 +17,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 import app.store
+from app.ownership.batching import SNAPSHOT_TAUGHT_S
 from alex import Alex
 from app.ownership.clock import Clock
 from app.ownership.registry import Registry
@@ -87,7 +88,7 @@ def test_a_taught_world_comes_back_after_a_restart(tmp_path: Path) -> None:
 
 def test_the_flusher_writes_without_being_asked(tmp_path: Path) -> None:
     """Steps reach the database within a flush period, with no request reading them (a kill loses at most
-    one batch)."""
+    one batch); the learners' snapshot follows on its own thread, within its pass and its due time."""
     with serve(tmp_path) as client:
         car = create(client, "mountain_car")["id"]
         teach_mountain_car(client, car, 20)
@@ -102,7 +103,8 @@ def test_the_flusher_writes_without_being_asked(tmp_path: Path) -> None:
             return count, snapshots
 
         # The flusher is a thread of the server: polled for, within two of its periods (and a margin).
-        wait_until(lambda: saved() == (20, 1), timeout=app.store.FLUSH_S * 2 + 0.3)
+        wait_until(lambda: saved()[0] == 20, timeout=app.store.FLUSH_S * 2 + 0.3)
+        wait_until(lambda: saved() == (20, 1), timeout=app.store.SNAPSHOT_PASS_S * 2 + SNAPSHOT_TAUGHT_S + 0.3)
         assert saved() == (20, 1)
 
 
@@ -243,18 +245,18 @@ def test_a_snapshot_saved_again_loads_as_the_learner_is_its_memory_encoded_once_
         for i in range(40):
             learner.step({"position": -0.5 + i / 100, "velocity": 0.0}, tutor_action=i % 3)
         first = learner.to_dict()
-        store.write([Batch("w", 0, [], snapshots={"motor": first})])
+        store.write_snapshots("w", {"motor": first}, 40)
         assert saved() == json.loads(json.dumps(first))
         for _ in range(5):  # acting alone: the memory's lists are given again, the counters move
             learner.step({"position": -0.3, "velocity": 0.01})
         second = learner.to_dict()
         assert second["memory"]["x"] is first["memory"]["x"] and second != first
-        store.write([Batch("w", 0, [], snapshots={"motor": second})])
+        store.write_snapshots("w", {"motor": second}, 45)
         assert saved() == json.loads(json.dumps(second))
         learner.step({"position": 0.2, "velocity": 0.02}, tutor_action=2)  # taught: the memory changed
         third = learner.to_dict()
         assert third["memory"]["x"] is not second["memory"]["x"]
-        store.write([Batch("w", 0, [], snapshots={"motor": third})])
+        store.write_snapshots("w", {"motor": third}, 46)
         assert saved() == json.loads(json.dumps(third)) and saved() != json.loads(json.dumps(second))
     finally:
         store.close()
@@ -408,30 +410,38 @@ def test_a_delete_the_database_refuses_leaves_the_world(tmp_path: Path) -> None:
 def test_learners_that_only_act_are_not_rewritten_at_every_flush(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Every 0.5 s flush re-serialised every learner of every world that ticked, even one that learned nothing
     (16 worlds of 1k-agent learners: 559-610 ms per flush, longer than the period). Now a learner is written
-    after it may have learned, or every SNAPSHOT_EVERY_S while it only acts; a clean stop writes it all."""
+    when it is due after it may have learned, or every SNAPSHOT_EVERY_S while it only acts; a clean stop
+    writes it all."""
     from alex import Alex
 
     import app.ownership.batching
 
     monkeypatch.setattr(app.ownership.batching, "SNAPSHOT_EVERY_S", 1000.0)
+    monkeypatch.setattr(app.ownership.batching, "SNAPSHOT_TAUGHT_S", 0.0)  # taught: due at the next pass
     written: list[int] = []
     to_dict = Alex.to_dict
     monkeypatch.setattr(Alex, "to_dict", lambda self: written.append(1) or to_dict(self))
     with serve(tmp_path) as client:
+        registry = client.app.state.registry
+
+        def save() -> None:  # what the store's snapshot thread does every SNAPSHOT_PASS_S
+            flush(client)
+            registry.save_learners()
+
         car = create(client, "mountain_car")["id"]
         step(client, car, {"motor": 1}, steps=5)
-        flush(client)
+        save()
         assert len(record(client, car)) == 5
-        flush(client)
+        save()
         taught = len(written)
         assert taught >= 1
-        for _ in range(4):  # the tutor idle: the learner acts, for several flushes
+        for _ in range(4):  # the tutor idle: the learner acts, for several passes
             step(client, car, steps=3)
-            flush(client)
+            save()
         assert len(record(client, car)) == 17  # the decisions are recorded all the same
         assert len(written) == taught
-        step(client, car, {"motor": -1})  # taught again: written at the next flush
-        flush(client)
+        step(client, car, {"motor": -1})  # taught again: written at the next pass
+        save()
         assert len(written) > taught
         state = step(client, car, steps=2)
     with serve(tmp_path) as client:  # the clean stop wrote what it had only done, too
@@ -558,3 +568,56 @@ def test_a_world_of_a_database_without_marks_starts_with_none(tmp_path: Path) ->
         assert owner.marks() == [] and len(owner.trail()) == 1  # only where it is now
         step(client, arena, {"left": 70.0, "right": 40.0}, steps=2)
         assert len(owner.trail()) == 3
+
+
+def test_a_restart_learns_again_the_records_its_snapshot_had_not(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Snapshots are written apart from the records, less often: a server killed after its records were
+    written but before its learners' next snapshot comes back with the snapshot, then the records after
+    it learned again in order: the very learner it had."""
+    from app.ownership.owner import WorldOwner
+
+    with serve(tmp_path) as client:
+        car = create(client, "mountain_car")["id"]
+        teach_mountain_car(client, car, 30)
+        client.app.state.registry.save_learners(force=True)  # its snapshot: learned from records 0-29
+        monkeypatch.setattr(WorldOwner, "save_learners", lambda self, force=False: False)  # none after: a kill
+        teach_mountain_car(client, car, 25)
+        step(client, car, steps=5)  # the learner acts alone too: what it counts is learned again as well
+        live = client.get(f"/api/worlds/{car}/learners/motor/snapshot").json()
+    with sqlite3.connect(tmp_path / "t.db") as db:
+        (upto,) = db.execute("SELECT upto FROM snapshots WHERE world_id = ?", (car,)).fetchone()
+    assert upto == 30
+    monkeypatch.undo()
+    with serve(tmp_path) as client:
+        assert client.get(f"/api/worlds/{car}/learners/motor/snapshot").json() == live
+
+
+def test_records_are_written_while_a_snapshot_is_still_being_written(tmp_path: Path,
+                                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    """A batch re-encoded the learners' snapshots in the same transaction as the records: with an 18k-agent
+    learner (half a second to write) 21-42 acknowledged steps, up to 2.9 s old, were lost at a kill. The
+    records are flushed on their own thread: a snapshot stuck being written holds none of them up."""
+    writing, go_on = threading.Event(), threading.Event()
+    real = Store.write_snapshots
+
+    def stuck(self: Store, *args: Any, **kwargs: Any) -> None:
+        writing.set()
+        assert go_on.wait(30)
+        real(self, *args, **kwargs)
+
+    monkeypatch.setattr(Store, "write_snapshots", stuck)
+    with serve(tmp_path) as client:
+        car = create(client, "mountain_car")["id"]
+        teach_mountain_car(client, car, 10)
+        assert writing.wait(10)  # the snapshot thread is in its write
+        teach_mountain_car(client, car, 10)
+
+        def saved() -> int:
+            with sqlite3.connect(tmp_path / "t.db") as db:
+                return db.execute("SELECT COUNT(*) FROM steps WHERE world_id = ?", (car,)).fetchone()[0]
+
+        try:
+            wait_until(lambda: saved() == 20, timeout=app.store.FLUSH_S * 4 + 1)
+            assert saved() == 20
+        finally:
+            go_on.set()

@@ -155,10 +155,19 @@ def test_distances_on_python_floats_are_the_numpy_formula_to_the_bit(s, data):
 
 @pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")  # gaps beyond floats are infinite
 def test_observations_near_the_limits_of_floats_still_guess_the_nearest():
+    """Up to a domain as wide as a double holds; one wider is refused (every width, distance and policy map
+    is relative to it), naming the signal, and the learner is left as it was."""
     a = Alex(seed=0)
     for obs, act in (({"x": 1e305, "y": -1e306}, "a"), ({"x": -1e307, "y": 1e307}, "b"), ({"x": 0.0, "y": 0.0}, "c")):
         a.step(obs, act)
-    for probe in ({"x": 1.7e308, "y": -1.7e308}, {"x": 5e306, "y": 0.0}, {"x": -2e307, "y": 9e306}):
+    before = a.to_dict()
+    for probe in ({"x": 1.79e308, "y": 0.0}, {"x": 0.0, "y": -1.79e308}):
+        with pytest.raises(ValueError, match="wider than a double"):
+            a.step(probe, "a")
+        with pytest.raises(ValueError, match="wider than a double"):
+            a.propose(probe)
+    assert a.to_dict() == before
+    for probe in ({"x": 1.5e308, "y": -1.5e308}, {"x": 5e306, "y": 0.0}, {"x": -2e307, "y": 9e306}):
         st_ = a._state
         sit = st_.perception.perceive(probe)  # its scale: the domains as step will see them
         nearest = {g.action for r, g in enumerate(a.agents) if r in plain_nearest(st_.agents, sit)}

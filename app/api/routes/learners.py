@@ -5,9 +5,11 @@ from __future__ import annotations
 from typing import Annotated, Any
 
 import numpy as np
-from fastapi import APIRouter, Body, HTTPException, Query
+from fastapi import APIRouter, HTTPException, Query, Request
+from starlette.concurrency import run_in_threadpool
 
 from .. import schemas as s
+from ..security import read_json_object
 from .deps import ERRORS, MUTATING, READ_ERRORS, STATE, Learner, World
 
 router = APIRouter(tags=["learners"])
@@ -54,10 +56,21 @@ def get_snapshot(owner: World, name: Learner) -> dict[str, Any]:
     return owner.read_learner(name, lambda learner: learner.to_dict())
 
 
-@router.put("/worlds/{world_id}/learners/{name}/snapshot", **STATE, responses=ERRORS, dependencies=MUTATING)
-def put_snapshot(owner: World, name: Learner, snapshot: Annotated[s.Snapshot, Body()]) -> dict[str, Any]:
-    """Replace the learner by one rebuilt from a snapshot (``to_dict`` of a learner with its action space)."""
+#: The snapshot PUT's body, documented by hand: the route reads it itself, off the event loop.
+SNAPSHOT_BODY = {"requestBody": {"required": True, "content": {"application/json": {"schema": {
+    "type": "object", "additionalProperties": True, "title": "Snapshot",
+    "description": "a learner's to_dict(), as GET .../snapshot gives it"}}}}}
+
+
+@router.put("/worlds/{world_id}/learners/{name}/snapshot", **STATE, responses=ERRORS, dependencies=MUTATING,
+            openapi_extra=SNAPSHOT_BODY)
+async def put_snapshot(owner: World, name: Learner, request: Request) -> dict[str, Any]:
+    """Replace the learner by one rebuilt from a snapshot (``to_dict`` of a learner with its action space).
+
+    A snapshot may take megabytes: it is parsed and rebuilt in a worker thread, so the live streams and
+    the other routes are served meanwhile."""
+    snapshot = await run_in_threadpool(read_json_object, await request.body())
     try:
-        return owner.replace_learner(name, snapshot)
+        return await run_in_threadpool(owner.replace_learner, name, snapshot)
     except (ValueError, TypeError) as e:
         raise HTTPException(422, detail=f"not a usable snapshot for {name!r}: {e}") from None

@@ -11,13 +11,17 @@ from pydantic import ValidationError
 
 from .. import schemas as s
 from ...ownership.owner import GONE
-from ..security import websocket_token_ok
+from ..security import close_reason, websocket_token_ok
 
 router = APIRouter(tags=["live"])
 #: Messages a live connection may send a second, on average (the drive page sends 30, a gamepad's as
 #: many), and how many more at once (:class:`Budget`); past that it is closed, 1008, saying so.
 MESSAGES_PER_S = 100
 BURST = 200
+#: Messages one client address may send a second over all its connections, and at once (:class:`Senders`):
+#: a classroom behind one address, 15 pages at 30 a second, fits.
+ADDRESS_MESSAGES_PER_S = 500
+ADDRESS_BURST = 1000
 #: What a refused message is told, at most this often (another page tutoring; a message that does not fit).
 TELL_EVERY_S = 1.0
 #: Each live connection's name, told to it in its first state (``"you"``): a page knows from the state's
@@ -64,11 +68,49 @@ def what_is_wrong(e: ValidationError) -> str:
     return "; ".join(f"{'.'.join(str(p) for p in err['loc']) or 'message'}: {err['msg']}" for err in e.errors())
 
 
+class Senders:
+    """Per client address, a :class:`Budget` shared by all its connections (live and views): each one under
+    its own limit, 200 connections from one address sent 18,000 messages a second, and health's p99 went to
+    351 ms."""
+
+    def __init__(self, rate: float | None = None, burst: float | None = None) -> None:
+        self.rate = ADDRESS_MESSAGES_PER_S if rate is None else rate
+        self.burst = ADDRESS_BURST if burst is None else burst
+        self._budgets: dict[str, Budget] = {}
+
+    def take(self, address: str, now: float) -> bool:
+        """Whether one more message from ``address`` fits (an address unheard of for a while is forgotten)."""
+        budget = self._budgets.get(address)
+        if budget is None:
+            if len(self._budgets) > 1024:  # the full ones refill in burst / rate seconds: drop the idle
+                idle = self.burst / self.rate
+                self._budgets = {a: b for a, b in self._budgets.items() if now - b.at < idle}
+            budget = self._budgets[address] = Budget(self.rate, self.burst, now)
+        return budget.take(now)
+
+
+def senders(ws: WebSocket) -> Senders:
+    """The server's :class:`Senders` (one per application, made at its first connection)."""
+    state = ws.app.state
+    if getattr(state, "senders", None) is None:
+        state.senders = Senders()
+    return state.senders
+
+
+def address(ws: WebSocket) -> str:
+    return ws.client.host if ws.client is not None else "?"
+
+
+def too_many_from(where: str) -> str:
+    """Why a connection sending past its address's budget is closed."""
+    return close_reason(f"{where} sends more than {ADDRESS_MESSAGES_PER_S} messages a second over its connections")
+
+
 async def close_quietly(ws: WebSocket, code: int, reason: str) -> None:
     """Close a connection that may be closing already, or whose client is gone (a best effort: the
-    connection's own handler ends either way)."""
+    connection's own handler ends either way); the reason cut to fit a close frame (:func:`close_reason`)."""
     with contextlib.suppress(Exception):
-        await ws.close(code=code, reason=reason)
+        await ws.close(code=code, reason=close_reason(reason))
 
 
 @router.websocket("/worlds/{world_id}/live")
@@ -89,14 +131,14 @@ async def live(ws: WebSocket, world_id: str) -> None:
         owner = ws.app.state.registry.get(world_id)
     except KeyError:
         await ws.accept()
-        await ws.close(code=4404, reason=f"no world {world_id!r}")
+        await ws.close(code=4404, reason=close_reason(f"no world {world_id!r}"))
         return
     await ws.accept()
     me = f"page-{next(_names)}"
     # In a thread: the first state needs the world's lock, which a long operation may hold.
     sub = await asyncio.to_thread(owner.subscribe, asyncio.get_running_loop())
     clock = asyncio.get_running_loop().time
-    budget = Budget(MESSAGES_PER_S, BURST, clock())
+    budget, shared, where = Budget(MESSAGES_PER_S, BURST, clock()), senders(ws), address(ws)
     errors, ignored = Sparingly(TELL_EVERY_S), Sparingly(TELL_EVERY_S)
 
     async def push() -> None:
@@ -104,7 +146,7 @@ async def live(ws: WebSocket, world_id: str) -> None:
         while True:
             state = await sub.queue.get()
             if state is GONE:
-                await ws.close(code=4404, reason=f"world {world_id!r} was deleted")
+                await ws.close(code=4404, reason=close_reason(f"world {world_id!r} was deleted"))
                 return
             await ws.send_json({**state, "you": me} if first else state)
             first = False
@@ -129,6 +171,9 @@ async def live(ws: WebSocket, world_id: str) -> None:
             if not budget.take(clock()):
                 await close_quietly(ws, 1008, f"more than {MESSAGES_PER_S} messages a second (bursts of "
                                               f"{BURST}): this connection is closed")
+                break
+            if not shared.take(where, clock()):
+                await close_quietly(ws, 1008, too_many_from(where))
                 break
             text = message.get("text")
             if text is None:

@@ -10,8 +10,8 @@ import asyncio
 
 from fastapi import APIRouter, WebSocket
 
-from ..security import websocket_token_ok
-from .live import close_quietly
+from ..security import close_reason, websocket_token_ok
+from .live import BURST, MESSAGES_PER_S, Budget, address, close_quietly, senders, too_many_from
 
 router = APIRouter(tags=["live"])
 
@@ -20,7 +20,7 @@ router = APIRouter(tags=["live"])
 async def view_live(ws: WebSocket, view: str) -> None:
     """Sends ``{"world": id}`` (``null``: the view shows no world) now and at every change; closes 4404 when
     the view is not open, or when it closes (its tab gone); 1013 past the view's listeners. What the page
-    sends here is read and dropped."""
+    sends here is read and dropped, within the live connections' limits (closed 1008 past them)."""
     await ws.accept()  # refusals are closes after the handshake (see ``live``): the page sees the code
     if not websocket_token_ok(ws):
         await ws.close(code=4401, reason="this server needs its access token (?token=...)")
@@ -31,13 +31,15 @@ async def view_live(ws: WebSocket, view: str) -> None:
             raise KeyError(view)
         listener = views.listen(view, asyncio.get_running_loop())
     except KeyError:
-        await ws.close(code=4404, reason=f"no view {view!r} (the teaching UI's tab is gone, or it never was)")
+        await ws.close(code=4404, reason=close_reason(f"no view {view!r} (the teaching UI's tab is gone, or it never was)"))
         return
     except OverflowError:
-        await ws.close(code=1013, reason=f"view {view!r} has {views.LISTENERS} pages listening already")
+        await ws.close(code=1013, reason=close_reason(f"view {view!r} has {views.LISTENERS} pages listening already"))
         return
     receiver = asyncio.ensure_future(ws.receive())
     getter: asyncio.Future | None = None
+    clock = asyncio.get_running_loop().time
+    budget, shared, where = Budget(MESSAGES_PER_S, BURST, clock()), senders(ws), address(ws)
     try:
         while True:
             getter = asyncio.ensure_future(listener.queue.get())
@@ -45,6 +47,15 @@ async def view_live(ws: WebSocket, view: str) -> None:
             if receiver in done:
                 if receiver.result()["type"] == "websocket.disconnect":
                     return
+                # Read and dropped, but counted as the live connections' are: a page has nothing to say here.
+                if not budget.take(clock()):
+                    await close_quietly(ws, 1008, f"more than {MESSAGES_PER_S} messages a second (bursts of "
+                                                  f"{BURST}): this connection is closed")
+                    return
+                if not shared.take(where, clock()):
+                    await close_quietly(ws, 1008, too_many_from(where))
+                    return
+                await asyncio.sleep(0)  # the other connections' turn
                 receiver = asyncio.ensure_future(ws.receive())
             if getter in done:
                 world_id = getter.result()
