@@ -18,8 +18,18 @@ Each part starts the real ``alex-server`` (a subprocess on a free loopback port,
 - ``deleted``: a world is taught over REST while the database files are removed; prints what the API said
   (health, steps refused), then stops the server cleanly, starts it again and prints what the restart found
   (worlds, records, steps) against what had been acknowledged.
+- ``body``: five JSON bodies just under 8 MiB (``{"kind": ..., "pad": [1.0 x 1.65M, 1e100]}``) to ``POST /api/worlds``,
+  then three legal snapshot PUTs of a car learner of ``--agents`` (18,000) agents, while health is timed
+  and another world's stream watched; prints each request's answer and time, health, the longest gap.
+- ``export``: a pendulum world with a record of ``--records`` (200,000) steps, then 40 exports of it at once
+  as a dataset (``POST .../dataset``), while health is timed and the server's memory sampled; prints the
+  answers, one export's time, health, and the memory before, at its peak and after.
+- ``kill``: the car with its ``--agents``-agent learner taught over REST by a tutor stepping as fast as it
+  is answered, and the server killed (``kill -9``) a few seconds in, five times (started again on the same
+  database each time); prints per kill the acknowledged steps the restart does not have and the age of
+  the oldest of them (the promise: at most half a second), and how long the restart took.
 
-Run: ``make bench`` or ``python bench/server_faults.py [--only slow|flood|deleted] [--seconds 5]``.
+Run: ``make bench`` or ``python bench/server_faults.py [--only slow|flood|deleted|body|export|kill] [--seconds 5]``.
 Servers listen on 127.0.0.1 only; every wait is bounded; the server is always stopped.
 """
 
@@ -27,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import json
 import os
 import signal
@@ -280,16 +291,201 @@ def part_deleted(args: argparse.Namespace, folder: Path) -> None:
     print(f"  the log said: {errors[:2]}")
 
 
+# -- big bodies ---------------------------------------------------------------------------------------------
+
+def big_car_learner(folder: Path, agents: int, url: str, world: str) -> dict[str, object]:
+    """A snapshot of the car's learner with ``agents`` agents, as ``PUT .../snapshot`` takes it: the world's
+    learner taught a few steps, its agents then laid out as a grid of boxes over the car's states, each
+    with the action of a checkerboard (growing one by teaching takes minutes: agents merge, and a learner
+    taught on random labels levels off at a few thousand). Kept in ``folder`` for the next part."""
+    kept = folder / f"car-{agents}.json"
+    if kept.exists():
+        return json.loads(kept.read_text())
+    from alex import Alex
+
+    base = httpx.get(f"{url}/api/worlds/{world}/learners/motor/snapshot", timeout=30).json()
+    learner = Alex.from_dict(base)
+    for i in range(30):
+        learner.step({"position": -1.2 + i * 0.06, "velocity": -0.07 + i * 0.0045}, (i // 5) % 3 - 1)
+    snapshot = learner.to_dict()
+    template = snapshot["agents"][0]
+    side = int(np.ceil(np.sqrt(agents)))
+    cells = []
+    for k in range(agents):
+        i, j = divmod(k, side)
+        p0, v0 = -1.2 + 1.8 * i / side, -0.07 + 0.14 * j / side
+        p1, v1 = p0 + 1.8 / side, v0 + 0.14 / side
+        cells.append({**template, "id": k, "action": snapshot["actions"].index((i + j) % 3 - 1),
+                      "ranges": {"position": [p0, p1, 1e-4, 1e-4, 2, 2], "velocity": [v0, v1, 1e-5, 1e-5, 2, 2]},
+                      "origin": {"position": (p0 + p1) / 2, "velocity": (v0 + v1) / 2},
+                      "tiebreak": float(np.random.default_rng(k).random())})
+    snapshot.update(agents=cells, next_id=agents, previous_id=None)
+    Alex.from_dict(snapshot)  # a learner it makes
+    kept.write_text(json.dumps(snapshot))
+    return snapshot
+
+
+async def timed_requests(url: str, requests: list[tuple[str, str, bytes]], watch: str = "pendulum-3"
+                         ) -> dict[str, object]:
+    """``requests`` (method, path, body) one after the other while health is timed and ``watch``'s stream read."""
+    answers: list[tuple[int, float]] = []
+    gaps: list[float] = []
+    done = False
+
+    async def watcher() -> None:
+        async with connect(f"{url.replace('http://', 'ws://')}/api/worlds/{watch}/live", max_size=None) as ws:
+            last = None
+            while not done:
+                with contextlib.suppress(asyncio.TimeoutError):
+                    await asyncio.wait_for(ws.recv(), 10)
+                    now = time.monotonic()
+                    if last is not None:
+                        gaps.append(now - last)
+                    last = now
+
+    async def sender() -> None:
+        async with httpx.AsyncClient(base_url=url, timeout=120) as client:
+            for method, path, body in requests:
+                t = time.perf_counter()
+                r = await client.request(method, path, content=body, headers={"content-type": "application/json"})
+                answers.append((r.status_code, time.perf_counter() - t))
+
+    watching = asyncio.create_task(watcher())
+    await asyncio.sleep(1.0)
+    sending = asyncio.create_task(sender())
+    latencies, _ = await time_health(url, sending.done)
+    await sending
+    done = True
+    await asyncio.wait_for(watching, 15)
+    return {"answers": answers, "latencies": latencies, "longest": max(gaps, default=float("nan"))}
+
+
+def part_body(args: argparse.Namespace, folder: Path) -> None:
+    proc, url = start_server(folder / "body.db", folder / "body.log")
+    try:
+        pad = b'{"kind": "mountain_car", "pad": [' + b"1.0, " * 1_650_000 + b"1e100]}"  # just under 8 MiB
+        bodies = asyncio.run(timed_requests(url, [("POST", "/api/worlds", pad)] * 5))
+        snapshot = json.dumps(big_car_learner(folder, args.agents, url, "mountain-car-1")).encode()
+        path = "/api/worlds/mountain-car-1/learners/motor/snapshot"
+        puts = asyncio.run(timed_requests(url, [("PUT", path, snapshot)] * 3))
+    finally:
+        stop(proc)
+    for name, found in ((f"5 bodies of {len(pad) / 2**20:.1f} MiB to POST /api/worlds", bodies),
+                        (f"3 legal snapshot PUTs of {len(snapshot) / 2**20:.1f} MiB ({args.agents} agents)", puts)):
+        answers = ", ".join(f"{code} in {t:.2f} s" for code, t in found["answers"])
+        print(f"{name}: {answers}")
+        print(f"  health meanwhile: {percentiles(found['latencies'])}; another world's stream: longest wait "
+              f"between two states {found['longest'] * 1000:.0f} ms (every 50 ms undisturbed)")
+
+
+# -- exports ------------------------------------------------------------------------------------------------
+
+def part_export(args: argparse.Namespace, folder: Path) -> None:
+    proc, url = start_server(folder / "export.db", folder / "export.log")
+    try:
+        with httpx.Client(base_url=url, timeout=120) as c:
+            wid = c.post("/api/worlds", json={"kind": "pendulum"}).json()["id"]
+            c.post(f"/api/worlds/{wid}/step", json={"tutor": {"torque": 1.0}})
+            t = time.monotonic()
+            while c.get(f"/api/worlds/{wid}/demonstrations", params={"limit": 1}).json()["total"] < args.records:
+                c.post(f"/api/worlds/{wid}/step", json={"steps": 1000})  # the learner acts: one agent, fast
+            print(f"exports: a pendulum world of {args.records} records made in {time.monotonic() - t:.0f} s")
+        before = rss_mb(proc.pid)
+        peak = [before]
+        results: list[tuple[int, float]] = []
+
+        async def exports() -> list[float]:
+            async with httpx.AsyncClient(base_url=url, timeout=600) as client:
+                async def one(i: int) -> None:
+                    t0 = time.perf_counter()
+                    r = await client.post(f"/api/worlds/{wid}/dataset", json={"dataset_id": f"bench/export-v{i}"})
+                    results.append((r.status_code, time.perf_counter() - t0))
+
+                async def sample() -> None:
+                    while len(results) < 40:
+                        peak.append(rss_mb(proc.pid))
+                        await asyncio.sleep(0.2)
+
+                tasks = [asyncio.create_task(one(i)) for i in range(40)]
+                sampling = asyncio.create_task(sample())
+                latencies, _ = await time_health(url, lambda: len(results) == 40)
+                await asyncio.gather(*tasks, sampling)
+                return latencies
+
+        latencies = asyncio.run(exports())
+        after = rss_mb(proc.pid)
+    finally:
+        stop(proc)
+    codes = {code: sum(1 for c, _ in results if c == code) for code in sorted({c for c, _ in results})}
+    written = [t for c, t in results if c == 201]
+    print(f"  40 exports at once: answers {codes}; the export written took {max(written, default=float('nan')):.1f} s"
+          f"; the others answered within {max((t for c, t in results if c != 201), default=float('nan')):.2f} s")
+    print(f"  health meanwhile: {percentiles(latencies)}")
+    print(f"  server memory: {before:.0f} MB before, {max(peak):.0f} MB at its peak, {after:.0f} MB after")
+
+
+# -- kill -9 while a big learner is taught ------------------------------------------------------------------
+
+def part_kill(args: argparse.Namespace, folder: Path) -> None:
+    db, log = folder / "kill.db", folder / "kill.log"
+    proc, url = start_server(db, log)
+    snapshot = big_car_learner(folder, args.agents, url, "mountain-car-1")
+    with httpx.Client(base_url=url, timeout=60) as c:
+        wid = c.post("/api/worlds", json={"kind": "mountain_car"}).json()["id"]
+        r = c.put(f"/api/worlds/{wid}/learners/motor/snapshot", json=snapshot)
+        assert r.status_code == 200, r.text
+    rng = np.random.default_rng(0)
+    rows = []
+    for _ in range(args.kills):
+        acked: list[tuple[int, float]] = []  # (records the world has after it, when it was answered)
+        with httpx.Client(base_url=url, timeout=30) as c:
+            total = c.get(f"/api/worlds/{wid}/demonstrations", params={"limit": 1}).json()["total"]
+            end = time.monotonic() + rng.uniform(3.0, 6.0)
+            i = 0
+            while time.monotonic() < end:
+                r = c.post(f"/api/worlds/{wid}/step", json={"tutor": {"motor": 1 if i % 40 < 20 else -1}})
+                i += 1
+                if r.status_code == 409:  # at the goal
+                    c.post(f"/api/worlds/{wid}/reset")
+                    continue
+                if r.status_code == 200:
+                    total += 1
+                    acked.append((total, time.monotonic()))
+        killed_at = time.monotonic()
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=10)
+        t = time.monotonic()
+        proc, url = start_server(db, log)
+        restart = time.monotonic() - t
+        with httpx.Client(base_url=url, timeout=60) as c:
+            kept = c.get(f"/api/worlds/{wid}/demonstrations", params={"limit": 1}).json()["total"]
+            agents = c.get(f"/api/worlds/{wid}").json()["agents"]["motor"]
+        lost = [at for n, at in acked if n > kept]
+        rows.append((len(acked), len(lost), killed_at - min(lost) if lost else 0.0, restart, agents))
+    stop(proc)
+    print(f"kill -9 while a car learner of {args.agents} agents is taught over REST, {args.kills} times:")
+    for n, (steps, lost, age, restart, agents) in enumerate(rows, 1):
+        print(f"  kill {n}: {steps} steps acknowledged, {lost} of them not kept, the oldest {age:.2f} s old; "
+              f"healthy again {restart:.1f} s after the restart began ({agents} agents)")
+    print(f"  worst: {max(r[1] for r in rows)} acknowledged steps lost, the oldest {max(r[2] for r in rows):.2f} s old "
+          "(the promise: at most half a second)")
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--only", choices=["slow", "flood", "deleted"], default=None)
+    parser.add_argument("--only", choices=["slow", "flood", "deleted", "body", "export", "kill"], default=None)
     parser.add_argument("--seconds", type=float, default=5.0)
     parser.add_argument("--fds", type=int, default=256)
     parser.add_argument("--half", type=int, default=300)
+    parser.add_argument("--agents", type=int, default=18_000, help="agents of the big learner (body, kill)")
+    parser.add_argument("--records", type=int, default=200_000, help="records of the exported world (export)")
+    parser.add_argument("--kills", type=int, default=5)
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as d:
         folder = Path(os.environ.get("BENCH_KEEP") or d)
-        for name, part in (("slow", part_slow), ("flood", part_flood), ("deleted", part_deleted)):
+        os.environ["MINARI_DATASETS_PATH"] = str(folder / "minari")  # the servers' exports go to the folder
+        for name, part in (("slow", part_slow), ("flood", part_flood), ("deleted", part_deleted), ("body", part_body),
+                           ("export", part_export), ("kill", part_kill)):
             if args.only in (None, name):
                 part(args, folder)
     return 0

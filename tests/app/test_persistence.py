@@ -621,3 +621,22 @@ def test_records_are_written_while_a_snapshot_is_still_being_written(tmp_path: P
             assert saved() == 20
         finally:
             go_on.set()
+
+
+def test_a_saved_snapshot_this_version_refuses_is_rebuilt_from_the_record(tmp_path: Path,
+                                                                          caplog: pytest.LogCaptureFixture) -> None:
+    """A learner saved with domains past the doubles (loaded before they were refused) made the server's
+    policy maps fail for good: at a restart it is taught its whole record again, and the log says so."""
+    with serve(tmp_path) as client:
+        car = create(client, "mountain_car")["id"]
+        teach_mountain_car(client, car, 40)
+        good = client.get(f"/api/worlds/{car}/learners/motor/snapshot").json()
+    bad = json.loads(json.dumps(good))
+    bad["signals"]["low"], bad["signals"]["high"] = [-1e308, -1e308], [1e308, 1e308]
+    with sqlite3.connect(tmp_path / "t.db") as db:
+        db.execute("UPDATE snapshots SET snapshot = ? WHERE world_id = ?", (json.dumps(bad), car))
+    with caplog.at_level("ERROR"), serve(tmp_path) as client:
+        assert client.get(f"/api/worlds/{car}/learners/motor/snapshot").json()["agents"] == good["agents"]
+        r = client.get(f"/api/worlds/{car}/learners/motor/policy", params={"x": "position", "y": "velocity"})
+        assert r.status_code == 200
+    assert any("cannot be read" in m and "whole record again" in m for m in caplog.messages), caplog.messages
