@@ -5,7 +5,7 @@
     alex-dataset list [--dir DIR]
 
 ``export`` reads the server's SQLite database (it may be running: SQLite lets a reader in beside it; what
-the server has not flushed yet, at most half a second, is not in it). ``teach`` writes ``{learner:
+the server has not flushed yet, at most a quarter second, is not in it). ``teach`` writes ``{learner:
 snapshot}`` as JSON, each one what ``PUT /api/worlds/{id}/learners/{name}/snapshot`` takes. A refused
 command prints what is wrong and exits with 2, writing nothing.
 """
