@@ -66,11 +66,17 @@ class ForgetRequest(Request):
 class LiveMessage(Request):
     """What a live tutor sends over the WebSocket: what its person holds now (``null``: nothing; a
     learner left out or ``null``: its control not held), what with, and whether to take the controls
-    over from the page tutoring."""
+    over from the page tutoring; what the page had drawn (``seen``: the step of the last state it drew,
+    ``seen_ms``: how long that state had been on its screen) and, if its person set one, their reaction
+    time (``reaction_ms``; else it is estimated from their commands): a command is learnt with the frame it
+    answered."""
 
     tutor: TutorInput | None = None
     source: Annotated[str, StringConstraints(min_length=1, max_length=32)] | None = None
     take: StrictBool = False
+    seen: Annotated[StrictInt, Field(ge=0, le=2**53)] | None = None
+    seen_ms: Annotated[Number, Field(ge=0, le=60_000)] | None = None
+    reaction_ms: Annotated[Number, Field(ge=0, le=2_000)] | None = None
 
 
 # -- responses ----------------------------------------------------------------------------------------------
@@ -84,6 +90,9 @@ class Tutoring(BaseModel):
     by: str = Field(description="the connection tutoring (each live connection is told its own name)")
     source: str | None = Field(description="what it drives with, as the page says: keyboard, pads, gamepad")
     holding: bool = Field(description="a control is held now (else hands off, for a few seconds)")
+    reaction_ms: int | None = Field(None, description="how late its commands answer what its page showed, as "
+                                                      "they are learnt (estimated from its commands, or set)")
+    reaction_set: bool = Field(False, description="its person set the reaction time (else it is estimated)")
 
 
 class DevicesState(BaseModel):

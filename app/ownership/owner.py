@@ -31,7 +31,8 @@ from .history import History
 from .mailboxes import GONE, Mailboxes, Subscriber
 from .realtime import RealTime
 from .recording import COLLECT_WAIT_S, RecordFull, Recording
-from .tutoring import LiveTutor
+from .reaction import Frames, ReactionEstimate
+from .tutoring import LiveTutor, Seen
 
 __all__ = ["COLLECT_WAIT_S", "GONE", "RecordFull", "WorldOwner", "usable_learner"]
 T = TypeVar("T")
@@ -61,6 +62,10 @@ class WorldOwner(Commands, Recording, RealTime):
         self.clock = clock if clock is not None else Clock(threads=1)
         self._own_clock = clock is None
         self.tutor = LiveTutor(world.rest, now=self.clock.now)
+        #: A real-time world's recent frames, and per live tutor how late it answers them
+        #: (:mod:`app.ownership.reaction`): a live command is learnt with the frame it answered.
+        self.frames = Frames()
+        self.reactions: dict[str, ReactionEstimate] = {}
         self.mailboxes = Mailboxes()
         self.pending = Pending(world.id, next_seq, now=self.clock.now)
         self._saving = threading.Lock()
@@ -112,10 +117,12 @@ class WorldOwner(Commands, Recording, RealTime):
         """``what(learner)`` of the learner ``name`` under the world's lock (``KeyError``: none of that name)."""
         return self.read(lambda world: what(world.learners[name]))
 
-    def live_input(self, tutor: Mapping[str, Any] | None, who: str = "api", source: str | None = None) -> bool:
-        """What connection ``who`` holds now (``None``: nothing): checked (``ValueError``), then kept if
-        ``who`` is the world's tutor; ``False`` if another connection tutors (:mod:`app.ownership.tutoring`)."""
-        return self.tutor.give(self.world.check_tutor(tutor) if tutor is not None else None, who, source)
+    def live_input(self, tutor: Mapping[str, Any] | None, who: str = "api", source: str | None = None,
+                   seen: Seen | None = None) -> bool:
+        """What connection ``who`` holds now (``None``: nothing) and what its page had drawn (``seen``):
+        checked (``ValueError``), then kept if ``who`` is the world's tutor; ``False`` if another connection
+        tutors (:mod:`app.ownership.tutoring`)."""
+        return self.tutor.give(self.world.check_tutor(tutor) if tutor is not None else None, who, source, seen)
 
     def take_controls(self, who: str) -> None:
         """Connection ``who`` tutors from now on, whoever did before."""

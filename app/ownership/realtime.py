@@ -12,10 +12,13 @@ from collections.abc import Callable, Hashable, Mapping
 from typing import TYPE_CHECKING, Any
 
 from ..worlds.learners import Asked
+from ..worlds.world import Amount
 from .mailboxes import GONE
+from .reaction import CANDIDATES_MS, DEFAULT_MS, Frame, Frames, ReactionEstimate
 
 if TYPE_CHECKING:
     from ..worlds.step import Step
+    from .tutoring import LiveTutor
     from ..worlds.world import World
     from .batching import Pending
     from .clock import Clock
@@ -46,6 +49,11 @@ class RealTime:
     _record: Callable[[Step], int]
     _open_seq: int | None
     end_episode: Callable[[], None]
+    tutor: LiveTutor
+    frames: Frames
+    reactions: dict[str, ReactionEstimate]
+    #: Live tutors whose reaction times a world keeps (the latest).
+    TUTORS_KEPT = 8
 
     def tick(self, wait: bool = True, by_clock: bool = False) -> bool:
         """One real-time part of a decision period (nothing while paused or done); ``False`` if the world
@@ -93,7 +101,8 @@ class RealTime:
         elif self._part == 0 and live is None and w.mode == "demonstration":
             pass  # nobody at the controls in demonstration: the world waits for its tutor (:attr:`waiting`)
         elif self._part == 0:
-            asked = w.ask(w.check_tutor(live))
+            frame = None if live is None else self._answered(live)
+            asked = w.ask(w.check_tutor(live), *((frame.step, frame.observations) if frame else (None, None)))
             if asked.waits:
                 return asked, live, self.changes
             self._tick_end(asked, live)
@@ -103,9 +112,32 @@ class RealTime:
 
     def _tick_end(self, asked: Asked, live: Mapping[str, Hashable | None] | None) -> None:
         """Under the lock: the decision ``asked`` recorded, and the period's first part driven (its record
-        is completed with what the simulation gave when the period is over: :meth:`_finish_period`)."""
-        self._open_seq = self._record(self.world.decided(asked, self.episode))
+        is completed with what the simulation gave when the period is over: :meth:`_finish_period`); the
+        decision's frame kept, as the live pages are about to show it."""
+        record = self.world.decided(asked, self.episode)
+        self._open_seq = self._record(record)
+        self.frames.add(record.step, self.clock.now(), record.observations)
         self._drive(live)
+
+    def _answered(self, live: Mapping[str, Hashable | None]) -> Frame | None:
+        """Under the lock: the frame the live tutor's command ``live`` answered (:mod:`app.ownership.reaction`;
+        ``None``: its page did not say what it drew, or drew a frame no longer kept), with the reaction time
+        its person set or the one estimated from its commands; the decision goes to that estimate too."""
+        who, seen = self.tutor.seen()
+        candidates = None if who is None else self.frames.answering(seen.step, seen.ms, CANDIDATES_MS)
+        if who is None or candidates is None:
+            return None
+        estimate = self.reactions.pop(who, None) or ReactionEstimate(
+            self.world.signals, {n: c.tolerance if isinstance(c, Amount) else 0.0 for n, c in self.world.controls.items()})
+        self.reactions[who] = estimate  # the latest tutor last: the oldest are forgotten
+        while len(self.reactions) > self.TUTORS_KEPT:
+            del self.reactions[next(iter(self.reactions))]
+        now = self.clock.now()
+        estimate.add(now, live, candidates)
+        reaction = seen.reaction_ms if seen.reaction_ms is not None else estimate.update(now)
+        self.tutor.reaction_ms = DEFAULT_MS if reaction is None else reaction
+        self.tutor.reaction_set = seen.reaction_ms is not None
+        return self.frames.answered(seen.step, seen.ms, self.tutor.reaction_ms)
 
     def _drive(self, live: Mapping[str, Hashable | None] | None) -> None:
         """One part of the period: the applied actions, with the live tutor's held controls over them."""

@@ -24,6 +24,7 @@ if TYPE_CHECKING:
     from ..worlds.world import World
     from .batching import Pending
     from .history import History
+    from .reaction import Frames
 
 #: How long the flusher waits for a busy world before leaving it for the next flush.
 COLLECT_WAIT_S = 0.1
@@ -53,6 +54,7 @@ class Recording:
     _open_seq: int | None
     #: Held while a snapshot of the world is copied and written (:meth:`save_learners`).
     _saving: threading.Lock
+    frames: Frames
     _end_partial_period: Callable[[], None]
     _command: Callable[..., dict[str, Any]]
 
@@ -63,6 +65,7 @@ class Recording:
         The episode's ending, the observations where the world is when it ends (the last record's
         outcome: a dataset's episode holds one observation more than actions), is kept with it, before a
         reset moves the world (``ending=False``: the episode was discarded, there is nothing to keep)."""
+        self.frames.clear()  # what a page showed before is not the next episode's: no command answers it
         if self._episode_used:
             if ending:
                 self.pending.end(self.episode, self.world.observations)
@@ -153,7 +156,7 @@ class Recording:
         for seq, step in self.store.records(self.world.id, after=min(since.values())):
             for name, learner in learners.items():
                 if seq >= since[name]:
-                    learner.step(step.observations, step.tutor.get(name))
+                    learner.step(step.taught_with, step.tutor.get(name))
             read += 1
         return read
 
@@ -162,7 +165,7 @@ class Recording:
         """Every record as a decision cycle of each learner; returns the ``seq`` after the last read."""
         for seq, step in records:
             for name, learner in learners.items():
-                learner.step(step.observations, step.tutor.get(name))
+                learner.step(step.taught_with, step.tutor.get(name))
             after = seq + 1
         return after
 

@@ -48,6 +48,10 @@ class Step:
     reward: float = 0.0
     terminated: bool = False
     truncated: bool = False
+    #: A live tutor's command is learnt with the frame it answered (:mod:`app.ownership.reaction`): that
+    #: frame's step and the observations the learners learnt it with (``None``: this decision's own).
+    answered: int | None = None
+    learned: dict[str, float] | None = None
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -62,19 +66,28 @@ class Step:
     def corrected(self) -> bool:
         return self.tutored and self.mode == "autonomy"
 
+    @property
+    def taught_with(self) -> dict[str, float]:
+        """The observations the learners decided and learnt on: those of the frame a live command answered,
+        else this decision's (what a replay of the record gives them again)."""
+        return self.observations if self.learned is None else self.learned
+
     def to_json(self) -> dict[str, Any]:
         """The record as the store keeps it and the API shows it."""
         return {"step": self.step, "mode": self.mode, "observations": dict(self.observations),
                 "tutor": dict(self.tutor), "applied": dict(self.applied), "feedback": dict(self.feedback),
                 "tally": dict(self.tally), "episode": self.episode, "reward": self.reward,
-                "terminated": self.terminated, "truncated": self.truncated}
+                "terminated": self.terminated, "truncated": self.truncated, "answered": self.answered,
+                "learned": None if self.learned is None else dict(self.learned)}
 
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> Step:
-        """A record the store kept (one from before modes, tallies, episodes or rewards were kept: their
-        defaults)."""
+        """A record the store kept (one from before modes, tallies, episodes, rewards or answered frames were
+        kept: their defaults)."""
         return cls(step=int(d["step"]), mode=d.get("mode") or "demonstration", observations=dict(d["observations"]),
                    tutor=dict(d["tutor"]), applied=dict(d.get("applied") or {}), feedback=dict(d.get("feedback") or {}),
                    tally=dict(d.get("tally") or {}), episode=int(d.get("episode", 0)),
                    reward=float(d.get("reward") or 0.0), terminated=bool(d.get("terminated", False)),
-                   truncated=bool(d.get("truncated", False)))
+                   truncated=bool(d.get("truncated", False)),
+                   answered=None if d.get("answered") is None else int(d["answered"]),
+                   learned=None if d.get("learned") is None else dict(d["learned"]))

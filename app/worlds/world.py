@@ -125,10 +125,16 @@ class Amount:
             raise ValueError(f"action {action!r} for {learner} is not a number in [{self.low:g}, {self.high:g}]")
         return float(action)
 
+    @property
+    def resolution(self) -> float:
+        """The step a live input (a pad, a stick) is quantised to before it is taught: the learner's
+        tolerance (commands closer are one action to it), else a two-hundredth of the range."""
+        return self.tolerance if self.tolerance > 0 else (self.high - self.low) / 200
+
     def describe(self) -> dict[str, Any]:
         return {"type": "amount", "low": self.low, "high": self.high, "rest": self.rest, "label": self.label,
                 "unit": self.unit, "keys": list(self.keys), "axis": self.axis, "invert": self.invert,
-                "vertical": self.vertical}
+                "vertical": self.vertical, "resolution": self.resolution}
 
 
 Control = Choice | Amount
@@ -248,6 +254,8 @@ class World:
         self.reward = 0.0
         #: The record of the decision whose period is under way (completed by :meth:`finish`).
         self._open: Step | None = None
+        #: The step of the frame the decision asked is learnt with, when not its own (:meth:`ask`).
+        self._answered: int | None = None
 
     @property
     def learners(self) -> Mapping[str, Learner]:
@@ -413,11 +421,15 @@ class World:
         asked.wait()
         return self.decided(asked, episode)
 
-    def ask(self, tutor: Mapping[str, Hashable | None]) -> Asked:
-        """Start the learners' decision (:mod:`app.worlds.learners`); :meth:`decided` ends it."""
+    def ask(self, tutor: Mapping[str, Hashable | None], answered: int | None = None,
+            learned: Mapping[str, float] | None = None) -> Asked:
+        """Start the learners' decision (:mod:`app.worlds.learners`); :meth:`decided` ends it. ``answered``
+        and ``learned``: a live tutor's command answered an earlier frame, of that step and those
+        observations: the learners decide and learn on them (the world goes on from where it is)."""
         if self.done:
             raise WorldDone(f"world {self.id} is done: reset it to go on")
-        return self.team.ask(self.observations, tutor, self.actions)
+        self._answered = answered if learned is not None else None
+        return self.team.ask(self.observations if learned is None else learned, tutor, self.actions)
 
     def decided(self, asked: Asked, episode: int = 0) -> Step:
         """The decision ``asked`` is over: its actions are the world's, and its record (in ``episode``, as
@@ -437,8 +449,10 @@ class World:
             self.trail.append(place)
         self.actions = applied
         self.reward = 0.0
-        self._open = Step(self.steps, self.mode, asked.observations, asked.tutor, applied, feedback, self.tally(),
-                          episode)
+        answered, self._answered = self._answered, None
+        learned = None if answered is None else dict(asked.observations)
+        self._open = Step(self.steps, self.mode, dict(self.observations) if answered is not None else asked.observations,
+                          asked.tutor, applied, feedback, self.tally(), episode, answered=answered, learned=learned)
         return self._open
 
     def state(self) -> dict[str, Any]:

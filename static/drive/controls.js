@@ -4,7 +4,7 @@
 "use strict";
 
 import { $, page } from "./page.js";
-import { amountOf, arcadeOn, positionOf, wheels } from "./amounts.js";
+import { arcadeOn, positionOf, release, settle, unmix, wheels } from "./amounts.js";
 
 const KNOB_PX = 32;  // half a knob: how far short of a pad's edge its centre stops
 
@@ -31,7 +31,7 @@ function padValue(name, e) {
     ? (e.clientY - rect.top - rect.height / 2) / (rect.height / 2 - KNOB_PX)
     : (e.clientX - rect.left - rect.width / 2) / (rect.width / 2 - KNOB_PX);
   const v = Math.max(-1, Math.min(1, raw)) * (pad.control.invert ? -1 : 1);
-  return amountOf(pad.control, v);
+  return settle(`pad-${name}`, pad.control, v);
 }
 
 // One pointer holds a control from pointerdown to pointerup: captured, so a drag may leave the pad.
@@ -68,17 +68,23 @@ function addPad(box, name, c) {
   const pad = held.pads[name];
   capture(el, (e) => { pad.pointer = e.pointerId; pad.value = padValue(name, e); setPad(name, pad.value); },
     (e) => { pad.value = padValue(name, e); setPad(name, pad.value); },
-    () => { pad.pointer = null; pad.value = c.rest; setPad(name, c.rest); });  // springs back to rest
+    () => { pad.pointer = null; pad.value = c.rest; release(`pad-${name}`); setPad(name, c.rest); });  // springs back
 }
 
-function placeStick(kind, x, y) {
+// The stick's knob at [x (turn), y (forward)], and its caption: the two wheels' commands it gives (`w`,
+// `whose` drives: the page's own hand, or ALEX in autonomy).
+function placeStick(kind, x, y, w = null, whose = "") {
   const el = $("pad-arcade");
-  if (el.dataset.shown === `${x},${y}`) return;
-  el.dataset.shown = `${x},${y}`;
+  const shown = `${x},${y},${whose}`;
+  if (el.dataset.shown === shown) return;
+  el.dataset.shown = shown;
+  el.dataset.alex = String(whose === "ALEX");
   const reach = el.clientWidth / 2 - KNOB_PX;
   el.querySelector(".knob").style.transform = x || y ? `translate(${x * reach}px, ${-y * reach}px)` : "";
-  const w = wheels(kind, y, x);
-  el.querySelector("output").textContent = x || y ? kind.arcade.map((n) => w[n]).join(" / ") : "–";
+  const wheel = w || wheels(kind, y, x);
+  const [ln, rn] = kind.arcade;
+  el.querySelector("output").textContent = x || y || whose
+    ? `${whose ? `${whose}: ` : ""}${ln} ${wheel[ln]} %, ${rn} ${wheel[rn]} %` : "–";
 }
 
 function addStick(box, kind) {
@@ -87,7 +93,7 @@ function addStick(box, kind) {
   el.id = "pad-arcade";
   el.setAttribute("touch-action", "none");
   el.innerHTML = `<div class="track"></div><div class="track across"></div><div class="knob"></div>`
-    + `<div class="label">forward / turn <output>–</output></div>`;
+    + `<div class="label">wheels <output>–</output></div>`;
   box.appendChild(el);
   held.stick = { x: 0, y: 0, pointer: null };
   const stick = held.stick;
@@ -101,6 +107,7 @@ function addStick(box, kind) {
   capture(el, (e) => { stick.pointer = e.pointerId; place(e); }, place, () => {
     stick.pointer = null;
     stick.x = stick.y = 0;
+    for (const n of kind.arcade) release(`arcade-${n}`);
     placeStick(kind, 0, 0);
   });
 }
@@ -157,29 +164,43 @@ export function buildControls(kind) {
   }
   $("help").textContent = `Hold a control to teach; let go and the tutor is idle. Pads: press and drag with `
     + `mouse, finger or pen (a pad pressed at its centre holds it at rest). Keyboard: ${help.join("; ")}; `
-    + `keys ramp up while held, Shift for half speed, Space holds everything at rest (stop). Gamepad: the `
+    + `a key held is its command at once, Shift for half speed, Space holds everything at rest (stop). `
+    + `In autonomy the controls show what ALEX commands. Gamepad: the `
     + `standard mapping${kind.arcade ? ", left stick in arcade mode, both sticks per wheel" : ""}; B holds `
     + `everything at rest.`;
   held.built = `${kind.kind}/${box.dataset.drive}`;
 }
 
-/** The keys' or a gamepad's input shown on the controls no pointer holds: the stick's knob at its forward
- * and turn, each pad's knob at its value, the buttons of the actions held pressed; at rest when they
- * hold nothing. */
-export function showInput(kind, input) {
+/** What drives, shown on the controls no pointer holds: the keys' or a gamepad's input (the stick's knob at
+ * its forward and turn, each pad's knob at its value, the buttons of the actions held pressed); with the
+ * page's person's hands off in autonomy, what ALEX commands (`alex`: the actions applied); at rest else. */
+export function showInput(kind, input, alex = null) {
   const fromPointer = input.source.startsWith("pads") || input.source === "buttons";
+  const shown = input.tutor || alex;
+  const whose = input.tutor ? "" : alex ? "ALEX" : "";
+  document.getElementById("controls").dataset.alex = String(!!whose);
   if (held.stick && held.stick.pointer === null) {
-    const [x, y] = !fromPointer && input.stick ? input.stick : [0, 0];
-    placeStick(kind, x, y);
+    if (!input.tutor && alex && kind.arcade.every((n) => typeof alex[n] === "number")) {
+      const c = kind.controls;
+      const [x, y] = unmix(positionOf(c[kind.arcade[0]], alex[kind.arcade[0]]),
+        positionOf(c[kind.arcade[1]], alex[kind.arcade[1]]));
+      placeStick(kind, x, y, alex, whose);
+    } else {
+      const [x, y] = !fromPointer && input.stick ? input.stick : [0, 0];
+      placeStick(kind, x, y, !fromPointer && input.tutor ? input.tutor : null);
+    }
   }
   for (const [name, pad] of Object.entries(held.pads)) {
     if (pad.pointer !== null) continue;
-    const value = !fromPointer && input.tutor && name in input.tutor ? input.tutor[name] : pad.control.rest;
+    const value = (!fromPointer || !input.tutor) && shown && typeof shown[name] === "number" ? shown[name]
+      : pad.control.rest;
     setPad(name, value);
+    $(`pad-${name}`).dataset.alex = String(!input.tutor && !!alex);
   }
   for (const b of document.querySelectorAll("#controls button.action")) {
     if (b.dataset.learner in held.buttons) continue;
-    const action = !fromPointer && input.tutor ? input.tutor[b.dataset.learner] : undefined;
-    b.classList.toggle("pressed", action !== undefined && String(action) === b.dataset.action);
+    const action = (!fromPointer || !input.tutor) && shown ? shown[b.dataset.learner] : undefined;
+    b.classList.toggle("pressed", action !== undefined && action !== null && String(action) === b.dataset.action);
+    b.dataset.alex = String(!input.tutor && !!alex && action !== undefined && String(action) === b.dataset.action);
   }
 }

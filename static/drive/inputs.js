@@ -1,14 +1,18 @@
 // The inputs: each gives the actions of the controls it holds (null: it holds none). Pointers (pads, the
-// stick, buttons), a gamepad in the standard mapping, the keyboard (keys ramp while held; Shift halves
-// them; Space holds every control at rest). The first that holds anything is the page's input.
+// stick, buttons), a gamepad in the standard mapping, the keyboard (a key held is its command at once;
+// Shift halves it; Space holds every control at rest). The first that holds anything is the page's input.
+//
+// A key held is one action: what it means, at once, not a ramp through many values on the way there (a
+// ramp made a held key teach a dozen different actions, and an agent for each; ?ramp=SECONDS brings one
+// back, for a study). A hand's stick or pad is settled on the control's grid (amounts.js).
 "use strict";
 
-import { kindNow, page } from "./page.js";
-import { amountOf, arcadeOn, deadzone, wheels } from "./amounts.js";
+import { kindNow, page, tuning } from "./page.js";
+import { amountOf, arcadeOn, deadzone, release, settle, wheels } from "./amounts.js";
 import { held } from "./controls.js";
 
-const RAMP_START = 0.25;   // a tap moves a little...
-const RAMP_S = 0.8;        // ... a key held reaches full speed in this time
+const RAMP_START = 0.25;            // with a ramp: a tap moves a little...
+const RAMP_S = tuning("ramp", 0);   // ... a key held reaches full speed in this time (0: at once)
 const STOP_KEY = " ";
 const STOP_BUTTON = 1;     // the standard mapping's right face button (B, circle): every control at rest
 const ARROWS = ["arrowup", "arrowdown", "arrowleft", "arrowright"];
@@ -25,7 +29,7 @@ function gamepad() {
 function fromPointers(kind) {
   const tutor = {};
   const stick = held.stick;
-  if (stick && stick.pointer !== null) Object.assign(tutor, wheels(kind, stick.y, stick.x));
+  if (stick && stick.pointer !== null) Object.assign(tutor, wheels(kind, stick.y, stick.x, true));
   for (const [name, pad] of Object.entries(held.pads)) if (pad.pointer !== null) tutor[name] = pad.value;
   for (const [name, action] of Object.entries(held.buttons)) tutor[name] = action;
   return Object.keys(tutor).length ? { tutor } : null;
@@ -42,15 +46,18 @@ function fromGamepad(kind) {
     const forward = -deadzone(g.axes[1] || 0);
     const turn = deadzone(g.axes[0] || 0);
     if (forward || turn) {
-      Object.assign(tutor, wheels(kind, forward, turn));
+      Object.assign(tutor, wheels(kind, forward, turn, true));
       stick = [turn, forward];
+    } else {
+      for (const n of kind.arcade) release(`arcade-${n}`);
     }
   }
   for (const [name, c] of Object.entries(kind.controls)) {
     if (name in tutor) continue;
     const axis = c.axis === null || c.axis === undefined ? 0 : deadzone(g.axes[c.axis] || 0);
     if (c.type === "amount") {
-      if (!arcadeOn(kind) && axis !== 0) tutor[name] = amountOf(c, c.invert ? -axis : axis);
+      if (!arcadeOn(kind) && axis !== 0) tutor[name] = settle(`axis-${name}`, c, c.invert ? -axis : axis);
+      else release(`axis-${name}`);
     } else {
       const b = (c.buttons || []).findIndex(pressed);
       if (b >= 0) tutor[name] = c.actions[b];
@@ -60,8 +67,11 @@ function fromGamepad(kind) {
   return Object.keys(tutor).length ? { tutor, stick } : null;
 }
 
-// How far a key held since `t0` has ramped (Shift: half).
-function ramp(t0, now) { return Math.min(1, RAMP_START + (now - t0) / 1000 / RAMP_S) * (shift ? 0.5 : 1); }
+// How far a key held since `t0` drives (Shift: half): all the way at once, or along a ramp if one is asked for.
+function ramp(t0, now) {
+  const along = RAMP_S > 0 ? Math.min(1, RAMP_START + (now - t0) / 1000 / RAMP_S) : 1;
+  return along * (shift ? 0.5 : 1);
+}
 
 function axisOf(low, high, now) {
   const a = keys.has(high) ? ramp(keys.get(high), now) : 0;

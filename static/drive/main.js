@@ -54,6 +54,10 @@ function showState(state) {
   if (!state.kind) return;  // a message that is not a world's state (the world gone)
   if (state.id && state.id !== page.worldId) return;  // the world this page has just left
   page.lastState = state;
+  if (state.step !== page.drawnStep) {  // a new frame: what a command from now on answers (with its age)
+    page.drawnStep = state.step;
+    page.drawnAt = performance.now();
+  }
   if (document.body.dataset.world !== state.id) page.shownAt = Date.now();
   document.body.dataset.world = state.id;
   const kind = page.kinds[state.kind];
@@ -65,14 +69,24 @@ function showState(state) {
   draw(state);
 }
 
+// What ALEX commands now, to show on the controls: the actions applied, when the world is in autonomy and
+// moving (not waiting, paused or done) and this page holds nothing.
+function alexCommands() {
+  const s = page.lastState;
+  return s && s.mode === "autonomy" && !s.paused && !s.done && !s.waiting ? s.actions : null;
+}
+
 function send() {
   const input = currentInput();
   const kind = kindNow();
-  if (kind && builtFor(kind)) showInput(kind, input);
+  if (kind && builtFor(kind)) showInput(kind, input, input.tutor ? null : alexCommands());
   $("input").textContent = `input: ${input.source}`;
   showFocus();
   if (!ws || ws.readyState !== WebSocket.OPEN || !page.lastState) return;
-  const message = { tutor: input.tutor };
+  // What the command answers: the frame drawn last, and how long it has been on the screen (the server
+  // learns the command with the frame its person was answering: app/ownership/reaction.py).
+  const message = { tutor: input.tutor, seen: page.drawnStep, seen_ms: Math.round(performance.now() - page.drawnAt) };
+  if (page.reaction !== null) message.reaction_ms = Number(page.reaction);
   if (input.tutor) message.source = input.source;
   if (page.takeOver) { message.take = true; page.takeOver = false; }
   ws.send(JSON.stringify(message));
@@ -117,6 +131,12 @@ function listenToCommands() {
     { paused: !(page.lastState && page.lastState.paused) })));
   $("reset").addEventListener("click", () => command(() => api(`/api/worlds/${world()}/reset`, "POST", {})));
   $("take").addEventListener("click", () => { page.takeOver = true; page.ignored = null; });
+  const reaction = $("reaction");
+  reaction.value = page.reaction === null ? "auto" : page.reaction;
+  reaction.addEventListener("change", () => {
+    page.reaction = reaction.value === "auto" ? null : reaction.value;
+    stored("alex-reaction-ms", page.reaction === null ? "" : page.reaction);
+  });
   $("drive-mode").addEventListener("click", () => {
     page.driveMode = page.driveMode === "arcade" ? "tank" : "arcade";
     stored("alex-drive-mode", page.driveMode);

@@ -10,6 +10,15 @@ export const view = params.get("view");
 
 export const $ = (id) => document.getElementById(id);
 
+/** An input default, overridden by the page's address (`?ramp=0.8&turn=0.5`): how the inputs' defaults
+ * were studied (bench/browser_teaching.py --tuning), and a way to try another. */
+export function tuning(name, fallback) {
+  const v = params.get(name);
+  if (v === null || v === "") return fallback;
+  const n = Number(v);
+  return Number.isFinite(n) ? n : fallback;
+}
+
 // Kept in the browser where it may (a third-party frame, as in the viser panel, may be refused storage).
 export function stored(key, value = undefined) {
   try {
@@ -34,6 +43,9 @@ export const page = {
   shownAt: null,          // when this page first showed the world it is on (ms since the epoch)
   sent: 0,
   lastSent: null,
+  drawnStep: null,        // the step of the last state drawn, and when it was first drawn (performance.now())
+  drawnAt: 0,
+  reaction: stored("alex-reaction-ms") || null,  // the reaction time its person set (ms, a string); null: estimated
   driveMode: stored("alex-drive-mode") || (MOUSE_ONLY ? "arcade" : "tank"),
 };
 

@@ -9,8 +9,11 @@ export function showTutoring(state) {
   const badge = $("tutor");
   const mine = t && t.by === page.me;
   badge.dataset.state = !t ? "free" : mine ? "you" : "other";
+  // How late this page's person answers what it shows, as their commands are learnt (estimated, or set).
+  const late = mine && typeof t.reaction_ms === "number"
+    ? `; you answer about ${t.reaction_ms} ms late${t.reaction_set ? " (as set)" : ""}` : "";
   badge.textContent = !t ? "nobody is tutoring: hold a control to teach"
-    : mine ? `you are tutoring (${t.source || "input"})${t.holding ? "" : ", hands off"}`
+    : mine ? `you are tutoring (${t.source || "input"}${late})${t.holding ? "" : ", hands off"}`
       : `${t.by} is tutoring (${t.source || "input"}): your input is not used`;
   $("take").hidden = !t || mine;
   const banner = [];

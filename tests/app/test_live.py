@@ -222,7 +222,8 @@ def test_one_tutor_per_world_the_other_page_is_told_and_can_take_over(client: Te
         both_hold(first, second, clock)
         held = current_step(client, wid)
         state = client.get(f"/api/worlds/{wid}").json()
-        assert state["tutor"] == {"by": me, "source": "keyboard", "holding": True}
+        assert state["tutor"] == {"by": me, "source": "keyboard", "holding": True, "reaction_ms": None,
+                                  "reaction_set": False}  # (it says no frame it drew: nothing to pair)
         # Taking over: from now on the second page tutors, the first is not used.
         second.send_json({"tutor": {"motor": -1}, "take": True, "source": "pads"})
         sync(second)
@@ -255,7 +256,8 @@ def test_the_controls_are_free_after_the_tutor_lets_go_for_a_while(client: TestC
         assert client.get(f"/api/worlds/{wid}").json()["tutor"] is None
         second.send_json({"tutor": {"motor": -1}})
         sync(second)
-        assert client.get(f"/api/worlds/{wid}").json()["tutor"] == {"by": other, "source": None, "holding": True}
+        assert client.get(f"/api/worlds/{wid}").json()["tutor"] == {"by": other, "source": None, "holding": True,
+                                                                    "reaction_ms": None, "reaction_set": False}
 
 
 def test_a_bad_message_is_answered_and_the_connection_stays(client: TestClient) -> None:
@@ -473,11 +475,11 @@ def test_a_flooding_socket_neither_stalls_another_worlds_stream_nor_goes_unbound
             turns[0] += 1
             loop.call_soon(turn, loop)  # runs again at the loop's next turn, not in this one
 
-        def counted(tutor: Any, who: str = "api", source: str | None = None) -> bool:
+        def counted(tutor: Any, who: str = "api", source: str | None = None, answered: Any = None) -> bool:
             if not seen:
                 turn(asyncio.get_running_loop())
             seen.append(turns[0])
-            return type(owner).live_input(owner, tutor, who, source)
+            return type(owner).live_input(owner, tutor, who, source, answered)
 
         monkeypatch.setattr(owner, "live_input", counted)
         monkeypatch.setattr("app.api.routes.live.MESSAGES_PER_S", 10 ** 9)  # unbounded: is it read fairly?

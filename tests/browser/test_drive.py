@@ -38,7 +38,7 @@ def test_dragging_a_pad_drives_the_rover_and_it_springs_back(server, browser):
     # Only what is held is sent; the server takes the other wheel at rest.
     assert page.evaluate("window.drive.current()") == {"source": "pads", "tutor": {"left": 100}}
     assert wait_until(lambda: last_tutor(server, "arena-2") == {"left": 100.0, "right": 0.0})
-    assert page.locator("#tutor").inner_text().startswith("you are tutoring (pads)")
+    assert page.locator("#tutor").inner_text().startswith("you are tutoring (pads")
     page.wait_for_timeout(1000)
     page.mouse.up()
     after = httpx.get(f"{server}/api/worlds/arena-2").json()["rover"]
@@ -56,7 +56,12 @@ def test_a_gamepad_drives_with_both_sticks_and_a_deadzone(server, browser):
     assert page.evaluate("window.drive.current()") == {"source": "gamepad", "tutor": {"left": 100, "right": 100}}
     assert wait_until(lambda: last_tutor(server, "arena-2") == {"left": 100.0, "right": 100.0})
     page.evaluate("window.__axes.splice(0, 4, 0, -0.1, 0, 0.5)")  # left stick in the deadzone, right stick back
-    assert page.evaluate("window.drive.current()") == {"source": "gamepad", "tutor": {"right": -50}}
+    # Half back is -50 %, on the wheel's grid of 20 % (its tolerance: what the learner tells apart) -60.
+    assert page.evaluate("window.drive.current()") == {"source": "gamepad", "tutor": {"right": -60}}
+    page.evaluate("window.__axes.splice(0, 4, 0, 0, 0, 0.55)")  # a hand a little further: the same action
+    assert page.evaluate("window.drive.current()")["tutor"] == {"right": -60}
+    page.evaluate("window.__axes.splice(0, 4, 0, 0, 0, 0.45)")  # and back a little: still the same
+    assert page.evaluate("window.drive.current()")["tutor"] == {"right": -60}
     assert page.locator("#input").inner_text() == "input: gamepad"
     page.evaluate("window.__axes.splice(0, 4, 0, 0, 0, 0.1)")  # both in the deadzone: hands off
     assert page.evaluate("window.drive.current()") == {"source": "none", "tutor": None}
@@ -64,21 +69,22 @@ def test_a_gamepad_drives_with_both_sticks_and_a_deadzone(server, browser):
     page.click("#drive-mode")
     assert page.locator("#pad-arcade").count() == 1 and page.locator("#pad-left").count() == 0
     page.evaluate("window.__axes.splice(0, 4, 0.5, -1, 0, 0)")
-    assert page.evaluate("window.drive.current()") == {"source": "gamepad, arcade", "tutor": {"left": 100, "right": 54}}
+    assert page.evaluate("window.drive.current()") == {"source": "gamepad, arcade", "tutor": {"left": 100, "right": 60}}
     page.click("#drive-mode")  # back to a stick per wheel (the choice is kept in the browser)
     page.close()
 
 
-def test_keys_ramp_while_held_shift_halves_and_space_stops(server, browser):
+def test_a_held_key_is_its_command_at_once_shift_halves_and_space_stops(server, browser):
+    """A key held is one action: its command from the first moment it is down, not a ramp through a dozen
+    values (each of which the learner took for another action)."""
     page = open_page(browser, f"{server}/static/drive.html?world=arena-2", TANK)
     page.keyboard.down("w")
     page.keyboard.down("k")
-    first = page.evaluate("window.drive.current()")
-    assert first["source"] == "keyboard" and 25 <= first["tutor"]["left"] <= 35 and first["tutor"]["right"] <= -25
+    assert page.evaluate("window.drive.current()") == {"source": "keyboard", "tutor": {"left": 100, "right": -100}}
     page.wait_for_timeout(900)
     assert page.evaluate("window.drive.current()") == {"source": "keyboard", "tutor": {"left": 100, "right": -100}}
-    page.keyboard.down("Shift")
-    assert page.evaluate("window.drive.current()")["tutor"] == {"left": 50, "right": -50}
+    page.keyboard.down("Shift")  # half speed, on the wheels' grid
+    assert page.evaluate("window.drive.current()")["tutor"] == {"left": 60, "right": -60}
     page.keyboard.up("Shift")
     page.keyboard.up("w")
     page.keyboard.up("k")
@@ -114,17 +120,15 @@ def test_a_mouse_drives_both_wheels_with_one_stick_and_touch_keeps_a_pad_per_whe
 def test_arcade_keys_mix_forward_and_turn_into_the_wheels(server, browser):
     page = open_page(browser, f"{server}/static/drive.html?world=arena-2")
     assert page.locator("#controls").get_attribute("data-drive") == "arcade"  # (a screen without touch)
-    page.keyboard.down("ArrowRight")  # a slow turn on the spot at first (it ramps from 0.6 x 25%)
+    page.keyboard.down("ArrowRight")  # a turn on the spot: a turn's share of each wheel, at once
     turn = page.evaluate("window.drive.current()")
-    assert turn["source"] == "keyboard, arcade" and 15 <= turn["tutor"]["left"] <= 22
-    assert turn["tutor"]["right"] == -turn["tutor"]["left"]
+    assert turn == {"source": "keyboard, arcade", "tutor": {"left": 60, "right": -60}}
     page.keyboard.up("ArrowRight")
     page.keyboard.down("ArrowUp")
-    page.wait_for_timeout(900)
     assert page.evaluate("window.drive.current()")["tutor"] == {"left": 100, "right": 100}
-    page.keyboard.down("ArrowLeft")  # forward and a little left
+    page.keyboard.down("ArrowLeft")  # forward and left: an arc
     tutor = page.evaluate("window.drive.current()")["tutor"]
-    assert tutor["right"] == 100 and 70 <= tutor["left"] < 100
+    assert tutor["right"] == 100 and 0 < tutor["left"] < 100
     page.keyboard.up("ArrowLeft")
     page.keyboard.up("ArrowUp")
     # The arcade pad: one drag drives both wheels.
@@ -151,10 +155,11 @@ def test_the_controls_show_what_the_keys_and_a_gamepad_hold(server, browser):
     assert page.locator("#controls").get_attribute("data-drive") == "arcade"
     page.keyboard.down("ArrowUp")
     page.keyboard.down("ArrowRight")
-    full = {"left": 100, "right": 25}  # both keys ramped to full: forward, and a turn right (TURN 0.6)
+    full = {"left": 100, "right": 20}  # forward, and a turn right (TURN 0.6), at once, on the wheels' grid
     assert wait_until(lambda: page.evaluate("window.drive.current()")["tutor"] == full, timeout=3)
     assert wait_until(lambda: knob(page, "pad-arcade")[1] < -40 and knob(page, "pad-arcade")[0] > 40, timeout=2)
-    assert wait_until(lambda: page.locator("#pad-arcade output").inner_text() == "100 / 25", timeout=2)
+    # The caption names what it shows: the wheels' commands.
+    assert wait_until(lambda: page.locator("#pad-arcade output").inner_text() == "left 100 %, right 20 %", timeout=2)
     page.keyboard.up("ArrowUp")
     page.keyboard.up("ArrowRight")
     assert wait_until(lambda: max(map(abs, knob(page, "pad-arcade"))) < 1, timeout=2)

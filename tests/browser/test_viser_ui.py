@@ -156,7 +156,7 @@ def test_two_tabs_one_tutor_the_other_told_and_taking_over(server, browser):
     second.keyboard.down("ArrowLeft")  # opposite keys, at the same time
     second.locator("#tutor[data-state=other]").wait_for(timeout=5000)
     assert "your input is not used" in second.locator("#tutor").inner_text() and second.locator("#take").is_visible()
-    assert "you are tutoring (keyboard)" in first.locator("#tutor").inner_text()
+    assert first.locator("#tutor").inner_text().startswith("you are tutoring (keyboard")
     first.wait_for_timeout(1500)
     held = recorded(c, "mountain-car-1")
     taught = last_records(c, "mountain-car-1", held - start)

@@ -11,6 +11,7 @@ from pydantic import ValidationError
 
 from .. import schemas as s
 from ...ownership.owner import GONE
+from ...ownership.tutoring import Seen
 from ..security import close_reason, websocket_token_ok
 
 router = APIRouter(tags=["live"])
@@ -115,9 +116,11 @@ async def close_quietly(ws: WebSocket, code: int, reason: str) -> None:
 
 @router.websocket("/worlds/{world_id}/live")
 async def live(ws: WebSocket, world_id: str) -> None:
-    """Pushes the state at every tick; takes ``{"tutor": {learner: value | null} | null, "source"?, "take"?}``:
-    what the page's person holds now (:mod:`app.ownership.tutoring`). The first state has ``"you"``: the connection's
-    name (a page tutors when the state's ``tutor.by`` is its name). An
+    """Pushes the state at every tick; takes ``{"tutor": {learner: value | null} | null, "source"?, "take"?,
+    "seen"?, "seen_ms"?, "reaction_ms"?}``: what the page's person holds now (:mod:`app.ownership.tutoring`),
+    and what it answered (the step of the last state the page drew, how long it had been on screen: the
+    command is learnt with the frame it answered, :mod:`app.ownership.reaction`). The first state has
+    ``"you"``: the connection's name (a page tutors when the state's ``tutor.by`` is its name). An
     input not used, because another connection tutors, is answered ``{"ignored": ...}``, and one that does
     not fit ``{"error": ...}``, each at most once a second. Past :data:`MESSAGES_PER_S` messages a second
     (bursts of :data:`BURST`) the connection is closed with 1008 (policy violation), saying so."""
@@ -183,7 +186,7 @@ async def live(ws: WebSocket, world_id: str) -> None:
                 msg = s.LiveMessage.model_validate_json(text)
                 if msg.take:
                     owner.take_controls(me)
-                used = owner.live_input(msg.tutor, me, msg.source)
+                used = owner.live_input(msg.tutor, me, msg.source, Seen(msg.seen, msg.seen_ms, msg.reaction_ms))
             except (ValidationError, ValueError) as e:
                 held = errors.say(clock())
                 if held is not None:
