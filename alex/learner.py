@@ -215,8 +215,16 @@ class Alex:
 
     # -- the decision cycle ---------------------------------------------------------------------------
 
-    def step(self, observations: Mapping[str, float], tutor_action: Hashable | None = None) -> Hashable | None:
-        """One decision cycle; returns the action to apply (``None`` only before any demonstration)."""
+    def step(self, observations: Mapping[str, float], tutor_action: Hashable | None = None, *,
+             follow: bool = False) -> Hashable | None:
+        """One decision cycle; returns the action to apply (``None`` only before any demonstration).
+
+        ``follow`` (the tutor idle): the world said that what the learners of its effectors would do
+        together is no command the tutor gave (the joint command of the rover's two wheels): the learner
+        does what the tutor did in the nearest demonstrated situation (a guess, :func:`alex.proposal.follow`),
+        as every learner told so does, whatever agent is valid here. The learners stay independent: each
+        is told only that the joint command was not right, as the Exploitation mechanism tells each of
+        its own."""
         st, p = self._state, self._params
         sit = st.perception.perceive(observations)
         if tutor_action is not None:
@@ -239,7 +247,7 @@ class Alex:
         else:
             stalls.clear()
             aside = []
-        prop = proposal.propose(store, sit)
+        prop = proposal.NOBODY if follow and tutor_action is None else proposal.propose(store, sit)
         w = prop.winner
         candidates = (store.ids[prop.rows], prop.valid) if prop.rows.size else (_NO_IDS, prop.valid)
         selected = int(store.ids[w]) if w >= 0 else None
@@ -247,6 +255,7 @@ class Alex:
         applied, feedback = exploit(tutor_action, offered, st.actions.same)
         self.tutor_needed = False
         changes, source, acted = _NO_CHANGES, "tutor", -1  # acted: the action index of an agent acting alone
+        key: int | None = None
         if tutor_action is not None:
             decided, own = (w, offered) if w >= 0 else self._own_guess(sit)
             right = own is not None and st.actions.same(own, tutor_action)
@@ -264,11 +273,16 @@ class Alex:
             if p.learn_in_autonomy:
                 changes = cooperation.resolve_conflict_alone(st, p, sit, prop)
         else:
-            r = self._guess(sit, aside)
-            if r >= 0:
-                acted = int(store.action[r])
-                store.selections[r] += 1
-                applied, source, selected = self._action_of(r, sit), "guess", int(store.ids[r])
+            r, key, guessed = self._guess(sit, aside, follow)
+            if key is not None:
+                if r >= 0:
+                    store.selections[r] += 1
+                    selected = int(store.ids[r])
+                # What the stall memory compares a guess by: a demonstrated situation followed is the joint
+                # command the tutor gave there, the same for every learner that follows it (never the
+                # learner's own part of it, which would tell the learners' stall memories apart).
+                acted = key if key < 0 else int(store.action[r])
+                applied, source = guessed, "guess"
             else:
                 if p.autonomy == "ask" and st.last_action is not None:
                     self.tutor_needed = True
@@ -276,7 +290,9 @@ class Alex:
         if tutor_action is None:
             if changes.destroyed:
                 stalls.forget(changes.destroyed)
-            stalls.record(st.steps, now, selected, acted, source == "guess", sit.scale, self._same_index)
+            # A guess is known to the stall memory by what it followed: a demonstrated situation, or an agent.
+            stalls.record(st.steps, now, key if source == "guess" else selected, acted, source == "guess", sit.scale,
+                          self._same_index)
         self.last_decision = Decision(
             st.steps, applied, tutor_action, feedback, source, selected, created=changes.created,
             extended=changes.extended, destroyed=changes.destroyed, set_aside=aside, candidates=candidates,
@@ -295,11 +311,12 @@ class Alex:
         st.steps += 1
         return applied
 
-    def propose(self, observations: Mapping[str, float], *, guess: bool = True) -> Hashable | None:
+    def propose(self, observations: Mapping[str, float], *, guess: bool = True, follow: bool = False) -> Hashable | None:
         """What the Context agents would do now with the tutor idle, or ``None``. Changes nothing.
 
         ``guess=False`` leaves out incompetence (the ``autonomy`` choice): only a valid or validable
-        agent's action, else ``None`` (what a policy map draws).
+        agent's action, else ``None`` (what a policy map draws). ``follow``: what :meth:`step` with
+        ``follow`` would do.
         """
         st, p = self._state, self._params
         sit = st.perception.perceive(observations)
@@ -308,17 +325,15 @@ class Alex:
         if st.agents.n and (sit.new or (sit.widens and clamp_due(st, sit.scale))):
             # The step would first clamp the trackers' steps to the widened domains (state.follow_domains).
             validable = st.agents.validable_with(*p.clamps(sit.scale))
-        prop = proposal.propose(st.agents, sit, validable)
+        prop = proposal.NOBODY if follow else proposal.propose(st.agents, sit, validable)
         r = prop.winner
         if r < 0:
             if not guess:
                 return None
             # A signal never seen before makes the situation new to the stall memory too.
             aside = [] if sit.new else st.stalls.set_aside(st.steps, _seen(st.steps, sit), sit.scale)
-            r = self._guess(sit, aside)
-            if r < 0:
-                return st.last_action
-            return self._action_of(r, sit)
+            _, key, guessed = self._guess(sit, aside, follow)
+            return st.last_action if key is None else guessed
         return self._offer(prop, sit)
 
     def learn_one(self, x: Mapping[str, float], y: Hashable | None) -> None:
@@ -353,20 +368,31 @@ class Alex:
         with (-1: none) and the action it would have applied on its own (the guess's, else the last
         action kept), to judge whether it needed the tutor (condensing)."""
         st = self._state
-        r = self._guess(sit, [])
-        if r >= 0:
-            return r, self._action_of(r, sit)
+        r, key, guessed = self._guess(sit, [])
+        if key is not None:
+            return r, guessed
         return -1, st.last_action
 
-    def _guess(self, sit: Situation, aside: list[int]) -> int:
-        """The row that acts with the tutor idle and no agent valid or validable (-1: none)."""
-        if self._params.autonomy != "guess" or self._keeps(sit):
-            return -1
+    def _guess(self, sit: Situation, aside: list[int], follow: bool = False) -> tuple[int, int | None, Hashable]:
+        """With the tutor idle and no agent valid or validable: the row of the agent that acts on a guess
+        (-1: none), the key the stall memory knows the guess by (``None``: no guess) and the action guessed.
+        The key is the guessing agent's id, or with ``follow`` (the world said the joint command would be
+        none the tutor gave, :meth:`step`) the demonstrated situation followed, ``-(row + 1)`` of the
+        memory (:func:`alex.proposal.follow`)."""
+        if self._params.autonomy != "guess" or (not follow and self._keeps(sit)):
+            return -1, None, None
         st = self._state
         p = self._params
+        if follow:
+            followed = proposal.follow(st.agents, st.memory, st.actions, sit, aside, p.initial_confidence)
+            if followed is not None:
+                return followed
         # Continuous agents each own their action: a vote among them is the nearest agent's.
-        return proposal.guess(st.agents, sit, aside, st.stalls, p.initial_confidence,
-                              1 if p.continuous else p.guess_neighbours)
+        r = proposal.guess(st.agents, sit, [k for k in aside if k >= 0], st.stalls, p.initial_confidence,
+                           1 if p.continuous else p.guess_neighbours)
+        if r < 0:
+            return -1, None, None
+        return r, int(st.agents.ids[r]), self._action_of(r, sit)
 
     def _keeps(self, sit: Situation) -> bool:
         """Whether a guess gives way to the last action because a signal is missing: some agent with a
@@ -407,7 +433,8 @@ class Alex:
         return selected
 
     def _same_index(self, i: int, j: int) -> bool:
-        """Whether two indices of the actions table are the same action (-1: none)."""
+        """Whether two indices of the actions table are the same action (negative: none, or the key of a
+        demonstrated situation followed, :meth:`_guess`: the same only as itself)."""
         if i < 0 or j < 0:
             return i == j
         values = self._state.actions.values

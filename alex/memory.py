@@ -9,7 +9,8 @@ range moves, the learner asks this memory whether the new box would contain such
 
 The memory keeps at most ``capacity`` labelled situations (the learner's ``memory`` parameter, 2,048 by
 default): every one while it has room, then a uniform sample of all seen so far (reservoir sampling,
-Vitter's algorithm R, drawn from the learner's seeded generator). Per point it holds the observation
+Vitter's algorithm R, each draw seeded by the count of situations seen: learners shown the same situations
+keep the same sample). Per point it holds the observation
 vector (``-inf`` for an absent signal: presence is checked by the same comparison as a range, see
 :mod:`alex.context_agents`), the tutor's action (its index in the actions table, and its value when
 numeric: numbers are compared by value, the index is then -1), the step it was shown at and whether it
@@ -84,7 +85,10 @@ class Demonstrations:
             r = self.n
             self.n += 1
         else:
-            r = int(rng.integers(self.seen))
+            # Drawn from the count of situations offered, not from the learner's own generator: the learners
+            # of one machine's effectors, shown the same situations, keep the same sample (their guesses
+            # follow the same demonstrated situations, :meth:`anchor`), and each is as uniform as before.
+            r = int(np.random.default_rng(self.seen).integers(self.seen))
             if r >= self.capacity:
                 return
         self.x[r], self.action[r], self.value[r], self.when[r], self.doubted[r] = x, action, value, when, doubted
@@ -107,6 +111,56 @@ class Demonstrations:
         d = np.einsum("ij,ij->i", gaps, gaps)
         near = np.argpartition(d, k - 1)[:k]
         return rows[near[np.argsort(d[near], kind="stable")]]
+
+    def anchor(self, x: np.ndarray, scale: np.ndarray, skip: set[int] | frozenset[int] = frozenset(),
+               around: float = 0.0) -> int:
+        """The row of the kept point nearest to ``x`` among those with the same signals present, neither in
+        ``skip`` nor within ``around`` (a fraction of each domain, every signal) of one in it (-1: none):
+        the demonstrated situation a guess follows (:func:`alex.proposal.follow`).
+        Distances divide each gap by ``scale`` (the domains' widths), not by learnt relevance: two
+        learners that saw the same demonstrations find the same point, and skip the same."""
+        n = self.n
+        if n == 0:
+            return -1
+        px = self.x[:n]
+        present = np.isfinite(x)
+        # Doubted points too: each learner doubts its own wheel's slips, and learners that skipped different
+        # points would follow different situations, into a command nobody gave.
+        ok = (np.isfinite(px) == present).all(axis=1)
+        held = [r for r in skip if r < n]
+        if held:
+            ok[held] = False
+            cols = np.flatnonzero(present)
+            for r in held:  # a stretch of demonstration that led back is set aside, not one point of it
+                if (np.isfinite(px[r]) == present).all():
+                    ok &= ~(np.abs(px[:, cols] - px[r, cols]) <= around * scale[cols]).all(axis=1)
+        rows = np.flatnonzero(ok)
+        if rows.size <= 1:
+            return int(rows[0]) if rows.size else self._partial(x, scale, held, around)
+        cols = np.flatnonzero(present)
+        gaps = (px[np.ix_(rows, cols)] - x[cols]) / scale[cols]
+        return int(rows[int(np.argmin(np.einsum("ij,ij->i", gaps, gaps)))])
+
+    def _partial(self, x: np.ndarray, scale: np.ndarray, held: list[int], around: float) -> int:
+        """No point was shown with the situation's signals (two artefacts seen at once where the tutor only
+        ever saw one): the nearest among those shown with some of them and none other, the most shared
+        first, distances over what they share (-1: none)."""
+        n = self.n
+        px, present = self.x[:n], np.isfinite(x)
+        shown = np.isfinite(px)
+        ok = shown.any(axis=1) & ~(shown & ~present).any(axis=1)
+        if held:
+            ok[held] = False
+            for r in held:
+                cols = np.flatnonzero(shown[r])
+                ok &= ~(shown[:, cols].all(axis=1) & (np.abs(px[:, cols] - px[r, cols]) <= around * scale[cols]).all(axis=1))
+        rows = np.flatnonzero(ok)
+        if rows.size == 0:
+            return -1
+        shared = shown[rows].sum(axis=1)
+        rows = rows[shared == shared.max()]
+        gaps = np.where(shown[rows], (px[rows] - np.where(present, x, 0.0)) / scale, 0.0)
+        return int(rows[int(np.argmin(np.einsum("ij,ij->i", gaps, gaps)))])
 
     def contradicts(self, lo: np.ndarray, hi: np.ndarray, other: Callable[[np.ndarray], np.ndarray]) -> bool:
         """Whether the box ``[lo, hi]`` (an agent's bounds, presence encoded as in the store) contains a

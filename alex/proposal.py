@@ -9,12 +9,20 @@ In order:
    nearest winning: they are only nearly valid, and the one that needs the smallest extension is the
    most adequate (a far validable agent with a wide margin would otherwise outvote a near one, which on
    the Mountain Car pushed against the velocity);
-3. else, with the tutor idle, the learner may **guess** (:func:`guess`): the agent nearest to the
-   situation acts, among those with the situation's presence pattern. A guess carries an agent beyond
-   where the tutor showed it, so not one the tutor contradicted more than it confirmed (confidence below
-   its start) while another can guess; on the rover most of those were born on the human-like tutor's
-   slips, and leaving them out raised ALEX's mean ratio to that tutor from 0.88 to 0.93 (seeds 0-19).
-   Nor one whose guesses here kept leading back (:mod:`alex.stalls`).
+3. else, with the tutor idle, the learner may **guess**: it does what the tutor did in the nearest
+   situation it demonstrated (:func:`follow`: the nearest point of the learner's memory of
+   demonstrations with the situation's signals present, not a doubted slip), and the nearest agent of
+   that action acts it out. The learners of one machine's effectors (the rover's two wheels) were shown
+   the same situations, so they follow the same one and together give a joint command the tutor gave:
+   each wheel guessing by its own nearest agent paired their actions into commands nobody showed on up
+   to 31% of autonomous steps, and on rover seeds where that happened the rover spun for ever (the
+   human-like tutor, seeds 0-39: 0.93 of the tutor's own windows, 7 seeds below 0.8; following the
+   demonstrated situation, 1.02 and 1). Where the memory has no such point, or no agent has its action,
+   the agents guess (:func:`guess`): the nearest acts, among those with the situation's presence pattern;
+   not one the tutor contradicted more than it confirmed (confidence below its start) while another can,
+   since a guess carries an agent beyond where the tutor showed it (on the rover most of those were born
+   on the human-like tutor's slips). A demonstrated situation or an agent whose guesses here kept
+   leading back is set aside (:mod:`alex.stalls`).
 
 Distances are taken per signal relative to its observed domain, between the situation and each agent's
 validity box (zero inside it): :mod:`alex.nearness`.
@@ -22,12 +30,15 @@ validity box (zero inside it): :mod:`alex.nearness`.
 
 from __future__ import annotations
 
+from collections.abc import Hashable
 from typing import NamedTuple
 
 import numpy as np
 
 from . import nearness
+from .actions import ActionTable
 from .context_agents import ContextAgentStore
+from .memory import Demonstrations
 from .perception import Situation
 from .stalls import StallMemory
 
@@ -89,6 +100,36 @@ def closest(store: ContextAgentStore, pool: np.ndarray, situation: Situation) ->
     if pool.size == 1 or not situation.values:
         return best(store, pool)
     return best(store, nearness.nearest(store, pool, situation))
+
+
+def follow(store: ContextAgentStore, memory: Demonstrations, actions: ActionTable, situation: Situation,
+           aside: list[int], trust: float) -> tuple[int, int, Hashable] | None:
+    """A guess that follows the nearest demonstrated situation (see the module docstring): the row of the
+    agent that acts it out (-1: none has its action), the stall key of the situation followed, ``-(row +
+    1)`` of the memory, and the tutor's action there, which is what is applied (learners that follow the
+    same situation apply the joint command the tutor gave there, exactly); ``None`` if the memory has no
+    point to follow. ``aside``: stall keys set aside here (negative: the memory's points; others: agents)."""
+    skip = {-k - 1 for k in aside if k < 0}
+    point = memory.anchor(situation.x, situation.scale, skip, StallMemory.NEAR)
+    if point < 0:
+        return None
+    index = int(memory.action[point])
+    value = float(memory.value[point]) if index < 0 else actions.values[index]
+    if store.n == 0:
+        return -1, -point - 1, value
+    pool = store.eligible(situation.present, situation.layout.key)
+    mine = pool & actions.same_as(value)[store.action[: store.n]]
+    held = [store.row_of[k] for k in aside if k >= 0 and k in store.row_of]
+    if held:
+        mine[held] = False
+    rows = mine.nonzero()[0]
+    if rows.size == 0:
+        return -1, -point - 1, value
+    trusted = rows[store.confidence[rows] >= trust]
+    rows = trusted if trusted.size else rows
+    if rows.size > 1 and situation.values:
+        rows = nearness.nearest(store, rows, situation)
+    return best(store, rows), -point - 1, value
 
 
 def guess(store: ContextAgentStore, situation: Situation, aside: list[int], stalls: StallMemory,

@@ -123,7 +123,8 @@ def from_dict(d: Mapping[str, Any]) -> tuple[Parameters, LearnerState]:
         state.previous_id = None if prev is None else int(prev)
         if "stalls" in d:  # snapshots written before stalls were watched have none
             state.stalls = StallMemory.from_dict(d["stalls"], params.stall_repeats)
-            state.stalls.check(len(state.signals.names), state.steps, state.next_id, len(state.actions.values))
+            state.stalls.check(len(state.signals.names), state.steps, state.next_id, len(state.actions.values),
+                               state.memory.capacity)
         check(params, state)
     except (KeyError, TypeError, IndexError, OverflowError, AttributeError) as e:
         raise ValueError(f"not an ALEX snapshot: {type(e).__name__}: {e}") from None

@@ -7,6 +7,9 @@ same again, or alternates between two guesses that undo each other: the rover sp
 then left before a box it does not hold, and would until the batteries die. The tutor would step in;
 in autonomy nobody does. So the learner watches its guesses:
 
+A guess is known here by what it followed (a key): the demonstrated situation it did as the tutor did in
+(``-(row + 1)`` of the learner's memory, :func:`alex.proposal.follow`), else the agent that guessed.
+
 * a **return** is the agent about to act on a guess having acted one step ago in the same situation
   (every present signal within :attr:`StallMemory.STILL` of its observed domain), or two steps ago in
   nearly the same one (within :attr:`StallMemory.BACK`, a slow drift included) with a decision for
@@ -207,8 +210,10 @@ class StallMemory:
             raise ValueError("an observation vector must be a list of finite numbers or null")
         return StallMemory._unvec(v)
 
-    def check(self, n_signals: int, steps: int, next_id: int, n_actions: int) -> None:
-        """Refuse a memory that does not fit its learner (``ValueError`` naming the first misfit)."""
+    def check(self, n_signals: int, steps: int, next_id: int, n_actions: int, points: int = 0) -> None:
+        """Refuse a memory that does not fit its learner (``ValueError`` naming the first misfit);
+        ``points``: how many demonstrated situations its memory keeps (a guess that followed one is known
+        here by ``-(row + 1)``)."""
         if len(self.recent) > 2:
             raise ValueError("stalls: at most two recent decisions")
         seen = [*self.recent, *self.aside.values()]
@@ -217,10 +222,12 @@ class StallMemory:
         if any(not 0 <= e.step < steps for e in seen):
             raise ValueError(f"stalls: a step must be in [0, {steps})")
         ids = [e.agent for e in self.recent if e.agent is not None] + list(self.aside) + list(self.returns)
-        if any(not 0 <= k < next_id for k in ids):
-            raise ValueError(f"stalls: an agent id must be in [0, {next_id})")
-        if any(not -1 <= e.action < n_actions for e in self.recent):
-            raise ValueError(f"stalls: an action index must be in [-1, {n_actions})")
+        if any(not -points <= k < next_id for k in ids):
+            raise ValueError(f"stalls: an agent id must be in [0, {next_id}) (a demonstrated situation's key in "
+                             f"[-{points}, 0))")
+        if any(not -max(points, 1) <= e.action < n_actions for e in self.recent):
+            raise ValueError(f"stalls: an action index must be in [-1, {n_actions}) (a demonstrated situation's key "
+                             f"in [-{points}, 0))")
         if any(n < 0 for n in self.returns.values()):
             raise ValueError("stalls: a count of returns must not be negative")
 

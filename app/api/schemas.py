@@ -205,6 +205,13 @@ class DemonstrationStep(BaseModel):
     reward: float = Field(0.0, description="what the simulation gave for the applied actions over the step's period")
     terminated: bool = Field(False, description="the step ended the simulation's episode in a terminal state")
     truncated: bool = Field(False, description="the step ended the simulation's episode at its time limit")
+    answered: int | None = Field(None, description="the step of the frame a live tutor's command answered, which "
+                                                   "the learners learnt it with (null: this step's own)")
+    learned: dict[str, float] | None = Field(None, description="the observations the learners learnt this step "
+                                                               "with, when not its own (the frame answered)")
+    created: list[str] = Field(default_factory=list, description="the learners that created a Context agent here")
+    followed: bool = Field(False, description="the learners' joint proposal was no command the tutor gave: told "
+                                              "so, they followed the nearest demonstrated situation")
 
 
 class Episode(BaseModel):

@@ -8,8 +8,12 @@ simulation gave (0 where a kind has none); ``terminations`` and ``truncations`` 
 the episode, and the last step of an episode ended by a reset or a pause (or still under way) truncated.
 ``infos`` per step: ``tutored`` (a tutor acted), ``correction`` (a tutor acted while the learners were
 in autonomy: a correction, otherwise a demonstration), ``tutor`` (per learner the tutor's action, NaN
-where idle) and ``step`` (the world's step number). A record where a learner with no rest action had
-none (the cart-pole waiting for its tutor) did not move the simulation and is left out. An episode
+where idle), ``step`` (the world's step number), ``answered`` (the step of the frame a live tutor's
+command answered, -1 where it answered its own), ``learned`` (the observations the learners learnt the
+step with: that frame's, else the step's own) and ``followed`` (the learners were told their joint
+proposal was no command the tutor gave, and followed the nearest demonstrated situation). A record
+where a learner with no rest action had none (the cart-pole waiting for its tutor) did not move the
+simulation and is left out. An episode
 ended before its ending was kept (an older database) loses its last record, whose outcome is unknown.
 
 The dataset's metadata (``alex``) names the kind, its signals, learners, their controls and a fresh
@@ -85,25 +89,31 @@ class _Episode:
         self.n = 0
         s, k = len(kind.signals), len(kind.learner_names)
         self.observations = np.empty((64, s))
+        #: What the learners learnt each record with (a live command's answered frame), and its step (-1: the
+        #: record's own).
+        self.learned = np.empty((64, s))
+        self.answered = np.empty(64, dtype=np.int64)
         self.actions = np.empty((64, k))
         self.tutor = np.empty((64, k))
         self.rewards = np.empty(64)
-        self.flags = np.empty((64, 4), dtype=bool)  # terminated, truncated, tutored, corrected
+        self.flags = np.empty((64, 5), dtype=bool)  # terminated, truncated, tutored, corrected, followed
         self.steps = np.empty(64, dtype=np.int64)
 
     def add(self, r: Step) -> None:
         if self.n == len(self.rewards):
-            for name in ("observations", "actions", "tutor", "rewards", "flags", "steps"):
+            for name in ("observations", "learned", "answered", "actions", "tutor", "rewards", "flags", "steps"):
                 a = getattr(self, name)
                 setattr(self, name, np.concatenate((a, np.empty_like(a))))
         i, kind = self.n, self.kind
         self.observations[i] = observation_row(kind.signals, r.observations)
+        self.learned[i] = observation_row(kind.signals, r.taught_with)
+        self.answered[i] = -1 if r.answered is None else r.answered
         for j, (name, control) in enumerate(kind.controls.items()):
             a, t = r.applied.get(name), r.tutor.get(name)
             self.actions[i, j] = float(control.rest if a is None else a)  # type: ignore[arg-type]
             self.tutor[i, j] = math.nan if t is None else float(t)  # type: ignore[arg-type]
         self.rewards[i] = r.reward
-        self.flags[i] = (r.terminated, r.truncated, r.tutored, r.corrected)
+        self.flags[i] = (r.terminated, r.truncated, r.tutored, r.corrected, r.followed)
         self.steps[i] = r.step
         self.n += 1
 
@@ -128,7 +138,9 @@ class _Episode:
         return {"observations": np.concatenate((self.observations[:n], last[None])), "actions": actions,
                 "rewards": self.rewards[:n].copy(), "terminations": flags[:, 0].copy(), "truncations": truncations,
                 "infos": {"tutored": flags[:, 2].copy(), "correction": flags[:, 3].copy(),
-                          "tutor": self.tutor[:n].copy(), "step": self.steps[:n].copy()},
+                          "tutor": self.tutor[:n].copy(), "step": self.steps[:n].copy(),
+                          "answered": self.answered[:n].copy(), "learned": self.learned[:n].copy(),
+                          "followed": flags[:, 4].copy()},
                 "steps": n}
 
 
@@ -176,7 +188,9 @@ def _description(kind: type[World], world_id: str, episodes: int, steps: int) ->
             f"{list(kind.signals)} in this order, an absent signal NaN; actions: one column per learner "
             f"{list(kind.learner_names)} (an idle learner's at its control's rest); infos per step: 'tutored', "
             "'correction' (a tutor acted in autonomy), 'tutor' (the tutor's action per learner, NaN where idle), "
-            "'step'. The last step of an episode ended by a reset or a pause is truncated.")
+            "'step', 'answered' (the step of the frame a live command answered, -1: its own) and 'learned' (the "
+            "observations the learners learnt it with). The last step of an episode ended by a reset or a pause is "
+            "truncated.")
 
 
 @dataclass(frozen=True)

@@ -151,6 +151,26 @@ class Reading:
             return tutor
         return action_columns(self.dataset.action_space, episode.actions).astype(np.float64)
 
+    def taught_rows(self, episode: Any, observations: np.ndarray) -> np.ndarray:
+        """Per step, the observations it is taught with: those the world's learners learnt it with (our
+        export's ``learned`` info: a live command is learnt with the frame it answered), else the step's own."""
+        n = len(episode.actions)
+        if self.carried is not None and isinstance(episode.infos, Mapping) and "learned" in episode.infos:
+            learned = np.asarray(episode.infos["learned"], dtype=np.float64)
+            if learned.shape == (n, len(self.signals)):
+                return learned
+        return observations[:n]
+
+    def followed(self, episode: Any) -> np.ndarray:
+        """Per step, whether the world told its learners to follow the nearest demonstrated situation (our
+        export's ``followed`` info; a dataset made elsewhere: never)."""
+        n = len(episode.actions)
+        if self.carried is not None and isinstance(episode.infos, Mapping) and "followed" in episode.infos:
+            followed = np.asarray(episode.infos["followed"], dtype=bool)
+            if followed.shape == (n,):
+                return followed
+        return np.zeros(n, dtype=bool)
+
     def actions(self, episode: Any) -> np.ndarray:
         """Per step and learner, the action that was taken (what a held-out episode is compared with)."""
         return action_columns(self.dataset.action_space, episode.actions).astype(np.float64)
@@ -198,14 +218,18 @@ def teach_episode(reading: Reading, learners: Mapping[str, Any], episode: Any,
     them); returns the steps, counting the labels given into ``counted``."""
     obs = np.asarray(episode.observations, dtype=np.float64)
     labels = reading.labels(episode)
-    obs = obs.reshape(len(obs), -1)
+    obs = reading.taught_rows(episode, obs.reshape(len(obs), -1))
+    followed = reading.followed(episode)
     for t in range(len(labels)):
         x = reading.observations(obs[t])
         for i, (name, learner) in enumerate(learners.items()):
             tutor = None if np.isnan(labels[t, i]) else reading.action(name, labels[t, i])
             if tutor is None and not idle:
                 continue
-            learner.step(x, tutor)
+            if followed[t] and tutor is None and isinstance(learner, Alex):
+                learner.step(x, follow=True)  # as the world told its learners, for the same learners
+            else:
+                learner.step(x, tutor)
             if counted is not None:
                 counted[name] += tutor is not None
     return len(labels)

@@ -111,7 +111,7 @@ class Pending:
         if self.dirty:
             batch.mode, batch.steps = world.mode, world.steps + (0 if open_seq is None else 1)
             batch.env = {**world.env_state(), "observations": dict(world.observations), "paused": paused,
-                         "episode": episode, "open_seq": open_seq}
+                         "episode": episode, "open_seq": open_seq, "shown": [list(p) for p in world.shown]}
             self.dirty = False
         return batch
 

@@ -7,12 +7,12 @@ an agent at one decision in three (issue 24 measured it in the simulation: one d
 with the current frame, 562 agents and 433 boxes; paired with the frame it answered, 134 and 524).
 
 **The frame answered.** The page sends with each input the step of the last state it drew and how long
-ago it drew it (``seen``, ``seen_ms``). Each real-time world keeps its recent frames (:class:`Frames`: per
-decision its step, when it was published and the learners' observations, the last :data:`FRAMES_S`
-seconds). A command the page sends answers the frame that was on its screen a reaction time ``R``
-before: the latest decision published at or before ``P(seen) + seen_ms - R``, ``P(seen)`` being when the
-frame the page showed was published (the page's and the network's latency cancel out: the page says how
-long the frame had been on its screen).
+ago it drew it (``seen``, ``seen_ms``). Each real-time world keeps its recent frames (:class:`Frames`, the
+last :data:`FRAMES_S` seconds): per step, when a state of that step was first published and its
+observations, which are those its decision is taken on. A command the page sends answers the frame that
+was on its screen a reaction time ``R`` before: the latest published at or before ``P(seen) + seen_ms -
+R``, ``P(seen)`` being when the frame the page showed was published (the page's and the network's latency
+cancel out: the page says how long the frame had been on its screen).
 
 **The reaction time**, each tutor's own, is estimated from their commands while they teach
 (:class:`ReactionEstimate`): the ``R`` at which their commands are the most consistent function of the
@@ -77,6 +77,11 @@ class Frames:
     def clear(self) -> None:
         """A reset or a pause: what the page showed before is not this episode's."""
         self._frames.clear()
+
+    @property
+    def last_step(self) -> int | None:
+        """The step of the latest frame kept (``None``: none)."""
+        return self._frames[-1].step if self._frames else None
 
     def __len__(self) -> int:
         return len(self._frames)

@@ -108,16 +108,22 @@ class RealTime:
             self._tick_end(asked, live)
         else:
             self._drive(live)
+        self._keep_frame()
         return None
 
     def _tick_end(self, asked: Asked, live: Mapping[str, Hashable | None] | None) -> None:
         """Under the lock: the decision ``asked`` recorded, and the period's first part driven (its record
-        is completed with what the simulation gave when the period is over: :meth:`_finish_period`); the
-        decision's frame kept, as the live pages are about to show it."""
-        record = self.world.decided(asked, self.episode)
-        self._open_seq = self._record(record)
-        self.frames.add(record.step, self.clock.now(), record.observations)
+        is completed with what the simulation gave when the period is over: :meth:`_finish_period`)."""
+        self._open_seq = self._record(self.world.decided(asked, self.episode))
         self._drive(live)
+        self._keep_frame()
+
+    def _keep_frame(self) -> None:
+        """Under the lock, after a tick: a new frame kept as the live pages are about to be shown it (the
+        state's step, at its first showing, with the observations of the decision of that step)."""
+        w = self.world
+        if self.frames.last_step != w.steps:
+            self.frames.add(w.steps, self.clock.now(), w.observations)
 
     def _answered(self, live: Mapping[str, Hashable | None]) -> Frame | None:
         """Under the lock: the frame the live tutor's command ``live`` answered (:mod:`app.ownership.reaction`;
@@ -137,7 +143,8 @@ class RealTime:
         reaction = seen.reaction_ms if seen.reaction_ms is not None else estimate.update(now)
         self.tutor.reaction_ms = DEFAULT_MS if reaction is None else reaction
         self.tutor.reaction_set = seen.reaction_ms is not None
-        return self.frames.answered(seen.step, seen.ms, self.tutor.reaction_ms)
+        frame = self.frames.answered(seen.step, seen.ms, self.tutor.reaction_ms)
+        return None if frame is None or frame.step == self.world.steps else frame  # its own: nothing to pair
 
     def _drive(self, live: Mapping[str, Hashable | None] | None) -> None:
         """One part of the period: the applied actions, with the live tutor's held controls over them."""

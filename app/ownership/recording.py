@@ -156,7 +156,7 @@ class Recording:
         for seq, step in self.store.records(self.world.id, after=min(since.values())):
             for name, learner in learners.items():
                 if seq >= since[name]:
-                    learner.step(step.taught_with, step.tutor.get(name))
+                    learner.step(step.taught_with, step.tutor.get(name), follow=step.followed)
             read += 1
         return read
 
@@ -165,7 +165,7 @@ class Recording:
         """Every record as a decision cycle of each learner; returns the ``seq`` after the last read."""
         for seq, step in records:
             for name, learner in learners.items():
-                learner.step(step.taught_with, step.tutor.get(name))
+                learner.step(step.taught_with, step.tutor.get(name), follow=step.followed)
             after = seq + 1
         return after
 
@@ -271,6 +271,7 @@ class Recording:
             self.episode = int(env.get("episode", 0))
             self._episode_used = True
             w.restore_env(env)
+            w.shown = {tuple(float(v) for v in pair) for pair in env.get("shown") or () if isinstance(pair, list)}
         if learned or any(upto == 0 for upto in since.values()):
             self.save_learners(force=True)  # what was learned again is kept as a snapshot at once
         return learned

@@ -23,7 +23,7 @@ import logging
 import shutil
 import subprocess
 import time
-from collections.abc import Hashable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Hashable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -217,7 +217,9 @@ class DeviceTeam(Team):
         return {n for n in self.learners if self.link.status.get(n, {}).get("online") is True}
 
     def ask(self, observations: Mapping[str, float], tutor: Mapping[str, Hashable | None],
-            last: Mapping[str, Hashable | None]) -> Asked:
+            last: Mapping[str, Hashable | None],
+            judge: Callable[[Mapping[str, Hashable | None]], bool] | None = None) -> Asked:
+        # Devices decide on their own, a round trip away: the joint command is not judged before they do.
         return _Exchange(self, observations, tutor, last)
 
     def exchange(self, obs: Mapping[str, float], tutor: Mapping[str, Hashable | None]) -> dict[str, Any]:

@@ -18,7 +18,7 @@ devices there, within its deadline.
 from __future__ import annotations
 
 import abc
-from collections.abc import Hashable, Mapping, Sequence
+from collections.abc import Callable, Hashable, Mapping, Sequence
 from typing import Any, Protocol, runtime_checkable
 
 from alex import Alex
@@ -70,6 +70,9 @@ class Asked(abc.ABC):
 
     #: Whether :meth:`wait` may block (the world's owner then lets go of its lock meanwhile).
     waits: bool = False
+    #: Whether the learners were told their joint proposal was no command the tutor gave, and followed the
+    #: nearest demonstrated situation instead (a replay must tell them again).
+    followed: bool = False
 
     def wait(self) -> None:  # noqa: B027 (a decision taken at once has nothing to wait for)
         """Wait for the answers (outside the world's lock)."""
@@ -92,8 +95,12 @@ class Team(abc.ABC):
 
     @abc.abstractmethod
     def ask(self, observations: Mapping[str, float], tutor: Mapping[str, Hashable | None],
-            last: Mapping[str, Hashable | None]) -> Asked:
-        """Start one decision of every learner (under the world's lock)."""
+            last: Mapping[str, Hashable | None],
+            judge: Callable[[Mapping[str, Hashable | None]], bool] | None = None) -> Asked:
+        """Start one decision of every learner (under the world's lock). ``judge``: with the tutor idle, whether
+        the learners' joint proposal is a command the tutor gave; if it is not, or a learner knows nothing of
+        the situation (it would guess), each is told so and follows the nearest demonstrated situation
+        (:meth:`alex.Alex.step`'s ``follow``)."""
 
     @abc.abstractmethod
     def put(self, name: str, learner: Alex) -> None:
@@ -127,9 +134,19 @@ class LocalTeam(Team):
         return self._learners
 
     def ask(self, observations: Mapping[str, float], tutor: Mapping[str, Hashable | None],
-            last: Mapping[str, Hashable | None]) -> Asked:
-        applied = {name: learner.step(observations, tutor.get(name)) for name, learner in self._learners.items()}
-        return _Decided(applied, observations, tutor, last)
+            last: Mapping[str, Hashable | None],
+            judge: Callable[[Mapping[str, Hashable | None]], bool] | None = None) -> Asked:
+        follow = False
+        if judge is not None and all(tutor.get(n) is None for n in self._learners):
+            # What each would do where it knows (a valid or validable agent): if one does not know, or the
+            # pair is no command the tutor gave, all are told to follow the nearest demonstrated situation.
+            known = {name: learner.propose(observations, guess=False) for name, learner in self._learners.items()}
+            follow = any(a is None for a in known.values()) or not judge(known)
+        applied = {name: learner.step(observations, tutor.get(name), follow=follow)
+                   for name, learner in self._learners.items()}
+        decided = _Decided(applied, observations, tutor, last)
+        decided.followed = follow
+        return decided
 
     def put(self, name: str, learner: Alex) -> None:
         self._learners[name] = learner

@@ -52,6 +52,11 @@ class Step:
     #: frame's step and the observations the learners learnt it with (``None``: this decision's own).
     answered: int | None = None
     learned: dict[str, float] | None = None
+    #: The learners that created a Context agent at this decision (where the paper's Figure 8 marks one).
+    created: tuple[str, ...] = ()
+    #: The learners were told their joint proposal was no command the tutor gave and followed the nearest
+    #: demonstrated situation (:meth:`app.worlds.World.judge`; a replay tells them again).
+    followed: bool = False
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -78,7 +83,8 @@ class Step:
                 "tutor": dict(self.tutor), "applied": dict(self.applied), "feedback": dict(self.feedback),
                 "tally": dict(self.tally), "episode": self.episode, "reward": self.reward,
                 "terminated": self.terminated, "truncated": self.truncated, "answered": self.answered,
-                "learned": None if self.learned is None else dict(self.learned)}
+                "learned": None if self.learned is None else dict(self.learned), "created": list(self.created),
+                "followed": self.followed}
 
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> Step:
@@ -90,4 +96,5 @@ class Step:
                    reward=float(d.get("reward") or 0.0), terminated=bool(d.get("terminated", False)),
                    truncated=bool(d.get("truncated", False)),
                    answered=None if d.get("answered") is None else int(d["answered"]),
-                   learned=None if d.get("learned") is None else dict(d["learned"]))
+                   learned=None if d.get("learned") is None else dict(d["learned"]),
+                   created=tuple(d.get("created") or ()), followed=bool(d.get("followed", False)))

@@ -31,6 +31,8 @@ from collections.abc import Callable, Hashable, Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any, ClassVar
 
+import numpy as np
+
 from alex import Alex, Interval
 
 from .learners import Asked, Learner, LocalTeam, Team
@@ -256,6 +258,10 @@ class World:
         self._open: Step | None = None
         #: The step of the frame the decision asked is learnt with, when not its own (:meth:`ask`).
         self._answered: int | None = None
+        #: The joint commands the tutor gave (a kind of several learners: the rover's pair of wheel speeds),
+        #: what :meth:`judge` holds the learners' joint proposals to.
+        self.shown: set[tuple[float, ...]] = set()
+        self._shown_array = np.zeros((0, len(self.controls)))
 
     @property
     def learners(self) -> Mapping[str, Learner]:
@@ -429,18 +435,41 @@ class World:
         if self.done:
             raise WorldDone(f"world {self.id} is done: reset it to go on")
         self._answered = answered if learned is not None else None
-        return self.team.ask(self.observations if learned is None else learned, tutor, self.actions)
+        judge = self.judge if len(self.controls) > 1 and self.shown else None
+        return self.team.ask(self.observations if learned is None else learned, tutor, self.actions, judge)
+
+    #: The most joint commands kept (a human's imprecise sticks give a new one at every step).
+    MAX_SHOWN = 10_000
+
+    def judge(self, proposals: Mapping[str, Hashable | None]) -> bool:
+        """Whether the learners' joint proposal is a command the tutor gave (each learner's action within its
+        control's tolerance): the world's judgement of the joint command, the one thing each learner is
+        told of the others (:meth:`alex.Alex.step`'s ``follow``). With none given yet, anything goes."""
+        values = [proposals.get(n) for n in self.learner_names]
+        if any(not _is_number(v) for v in values):
+            return False
+        if len(self._shown_array) != len(self.shown):
+            self._shown_array = np.array(sorted(self.shown), dtype=float).reshape(-1, len(self.controls))
+        tolerance = np.array([getattr(c, "tolerance", 0.0) for c in self.controls.values()])
+        return bool((np.abs(self._shown_array - np.array(values, dtype=float)) <= tolerance + 1e-9).all(axis=1).any())
+
+    def _show(self, applied: Mapping[str, Hashable | None]) -> None:
+        """A joint command the tutor gave (every learner's action given), kept for :meth:`judge`."""
+        values = [applied.get(n) for n in self.learner_names]
+        if len(self.controls) > 1 and all(_is_number(v) for v in values) and len(self.shown) < self.MAX_SHOWN:
+            self.shown.add(tuple(round(float(v), 6) for v in values))  # type: ignore[arg-type]
 
     def decided(self, asked: Asked, episode: int = 0) -> Step:
         """The decision ``asked`` is over: its actions are the world's, and its record (in ``episode``, as
         its owner counts them) is returned; :meth:`finish` completes it at the end of the period."""
         applied = asked.applied()
         feedback: dict[str, str] = {}
-        created = False
+        created: list[str] = []
         for name, learner in self.learners.items():
             decision = learner.last_decision
             feedback[name] = decision.feedback.name.lower() if decision else "none"
-            created = created or (decision is not None and decision.created is not None)
+            if decision is not None and decision.created is not None:
+                created.append(name)
         place = self.where()
         if created:
             self.creations.append(place)
@@ -451,8 +480,11 @@ class World:
         self.reward = 0.0
         answered, self._answered = self._answered, None
         learned = None if answered is None else dict(asked.observations)
+        if all(asked.tutor.get(n) is not None for n in self.learner_names):
+            self._show(applied)
         self._open = Step(self.steps, self.mode, dict(self.observations) if answered is not None else asked.observations,
-                          asked.tutor, applied, feedback, self.tally(), episode, answered=answered, learned=learned)
+                          asked.tutor, applied, feedback, self.tally(), episode, answered=answered, learned=learned,
+                          created=tuple(created), followed=asked.followed)
         return self._open
 
     def state(self) -> dict[str, Any]:

@@ -109,7 +109,7 @@ class Session:
     """An arena, its two learners and a tutor, stepped through the phases of the experiment."""
 
     def __init__(self, seed: int = 0, tutor: str = "collector", learners: Mapping[str, Any] | None = None,
-                 delay: int = 0, lag: int = 0) -> None:
+                 delay: int = 0, lag: int = 0, joint: bool = True) -> None:
         """``learners`` (default: :func:`make_learners`, two ALEX) maps each wheel to a learner with
         :class:`alex.Alex`'s ``step(observations, tutor_action)`` and ``propose(observations)``, so that
         other imitators can go through exactly the same phases (``bench/imitation.py``).
@@ -132,6 +132,8 @@ class Session:
         self.learners = make_learners(seed) if learners is None else dict(learners)
         self.tutor_kind = tutor
         self.delay, self.lag = delay, lag
+        #: The world judges the learners' joint command (:meth:`follows`).
+        self.joint = joint
         self.tutor = make_tutor(tutor, seed, delay)
         #: The last ``lag + 1`` frames, the current one last (what a late command is paired with).
         self.frames: list[dict[str, float]] = [self.obs]
@@ -175,6 +177,18 @@ class Session:
             unshown += not self.was_shown(applied)
         return self.arena.boxes - start, unshown
 
+    def follows(self) -> bool:
+        """Whether the learners must follow the nearest demonstrated situation (``step(..., follow=True)``):
+        what they would do together where they know is no command the tutor gave, or one of them knows
+        nothing of the situation (it would guess). Each is told only that (the world's judgement of the joint
+        command), never what the other would do. Without it (``joint=False``), seeds 0-39: the human-like
+        tutor's windows 0.93 of the tutor's own, 7 seeds below 0.8, up to 31% of autonomous steps a pair
+        of commands never given; with it 1.03, and at most 1.6%."""
+        if not self.joint or not all(hasattr(learner, "last_decision") for learner in self.learners.values()):
+            return False  # other imitators, and a session told not to judge the joint command
+        known = [self.learners[w].propose(self.obs, guess=False) for w in WHEELS]
+        return any(p is None for p in known) or not self.was_shown((known[0], known[1]))
+
     def was_shown(self, pair: tuple[float, float]) -> bool:
         """Whether the tutor ever gave this joint command (each wheel within the tolerance)."""
         if pair in self.shown:
@@ -187,10 +201,11 @@ class Session:
         mistaken = command is not None and getattr(self.tutor, "mistaken", False)
         # A command is taken in with the frame it answered; the learners decide on the current one.
         seen = self.obs if command is None else self.frames[max(0, len(self.frames) - 1 - self.lag)]
+        follow = command is None and self.follows()
         applied = []
         for w, i in zip(WHEELS, range(2)):
             learner = self.learners[w]
-            a = learner.step(seen, None if command is None else command[i])
+            a = learner.step(seen, follow=True) if follow else learner.step(seen, None if command is None else command[i])
             applied.append(0.0 if a is None else float(a))
             decision = getattr(learner, "last_decision", None)  # only ALEX tells where its action came from
             created = decision.created if decision else None

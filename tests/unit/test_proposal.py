@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from alex import Alex, nearness
+from alex import Alex, Interval, nearness
 from alex.context_agents import ContextAgentStore
 from alex.perception import Perception
 from alex.signals import Signals
@@ -278,3 +278,23 @@ def test_the_k_nearest_are_those_a_full_sort_of_the_exact_distances_finds():
         every = nearness.plain(st.agents, rows, sit)
         order = np.argsort(every, kind="stable")[:3]
         assert near.tolist() == rows[order].tolist() and d.tolist() == every[order].tolist()
+
+
+def test_learners_shown_the_same_situations_follow_the_same_one_into_a_command_the_tutor_gave():
+    """Told that their joint proposal is no command the tutor gave (``follow``), two learners of one machine
+    do what the tutor did in the nearest situation it demonstrated: the same one, since they were shown the
+    same, so their pair is one the tutor gave, though neither reads the other."""
+    rng = np.random.default_rng(4)
+    left, right = Alex(seed=1, action_space=Interval(-100, 100)), Alex(seed=2, action_space=Interval(-100, 100))
+    shown = set()
+    for _ in range(120):
+        x = {"a": float(rng.uniform(-1, 1)), "b": float(rng.uniform(-1, 1))}
+        pair = (100.0, 50.0) if x["a"] > 0.3 else (50.0, 100.0) if x["a"] < -0.3 else (-50.0, 50.0)
+        left.step(x, pair[0])
+        right.step(x, pair[1])
+        shown.add(pair)
+    for _ in range(60):
+        x = {"a": float(rng.uniform(-3, 3)), "b": float(rng.uniform(-3, 3))}
+        assert (left.propose(x, follow=True), right.propose(x, follow=True)) in shown
+        pair = (left.step(x, follow=True), right.step(x, follow=True))
+        assert pair in shown and left.last_decision.source == right.last_decision.source == "guess"
