@@ -122,9 +122,12 @@ class Imitator:
     def reset_meter(self) -> None:
         self.seconds, self.calls, self.sources = 0.0, 0, Counter()
 
-    def step(self, x: Mapping[str, float], tutor_action: Hashable | None = None) -> Hashable | None:
+    def step(self, x: Mapping[str, float], tutor_action: Hashable | None = None,
+             follow: bool = False) -> Hashable | None:
+        """``follow``: :meth:`alex.Alex.step`'s (told that the joint command would be none the tutor gave);
+        only ALEX has a memory of demonstrated situations to follow, the others decide as they would."""
         start = time.perf_counter()
-        applied = self._step(x, tutor_action)
+        applied = self._follow(x) if follow and tutor_action is None else self._step(x, tutor_action)
         if tutor_action is None:
             applied = self._clip(applied)
         self.seconds += time.perf_counter() - start
@@ -133,9 +136,11 @@ class Imitator:
             self.sources[self.source] += 1
         return applied
 
-    def propose(self, x: Mapping[str, float]) -> Hashable | None:
+    def propose(self, x: Mapping[str, float], guess: bool = True) -> Hashable | None:
+        """``guess=False``: :meth:`alex.Alex.propose`'s (``None`` where no agent is valid or validable); the
+        others always have an answer, so it is their proposal."""
         start = time.perf_counter()
-        proposal = self._clip(self._propose(x))
+        proposal = self._clip(self._propose(x) if guess else self._known(x))
         self.seconds += time.perf_counter() - start
         self.calls += 1
         return proposal
@@ -157,6 +162,12 @@ class Imitator:
     def _propose(self, x: Mapping[str, float]) -> Hashable | None:
         raise NotImplementedError
 
+    def _follow(self, x: Mapping[str, float]) -> Hashable | None:
+        return self._step(x, None)
+
+    def _known(self, x: Mapping[str, float]) -> Hashable | None:
+        return self._propose(x)
+
 
 class AlexImitator(Imitator):
     """ALEX as it is used: every step goes through :meth:`alex.Alex.step`, idle ones too."""
@@ -172,6 +183,12 @@ class AlexImitator(Imitator):
 
     def _propose(self, x):
         return self.alex.propose(x)
+
+    def _follow(self, x):
+        return self.alex.step(x, follow=True)
+
+    def _known(self, x):
+        return self.alex.propose(x, guess=False)
 
     @property
     def last_decision(self):
@@ -294,13 +311,14 @@ class JointImitator(Imitator):
     calls = property(lambda self: sum(p.calls for p in self.parts.values()))
     sources = property(lambda self: sum((p.sources for p in self.parts.values()), Counter()))
 
-    def step(self, x: Mapping[str, float], tutor_action: Hashable | None = None) -> Hashable | None:
+    def step(self, x: Mapping[str, float], tutor_action: Hashable | None = None,
+             follow: bool = False) -> Hashable | None:
         actions = [None] * len(self.parts) if tutor_action is None else list(tutor_action)  # type: ignore[arg-type]
-        out = tuple(p.step(x, a) for p, a in zip(self.parts.values(), actions))
+        out = tuple(p.step(x, a, follow) for p, a in zip(self.parts.values(), actions))
         return None if any(a is None for a in out) else out
 
-    def propose(self, x: Mapping[str, float]) -> Hashable | None:
-        out = tuple(p.propose(x) for p in self.parts.values())
+    def propose(self, x: Mapping[str, float], guess: bool = True) -> Hashable | None:
+        out = tuple(p.propose(x, guess) for p in self.parts.values())
         return None if any(a is None for a in out) else out
 
     def settle(self) -> None:

@@ -148,7 +148,7 @@ class AlexDevice:
         self._readings: dict[str, tuple[Reading, float]] = {}
         self._run: str | None = None
         self._last_step = -1
-        self._last_ask: tuple[str, int] | None = None
+        self._last_ask: tuple[str, int, bool] | None = None
         self._saved_at = self._agents_at = self._status_at = time.monotonic()
         self._dirty = False
         self._agents_decisions = -1  # the decisions when the agents were last published
@@ -285,14 +285,16 @@ class AlexDevice:
             return  # a duplicate (QoS 1) or a cue that came too late: each step of a run is decided once
         obs = self.observations(cue.run, cue.step)
         if cue.ask:
-            if self._last_ask == (cue.run, cue.step):
+            if self._last_ask == (cue.run, cue.step, cue.guess):
                 return
-            proposal = _plain(self.learner.propose(obs))
-            self._last_ask = (cue.run, cue.step)
-            self._publish("act", {"run": cue.run, "step": cue.step, "ask": True, "proposal": proposal})
+            proposal = _plain(self.learner.propose(obs, guess=cue.guess))
+            self._last_ask = (cue.run, cue.step, cue.guess)
+            self._publish("act", {"run": cue.run, "step": cue.step, "ask": True, "guess": cue.guess,
+                                  "proposal": proposal})
             return
         learner = self.learner
-        action = _plain(learner.step(obs, cue.action))  # ValueError (bad action or reading): nothing changed
+        # ValueError (bad action or reading): nothing changed
+        action = _plain(learner.step(obs, cue.action, follow=cue.follow and cue.action is None))
         self._run, self._last_step = cue.run, cue.step
         self.decisions += 1
         self._dirty = True

@@ -53,7 +53,7 @@ class Link:
         self.ignored = 0
         self._keep = keep_round_trips
         self._answers: dict[str, dict[str, Any]] = {}
-        self._waiting: tuple[int, bool] | None = None
+        self._waiting: tuple[int, str] | None = None
         self._cond = threading.Condition()
         #: One lock-step at a time: two threads of a world (its clock, a request) never mix their steps.
         self._exchanging = threading.Lock()
@@ -106,7 +106,7 @@ class Link:
         with self._cond:
             w = self._waiting
             if (w is not None and message.get("run") == self.run and message.get("step") == w[0]
-                    and bool(message.get("ask", False)) == w[1] and name in self.effectors):
+                    and _kind(message) == w[1] and name in self.effectors):
                 self._answers[name] = message
                 self._cond.notify_all()
 
@@ -132,23 +132,28 @@ class Link:
 
     # -- lock-step -------------------------------------------------------------------------------------
 
-    def decide(self, readings: Mapping[str, Mapping[str, float]], tutor: Mapping[str, Any]) -> dict[str, Any]:
-        """One step: each effector's decision message, ``None`` for those late (counted in :attr:`late`)."""
+    def decide(self, readings: Mapping[str, Mapping[str, float]], tutor: Mapping[str, Any],
+               follow: bool = False) -> dict[str, Any]:
+        """One step: each effector's decision message, ``None`` for those late (counted in :attr:`late`).
+        ``follow``: the effectors without the tutor's action are told to follow (:class:`topics.Cue`)."""
         with self._exchanging:
             self.step += 1
-            return self._exchange(readings, {e: {"action": tutor.get(e)} for e in self.effectors}, ask=False)
+            cues = {e: {"action": tutor.get(e), **({"follow": True} if follow else {})} for e in self.effectors}
+            return self._exchange(readings, cues, "decide")
 
-    def ask(self, readings: Mapping[str, Mapping[str, float]]) -> dict[str, Any]:
-        """What each effector would do at the coming step, learning nothing (``None`` if late)."""
+    def ask(self, readings: Mapping[str, Mapping[str, float]], guess: bool = True) -> dict[str, Any]:
+        """What each effector would do at the coming step, learning nothing (``None`` if late); with
+        ``guess=False``, what each knows (its ``proposal`` ``None`` where it would guess)."""
         with self._exchanging:
-            return self._exchange(readings, {e: {"ask": True} for e in self.effectors}, ask=True, step=self.step + 1)
+            cues = {e: {"ask": True, **({} if guess else {"guess": False})} for e in self.effectors}
+            return self._exchange(readings, cues, "ask" if guess else "known", step=self.step + 1)
 
-    def _exchange(self, readings: Mapping[str, Mapping[str, float]], cues: Mapping[str, dict], ask: bool,
+    def _exchange(self, readings: Mapping[str, Mapping[str, float]], cues: Mapping[str, dict], kind: str,
                   step: int | None = None) -> dict[str, Any]:
-        n = self.step if step is None else step
+        n, ask = (self.step if step is None else step), kind != "decide"
         with self._cond:
             self._answers = {}
-            self._waiting = (n, ask)
+            self._waiting = (n, kind)
         start = time.perf_counter()
         if not self.client.is_connected():
             self.offline_steps += not ask
@@ -189,3 +194,10 @@ class Link:
                 return self.agents[effector]
             time.sleep(0.01)
         raise TimeoutError(f"device {self.world}/{effector} sent no agents within {timeout} s")
+
+
+def _kind(message: Mapping[str, Any]) -> str:
+    """Which exchange an effector's message answers: a decision, an ask, or an ask of what it knows."""
+    if not message.get("ask", False):
+        return "decide"
+    return "ask" if message.get("guess", True) is not False else "known"

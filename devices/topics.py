@@ -193,20 +193,28 @@ def reading(message: Mapping[str, Any]) -> Reading:
 
 @dataclass(frozen=True)
 class Cue:
-    """One tutor message: decide (with the tutor's ``action``, ``None`` when idle) or only ``ask``."""
+    """One tutor message: decide (with the tutor's ``action``, ``None`` when idle) or only ``ask``.
+
+    ``follow`` (deciding with no action): the world judged that what the effectors would do together is
+    no command the tutor gave (:meth:`alex.Alex.step`'s ``follow``). ``guess`` (asking): ``False`` asks
+    what the learner knows, ``None`` where it would guess (:meth:`alex.Alex.propose`'s ``guess``).
+    """
 
     run: str
     step: int
     action: Any = None
     ask: bool = False
+    follow: bool = False
+    guess: bool = True
 
 
 def cue(message: Mapping[str, Any]) -> Cue:
     """Check a ``tutor`` message (the action itself is checked by the learner against its action space)."""
     run, step = _step(message, required=True)
-    ask = message.get("ask", False)
-    if not isinstance(ask, bool):
-        raise PayloadError(f"ask must be true or false, not {ask!r}"[:160])
+    ask, follow, guess = (message.get(k, d) for k, d in (("ask", False), ("follow", False), ("guess", True)))
+    for k, v in (("ask", ask), ("follow", follow), ("guess", guess)):
+        if not isinstance(v, bool):
+            raise PayloadError(f"{k} must be true or false, not {v!r}"[:160])
     action = message.get("action")
     if action is not None:
         if isinstance(action, float) or isinstance(action, bool):
@@ -215,7 +223,7 @@ def cue(message: Mapping[str, Any]) -> Cue:
             pass
         elif not isinstance(action, str) or len(action) > 64:
             raise PayloadError(f"action must be a number, a short string or null, not {action!r}"[:160])
-    return Cue(run, step, action, ask)  # type: ignore[arg-type]
+    return Cue(run, step, action, ask, follow, guess)  # type: ignore[arg-type]
 
 
 def command(message: Mapping[str, Any]) -> tuple[str, Any]:

@@ -140,13 +140,19 @@ class _Exchange(Asked):
 
     waits = True
 
-    def __init__(self, team: DeviceTeam, *args: Any) -> None:
+    def __init__(self, team: DeviceTeam, judge: Callable[[Mapping[str, Hashable | None]], bool] | None,
+                 *args: Any) -> None:
         super().__init__(*args)
-        self._team = team
+        self._team, self._judge = team, judge
         self._answers: dict[str, Any] | None = None
 
     def wait(self) -> None:
-        self._answers = self._team.exchange(self.observations, self.tutor)
+        if self._judge is not None and all(self.tutor.get(n) is None for n in self._team.learners):
+            # As in-process learners are (LocalTeam.ask): what each device knows to do first, then the
+            # decision, told to follow if one knows nothing here (or is late) or the pair was never shown.
+            known = self._team.known(self.observations)
+            self.followed = any(a is None for a in known.values()) or not self._judge(known)
+        self._answers = self._team.exchange(self.observations, self.tutor, self.followed)
 
     def applied(self) -> dict[str, Hashable | None]:
         if self._answers is None:  # every caller waits first (World.decide, the owner's tick): never under the lock
@@ -219,12 +225,18 @@ class DeviceTeam(Team):
     def ask(self, observations: Mapping[str, float], tutor: Mapping[str, Hashable | None],
             last: Mapping[str, Hashable | None],
             judge: Callable[[Mapping[str, Hashable | None]], bool] | None = None) -> Asked:
-        # Devices decide on their own, a round trip away: the joint command is not judged before they do.
-        return _Exchange(self, observations, tutor, last)
+        # Judged outside the world's lock, in the exchange: one more round trip, where a joint command is judged.
+        return _Exchange(self, judge, observations, tutor, last)
 
-    def exchange(self, obs: Mapping[str, float], tutor: Mapping[str, Hashable | None]) -> dict[str, Any]:
+    def known(self, obs: Mapping[str, float]) -> dict[str, Hashable | None]:
+        """What each device knows to do (``guess=False``), learning nothing; ``None`` for a late one."""
+        out = self.link.ask({self.sensor: obs}, guess=False)
+        return {n: None if m is None else m.get("proposal") for n, m in out.items()}
+
+    def exchange(self, obs: Mapping[str, float], tutor: Mapping[str, Hashable | None],
+                 follow: bool = False) -> dict[str, Any]:
         """One lock-step through the broker: each device's decision message, ``None`` for a late one."""
-        return self.link.decide({self.sensor: obs}, {n: tutor.get(n) for n in self.learners})
+        return self.link.decide({self.sensor: obs}, {n: tutor.get(n) for n in self.learners}, follow=follow)
 
     def put(self, name: str, learner: Alex) -> None:
         """Send ``learner`` whole to its device (it replaces the device's and is saved there)."""

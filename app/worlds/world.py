@@ -24,6 +24,8 @@ everything the rest of the server reads from it, and nothing else needs to know 
 
 from __future__ import annotations
 
+import functools
+
 import math
 import secrets
 from collections import deque
@@ -185,6 +187,14 @@ class View:
 # -- the world ----------------------------------------------------------------------------------------------
 
 
+def episode_seed(seed: int, episode: int) -> int:
+    """The seed an episode's simulation starts from: the world's own for its first, one drawn from both
+    numbers for the others (numpy's ``SeedSequence``: independent of the neighbouring seeds' episodes)."""
+    if episode == 0:
+        return seed
+    return int(np.random.SeedSequence([seed, episode]).generate_state(1)[0])
+
+
 class World:
     """The common part of every kind (see the module docstring for what a kind declares)."""
 
@@ -304,12 +314,19 @@ class World:
         """The decision period is over: the observations of the next decision (nothing to do where one
         ``advance`` is the whole period)."""
 
-    def reset(self) -> None:
-        """The simulation at its start from the world's seed, every time (a reset puts it back where the
-        seed starts it), no action applied yet. By default the kind's environment (``self.env``, under
-        ``sim/``) is reset the Gymnasium way, ``reset(seed=...)`` giving the first observations."""
-        self.observations, _ = self.env.reset(seed=self.seed)
+    def reset(self, episode: int = 0) -> None:
+        """The simulation at the start of ``episode``, no action applied yet: seeded by the world's seed and
+        the episode's number (:func:`episode_seed`), so each episode a person teaches starts somewhere else
+        (the arena's rover and box, the pendulum's angle) and every one is reproducible; the first starts
+        from the world's seed itself. By default the kind's environment (``self.env``, under ``sim/``) is
+        reset the Gymnasium way, ``reset(seed=...)`` giving the first observations."""
+        self.observations, _ = self.env.reset(seed=episode_seed(self.seed, episode), options=self.start_options(episode))
         self.actions = {n: None for n in self.learner_names}
+
+    def start_options(self, episode: int) -> dict[str, Any] | None:
+        """The environment's reset options for ``episode`` (a kind whose start the seed does not draw gives
+        one here: the arena's box somewhere drawn after the first episode)."""
+        return None
 
     def marks_state(self) -> dict[str, Any]:
         """The creation marks and the trail, to keep (rounded: they are a picture)."""
@@ -435,23 +452,32 @@ class World:
         if self.done:
             raise WorldDone(f"world {self.id} is done: reset it to go on")
         self._answered = answered if learned is not None else None
-        judge = self.judge if len(self.controls) > 1 and self.shown else None
+        judge = None
+        if len(self.controls) > 1 and self.shown:
+            shown = self.shown_matrix()  # a device team judges outside the lock: against these, as they are now
+            judge = functools.partial(self.judge, shown=shown)
         return self.team.ask(self.observations if learned is None else learned, tutor, self.actions, judge)
 
     #: The most joint commands kept (a human's imprecise sticks give a new one at every step).
     MAX_SHOWN = 10_000
 
-    def judge(self, proposals: Mapping[str, Hashable | None]) -> bool:
+    def judge(self, proposals: Mapping[str, Hashable | None], shown: np.ndarray | None = None) -> bool:
         """Whether the learners' joint proposal is a command the tutor gave (each learner's action within its
         control's tolerance): the world's judgement of the joint command, the one thing each learner is
-        told of the others (:meth:`alex.Alex.step`'s ``follow``). With none given yet, anything goes."""
+        told of the others (:meth:`alex.Alex.step`'s ``follow``). ``shown``: the commands given
+        (:meth:`shown_matrix`, by default as they are now)."""
         values = [proposals.get(n) for n in self.learner_names]
         if any(not _is_number(v) for v in values):
             return False
+        shown = self.shown_matrix() if shown is None else shown
+        tolerance = np.array([getattr(c, "tolerance", 0.0) for c in self.controls.values()])
+        return bool((np.abs(shown - np.array(values, dtype=float)) <= tolerance + 1e-9).all(axis=1).any())
+
+    def shown_matrix(self) -> np.ndarray:
+        """The joint commands the tutor gave, one row each (rebuilt only when one was added)."""
         if len(self._shown_array) != len(self.shown):
             self._shown_array = np.array(sorted(self.shown), dtype=float).reshape(-1, len(self.controls))
-        tolerance = np.array([getattr(c, "tolerance", 0.0) for c in self.controls.values()])
-        return bool((np.abs(self._shown_array - np.array(values, dtype=float)) <= tolerance + 1e-9).all(axis=1).any())
+        return self._shown_array
 
     def _show(self, applied: Mapping[str, Hashable | None]) -> None:
         """A joint command the tutor gave (every learner's action given), kept for :meth:`judge`."""

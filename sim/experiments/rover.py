@@ -184,10 +184,18 @@ class Session:
         command), never what the other would do. Without it (``joint=False``), seeds 0-39: the human-like
         tutor's windows 0.93 of the tutor's own, 7 seeds below 0.8, up to 31% of autonomous steps a pair
         of commands never given; with it 1.03, and at most 1.6%."""
-        if not self.joint or not all(hasattr(learner, "last_decision") for learner in self.learners.values()):
+        if not self.joint or not self.judged():
             return False  # other imitators, and a session told not to judge the joint command
-        known = [self.learners[w].propose(self.obs, guess=False) for w in WHEELS]
+        known = self.known()
         return any(p is None for p in known) or not self.was_shown((known[0], known[1]))
+
+    def judged(self) -> bool:
+        """Whether the learners are ALEX, with a memory of demonstrated situations to follow."""
+        return all(hasattr(learner, "last_decision") for learner in self.learners.values())
+
+    def known(self) -> list[float | None]:
+        """What each wheel's learner knows to do now (``None`` where it would guess), learning nothing."""
+        return [self.learners[w].propose(self.obs, guess=False) for w in WHEELS]
 
     def was_shown(self, pair: tuple[float, float]) -> bool:
         """Whether the tutor ever gave this joint command (each wheel within the tolerance)."""

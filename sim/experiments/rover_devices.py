@@ -50,7 +50,7 @@ class DeviceSession(Session):
     def _step(self, command: tuple[float, float] | None, trace: Trace | None) -> tuple[float, float]:
         mistaken = command is not None and getattr(self.tutor, "mistaken", False)
         tutor = {w: None if command is None else command[i] for i, w in enumerate(WHEELS)}
-        out = self.link.decide({CAMERA: self.obs}, tutor)
+        out = self.link.decide({CAMERA: self.obs}, tutor, follow=command is None and self.follows())
         for i, w in enumerate(WHEELS):
             m = out[w]
             if m is None:
@@ -62,6 +62,14 @@ class DeviceSession(Session):
 
     def propose(self) -> list[float | None]:
         out = self.link.ask({CAMERA: self.obs})
+        return [None if out[w] is None else out[w]["proposal"] for w in WHEELS]
+
+    def judged(self) -> bool:
+        return True  # the devices are ALEX
+
+    def known(self) -> list[float | None]:
+        """Each device's answer to an ask of what it knows (a late one: ``None``, it is told to follow)."""
+        out = self.link.ask({CAMERA: self.obs}, guess=False)
         return [None if out[w] is None else out[w]["proposal"] for w in WHEELS]
 
     def final_learners(self) -> Mapping[str, Alex]:

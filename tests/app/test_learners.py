@@ -37,7 +37,7 @@ class LateTeam(Team):
         return self
 
     def ask(self, observations: Mapping[str, float], tutor: Mapping[str, Hashable | None],
-            last: Mapping[str, Hashable | None]) -> Asked:
+            last: Mapping[str, Hashable | None], judge: Any = None) -> Asked:
         return LateAnswer(self, observations, tutor, last)
 
     def put(self, name: str, learner: Alex) -> None:
