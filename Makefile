@@ -2,6 +2,8 @@
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
+# What the main job needs (the server, the UI), and beside it what the suite and the benches need too.
+RUN_STAMP := $(VENV)/.installed-run
 STAMP := $(VENV)/.installed
 
 .PHONY: run test bench shots lint clean
@@ -10,12 +12,17 @@ $(PY):
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 
+$(RUN_STAMP): pyproject.toml | $(PY)
+	$(PY) -m pip install --quiet -e .
+	touch $(RUN_STAMP)
+
 $(STAMP): pyproject.toml | $(PY)
 	$(PY) -m pip install --quiet -e '.[dev]'
-	touch $(STAMP)
+	touch $(STAMP) $(RUN_STAMP)
 
-## run: the main job: the server (API on 127.0.0.1:8000, viser UI on 127.0.0.1:8080, SQLite alex.db)
-run: $(STAMP)
+## run: the main job: the server (API on 127.0.0.1:8000, viser UI on 127.0.0.1:8080, SQLite alex.db);
+## installs what the server needs only (the test extras are make test's and make bench's)
+run: $(RUN_STAMP)
 	$(VENV)/bin/alex-server
 
 ## test: the whole suite (unit, property, simulation, doctests)

@@ -136,7 +136,7 @@ def create_app(settings: Settings | None = None, clock: Clock | None = None) -> 
                             devices_folder=settings.devices_folder(), spawn_devices=not settings.external_devices,
                             max_records=settings.max_records, clock=clock)
         app.state.registry = registry
-        if registry.restore() == 0 and settings.default_worlds:
+        if registry.restore(say=lambda line: print(line, file=sys.stderr, flush=True)) == 0 and settings.default_worlds:
             for kind in DEFAULT_KINDS:
                 registry.create(kind, seed=0, realtime=True)
         store.start(registry.collect, registry.requeue, registry.save_learners)

@@ -6,7 +6,12 @@ arena for 30 s (so that the inspector, the map and the charts have something to 
 
 - ``desktop-ui.png`` (1400 x 900: the viser UI on the arena), ``desktop-drive.png`` (the drive page);
 - ``phone-portrait.png`` (390 x 664) and ``phone-landscape.png`` (664 x 390): the drive page on a touch
-  screen, as it first shows.
+  screen, as it first shows;
+- ``taught-arena.png``: the UI on an arena taught for 5 minutes by the collector's rules with a person's
+  jitter (each wheel off by up to 15), its thousand-odd creation marks drawn one per cell, darker where more
+  were made: the paper's Figure 8, agents made where the tutor changed what it did.
+
+What a newcomer sees, viser's notice that WebGL runs in software on a machine without a GPU included.
 """
 
 from __future__ import annotations
@@ -29,7 +34,20 @@ from tests.browser.pages import choose_world, open_ui  # noqa: E402
 from tests.net import free_port, healthy, wait_until  # noqa: E402
 
 OUT = ROOT / "docs" / "shots"
-HIDE_TOASTS = ".mantine-Notifications-root { display: none !important; }"  # viser's note on software WebGL
+
+
+def teach_arena(c: httpx.Client, world: str, steps: int, jitter: float) -> None:
+    """``steps`` decisions of the collector's rules on ``world``, each wheel off by up to ``jitter`` (a person's
+    hand), stepped over REST while the world is paused."""
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    c.put(f"/worlds/{world}/paused", json={"paused": True})
+    tutor, state = CollectorTutor(), c.get(f"/worlds/{world}").json()
+    for _ in range(steps):
+        left, right = (float(np.clip(v + rng.uniform(-jitter, jitter), -100, 100)) for v in tutor(state["observations"]))
+        state = c.post(f"/worlds/{world}/step", json={"tutor": {"left": left, "right": right}}).json()
+    c.put(f"/worlds/{world}/paused", json={"paused": False})
 
 
 def main() -> int:
@@ -48,13 +66,10 @@ def main() -> int:
             if not wait_until(lambda: healthy(base), timeout=30):
                 print("the server did not start", file=sys.stderr)
                 return 1
-            c = httpx.Client(base_url=f"{base}/api")
-            c.put("/worlds/arena-2/paused", json={"paused": True})
-            tutor, state = CollectorTutor(), c.get("/worlds/arena-2").json()
-            for _ in range(120):  # 30 s of the collector's demonstration
-                left, right = tutor(state["observations"])
-                state = c.post("/worlds/arena-2/step", json={"tutor": {"left": left, "right": right}}).json()
-            c.put("/worlds/arena-2/paused", json={"paused": False})
+            c = httpx.Client(base_url=f"{base}/api", timeout=30)
+            teach_arena(c, "arena-2", 120, 0.0)  # 30 s of the collector's demonstration
+            taught = c.post("/worlds", json={"kind": "arena", "seed": 1, "realtime": True}).json()["id"]
+            teach_arena(c, taught, 1200, 15.0)  # 5 minutes, a person's jitter
             with sync_playwright() as p:
                 browser = p.chromium.launch(executable_path=chromium, args=["--no-sandbox", "--disable-gpu"])
                 page = open_ui(browser, f"http://127.0.0.1:{ui}")
@@ -62,8 +77,11 @@ def main() -> int:
                 page.get_by_text("arena-2:").first.wait_for(timeout=30000)
                 page.frame_locator("iframe[title=drive]").locator("#connection[data-state=open]").wait_for(timeout=30000)
                 page.wait_for_timeout(2000)  # the scene and the panels drawn
-                page.add_style_tag(content=HIDE_TOASTS)
                 page.screenshot(path=str(OUT / "desktop-ui.png"))
+                choose_world(page, taught)
+                page.get_by_text(f"{taught}:").first.wait_for(timeout=30000)
+                page.wait_for_timeout(3000)
+                page.screenshot(path=str(OUT / "taught-arena.png"))
                 page.close()
                 drive = browser.new_page(viewport={"width": 1280, "height": 800})
                 drive.goto(f"{base}/static/drive.html?world=arena-2")

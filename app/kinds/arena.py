@@ -65,6 +65,11 @@ class ArenaWorld(World):
         collector = CollectorTutor()
         return lambda obs: dict(zip(WHEELS, collector(obs), strict=True))
 
+    def start_options(self, episode: int) -> dict[str, Any] | None:
+        """The rover starts where the paper's does; after the first episode the box lies somewhere drawn
+        from the episode's seed (the seed alone changes only the camera's noise)."""
+        return {"random_box": True} if episode else None
+
     def make_learners(self) -> dict[str, Alex]:
         return experiment.make_learners(self.seed)
 

@@ -115,7 +115,7 @@ class Commands:
             # would be recorded under the same step number.
             self._end_partial_period()
             self.end_episode()  # where it ended is kept as the episode's last observations, before the reset
-            self.world.reset()
+            self.world.reset(self.episode)  # the next episode starts from a place of its own (reproducible)
             self.world.trail.clear()  # the trail is the episode's: no line from where it ended to its start
             self.history.reset()
 

@@ -160,7 +160,7 @@ class ReactionEstimate:
         if self._job is None and len(self) >= MIN_SAMPLES and now >= self._due:
             self._due = now + ESTIMATE_EVERY_S
             args = (np.array(self._times), np.array(self._commands), np.stack(self._rows),
-                    np.array(list(self.tolerances.values())))
+                    np.array(list(self.tolerances.values())), DEFAULT_MS if self.value is None else self.value)
             self._job = _WORKER.submit(best_reaction, *args)
             if wait:
                 return self.update(now, wait=True)
@@ -186,9 +186,17 @@ def agreement(times: np.ndarray, commands: np.ndarray, rows: np.ndarray, toleran
     return float(same[found].mean())
 
 
-def best_reaction(times: np.ndarray, commands: np.ndarray, rows: np.ndarray, tolerances: np.ndarray) -> float | None:
-    """The reaction time (ms, one of :data:`CANDIDATES_MS`) whose pairing makes the commands most consistent:
-    the middle of the best ones (candidates that pair every decision with the same frame score alike)."""
+#: How much better (leave-one-out agreement) a reaction time must make the pairing than the one used
+#: before (:data:`DEFAULT_MS` at first) for the estimate to move to it: a few stray agreements are no reason
+#: to pair every command with another frame.
+MARGIN = 0.005
+
+
+def best_reaction(times: np.ndarray, commands: np.ndarray, rows: np.ndarray, tolerances: np.ndarray,
+                  before: float = DEFAULT_MS) -> float | None:
+    """The reaction time (ms, one of :data:`CANDIDATES_MS`) whose pairing makes the commands most consistent;
+    ``before`` (the one used so far) unless the best does better by :data:`MARGIN`. Candidates that pair
+    every decision with the same frame score alike: of the best ones, the middle."""
     scores: dict[bytes, float] = {}
     per: list[float] = []
     for k in range(rows.shape[1]):
@@ -201,6 +209,9 @@ def best_reaction(times: np.ndarray, commands: np.ndarray, rows: np.ndarray, tol
     if math.isnan(best):
         return None
     tied = [CANDIDATES_MS[k] for k, s in enumerate(per) if s >= best - 1e-12]
+    now = min(range(len(CANDIDATES_MS)), key=lambda k: abs(CANDIDATES_MS[k] - before))
+    if not math.isnan(per[now]) and best - per[now] < MARGIN:
+        return float(before)  # as good as the one in use, within the margin: kept
     return float(tied[len(tied) // 2])
 
 

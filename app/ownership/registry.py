@@ -131,12 +131,14 @@ class Registry:
         world.use_team(self.device_team(self.broker, world.id, learners, folder, spawn=self.spawn_devices,
                                         sensor=world.sensor, deadline=deadline).start())
 
-    def restore(self) -> int:
-        """Bring back every world of the store, with its learners; returns how many."""
+    def restore(self, say: Callable[[str], None] | None = None) -> int:
+        """Bring back every world of the store, with its learners; returns how many. ``say``: told a line per
+        world restored (its learners' agents, the records learned again since their snapshot, the time)."""
         if self.store is None:
             return 0
         saved = self.store.load()
         for s in saved:
+            began = time.perf_counter()
             world = make_world(s.kind, s.id, s.seed, s.realtime)
             if s.devices:
                 if self.broker is None:
@@ -151,9 +153,14 @@ class Registry:
             owner = WorldOwner(world, self.store, next_seq=s.next_seq, rate=self.rates.get(s.kind),
                                clock=self._clock_for(world),
                                max_records=self.max_records, records=s.records)
-            owner.restore(s.mode, s.steps, s.env, s.snapshots, s.marks, s.uptos)
+            learned = owner.restore(s.mode, s.steps, s.env, s.snapshots, s.marks, s.uptos)
             with self._lock:
                 self._owners[s.id] = owner
+            if say is not None:
+                agents = sum(learner.agent_count for learner in world.learners.values())
+                say(f"restored world {s.id} ({s.kind}): {agents} agents, {s.records} records"
+                    + (f", {learned} learned again since the snapshot" if learned else "")
+                    + f" in {time.perf_counter() - began:.2f} s")
         with self._lock:
             numbers = [int(i.rsplit("-", 1)[1]) for i in self._owners if i.rsplit("-", 1)[-1].isdigit()]
             self._numbers = itertools.count(max(numbers, default=0) + 1)

@@ -90,13 +90,20 @@ class AgentsPanel:
         self._ranges_key = None
         self._forget()
 
-    def update(self, owner: WorldOwner) -> None:
+    def update(self, owner: WorldOwner, still: Any = lambda: True) -> None:
+        """The inspector and the map of ``owner``'s world (in the tab's panels thread); ``still()``: whether
+        the tab still shows it, asked before each part is shown (a world chosen meanwhile wins)."""
         world = owner.world
+        if not still() or world.id != self._world:
+            return
         datas = {n: snapshot(owner, n) for n in world.learner_names}
         name = self.learner.value if self.learner.value in datas else world.learner_names[0]
+        if not still():
+            return
         self._update_signals(owner, datas)
         self._update_table(datas[name], world.units)
-        self._update_map(owner, datas)
+        if still():
+            self._update_map(owner, datas, still)
 
     def _update_signals(self, owner: WorldOwner, datas: dict[str, dict[str, Any]]) -> None:
         signals = tuple(dict.fromkeys(s for d in datas.values() for s in d["signals"]))
@@ -137,7 +144,7 @@ class AgentsPanel:
                 fig = ranges_chart(chosen, data["observations"], data["domains"], units)
                 self.ranges.figure = fig
 
-    def _update_map(self, owner: WorldOwner, datas: dict[str, dict[str, Any]]) -> None:
+    def _update_map(self, owner: WorldOwner, datas: dict[str, dict[str, Any]], still: Any = lambda: True) -> None:
         x, y = self.x.value, self.y.value
         world = owner.world
         if x == y or not all(x in d["domains"] and y in d["domains"] for d in datas.values()):
@@ -161,9 +168,11 @@ class AgentsPanel:
         key = (world.id, x, y, tuple(keys), now)
         if key == self._drawn_key:
             return
+        figure = policy_map(panels, world.controls, x, y, world.units, list(self._trajectory)[-60:], world=world.id)
+        if not still():
+            return
         self._drawn_key = key
-        self.map.figure = policy_map(panels, world.controls, x, y, world.units, list(self._trajectory)[-60:],
-                                     world=world.id)
+        self.map.figure = figure
         counts = ", ".join(f"{p['learner']} {len(p['agents'])}" if len(p["agents"]) == p["of"] else
                            f"{p['learner']} **{len(p['agents'])} of {p['of']}** (the most selected: a map of "
                            f"more would be too slow to draw)" for p in panels)

@@ -21,6 +21,10 @@ from ..worlds.world import Shape, View
 SIZE = 2.0
 CIRCLE_SIDES = 24
 LAYER = 0.002  # height between shapes drawn one over the other
+#: Creation marks are drawn one per cell of this side (scene units: 1.25% of the view), full colour from
+#: this many agents made in a cell.
+MARK_CELL = 0.025
+MARK_FULL = 6
 
 
 def rgb(colour: str) -> tuple[int, int, int]:
@@ -81,13 +85,30 @@ class SceneDrawer:
         self._lines(name, segments, colour, width)
 
     def points(self, name: str, places: Sequence[tuple[float, float]], colour: tuple[int, int, int]) -> None:
-        """Marks at places of the world (where Context agents were created)."""
+        """Marks at places of the world (where Context agents were created), one per cell of
+        :data:`MARK_CELL` of the drawing, the darker the more were made there: a taught rover's thousand
+        marks, one each, covered the arena (rover and box included); aggregated they are the paper's
+        Figure 8, agents made where the tutor changed what it did. Drawn under the moving shapes."""
         if not places:
             return
-        pts = np.array([(*self.at(x, y), self._top - LAYER / 4) for x, y in places], dtype=np.float32)
-        if self._same(name, ("points", colour), pts, "points"):
+        cells: dict[tuple[int, int], int] = {}
+        for x, y in places:
+            sx, sy = self.at(x, y)
+            key = (int(math.floor(sx / MARK_CELL)), int(math.floor(sy / MARK_CELL)))
+            cells[key] = cells.get(key, 0) + 1
+        keys = sorted(cells)
+        z = self._top - LAYER / 4
+        pts = np.array([((i + 0.5) * MARK_CELL, (j + 0.5) * MARK_CELL, z) for i, j in keys], dtype=np.float32)
+        counts = np.array([cells[k] for k in keys], dtype=np.float32)
+        share = np.clip((counts - 1) / (MARK_FULL - 1), 0.0, 1.0)[:, None]
+        light = np.array([235, 215, 240], dtype=np.float32)
+        colours = (light + share * (np.array(colour, dtype=np.float32) - light)).astype(np.uint8)
+        if self._same(name, ("points", colour, colours.tobytes()), pts):
             return
-        self.handles[name] = self.scene.add_point_cloud(name, pts, colour, point_size=0.02, point_shape="circle")
+        if name in self.handles:
+            self.handles.pop(name).remove()
+        self.handles[name] = self.scene.add_point_cloud(name, pts, colours, point_size=MARK_CELL * 0.8,
+                                                        point_shape="circle")
 
     def _draw(self, name: str, shape: Shape, z: float) -> None:
         kind = shape["shape"]

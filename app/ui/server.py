@@ -111,4 +111,7 @@ class TeachingUI:
     def stop(self) -> None:
         self._stop.set()
         self._thread.join(timeout=2)
+        with self.lock:
+            for tab in self.tabs.values():
+                tab.heavy.close()  # its panels' thread: nothing more is drawn for a server that stops
         self.server.stop()

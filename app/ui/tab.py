@@ -22,6 +22,7 @@ fitted to it. Every change goes through the worlds' owners.
 from __future__ import annotations
 
 import html
+import logging
 import math
 import threading
 import time
@@ -38,6 +39,8 @@ from ..ownership.views import Views
 from .agents import AgentsPanel
 from .plots import TeachingChart, teaching_chart
 from .scene import SIZE, SceneDrawer
+
+log = logging.getLogger(__name__)
 
 
 class Host(Protocol):
@@ -79,6 +82,50 @@ def known(camera: Any, name: str) -> float | None:
     return value if math.isfinite(value) and value > 0 else None
 
 
+class Heavy:
+    """A tab's heavy panels (the inspector, the policy map, the charts and the episodes), worked out in a
+    thread of their own. The refresh thread only asks for them (the latest ask of each kind replaces an
+    older one still waiting) and goes on drawing the scene and following the chosen world: with a taught
+    rover (hundreds of agents, a thousand marks) one update of them took seconds, the refresh thread held
+    the UI's lock meanwhile, and a world chosen in the selector waited behind them (9 of 12 choices not
+    followed within 15 s). Each job checks, before it shows anything, that the tab still shows its world."""
+
+    def __init__(self, name: str) -> None:
+        self._jobs: dict[str, Any] = {}
+        self._cv = threading.Condition()
+        self._closed = False
+        self._thread = threading.Thread(target=self._loop, name=name, daemon=True)
+        self._thread.start()
+
+    def ask(self, kind: str, job: Any) -> None:
+        with self._cv:
+            self._jobs[kind] = job
+            self._cv.notify()
+
+    def busy(self) -> bool:
+        with self._cv:
+            return bool(self._jobs)
+
+    def _loop(self) -> None:
+        while True:
+            with self._cv:
+                while not self._jobs and not self._closed:
+                    self._cv.wait()
+                if self._closed:
+                    return
+                kind = next(iter(self._jobs))
+                job = self._jobs.pop(kind)
+            try:
+                job()
+            except Exception:  # a panel that cannot be drawn must not end the others'; say why
+                log.exception("could not draw the %s", kind)
+
+    def close(self) -> None:
+        with self._cv:
+            self._closed = True
+            self._cv.notify()
+
+
 class Tab:
     """The panel and scene of one browser tab (``gui``, ``scene``: a client's; or the server's, for all)."""
 
@@ -107,6 +154,7 @@ class Tab:
         self._figures_at = 0.0
         self._drawn_world: str | None = None
         self._fitted_aspect: float | None = None
+        self.heavy = Heavy(f"alex-ui-panels-{self.view[:6]}")
         if camera is not None and hasattr(camera, "on_update"):
             camera.on_update(self._camera_moved)
         gui.configure_theme(control_width="large", show_share_button=False)
@@ -287,8 +335,13 @@ class Tab:
                        'style="width:100%;height:900px;border:0"></iframe>')
 
     def close(self) -> None:
-        """The tab is gone: its view closes (the drive page in its frame is told)."""
+        """The tab is gone: its view closes (the drive page in its frame is told), its panels' thread ends."""
         self.ui.views.close(self.view)
+        self.heavy.close()
+
+    def shows(self, world_id: str) -> bool:
+        """Whether the tab still shows ``world_id`` (what a heavy panel's job checks before it shows anything)."""
+        return self.selected == world_id and self.kind is not None
 
     #: How long a control a person moved is left alone by :meth:`_follow`.
     TOUCHED_S = 1.0
@@ -419,16 +472,25 @@ class Tab:
             else:
                 self._show_figures(state)
             self._follow(state)
+            world_id = state["id"]
             if now - self._panel_at >= 1.0 / PANEL_HZ or self.agents_panel.changed.is_set():
                 self._panel_at = now
                 self.agents_panel.changed.clear()
-                self.agents_panel.update(owner)
+                self.heavy.ask("agents", lambda: self.agents_panel.update(owner, lambda: self.shows(world_id)))
             if now - self._chart_at >= CHART_S:
                 self._chart_at = now
-                episodes = self._episodes(owner)
-                self.chart.figure = self._charts.figure(owner.history_rows(), owner.world.learner_names, owner.world.id,
-                                                        episodes)
+                self.heavy.ask("charts", lambda: self._show_charts(owner, world_id))
             elif self._frame is not None and now >= self._frame_at:  # the drive page, after the camera (select)
                 if self.drive.content != self._frame:
                     self.drive.content = self._frame
                 self._frame = None
+
+    def _show_charts(self, owner: WorldOwner, world_id: str) -> None:
+        """The episodes and the charts of ``world_id`` (in the tab's panels thread), unless the tab has
+        moved on to another world meanwhile."""
+        if not self.shows(world_id):
+            return
+        episodes = self._episodes(owner)
+        figure = self._charts.figure(owner.history_rows(), owner.world.learner_names, owner.world.id, episodes)
+        if self.shows(world_id):
+            self.chart.figure = figure

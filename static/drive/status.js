@@ -2,7 +2,7 @@
 // whether the page has the keyboard, and what the world needs of its tutor now.
 "use strict";
 
-import { $, page } from "./page.js";
+import { $, embedded, page } from "./page.js";
 
 export function showTutoring(state) {
   const t = state.tutor;
@@ -17,8 +17,12 @@ export function showTutoring(state) {
       : `${t.by} is tutoring (${t.source || "input"}): your input is not used`;
   $("take").hidden = !t || mine;
   const banner = [];
-  if (state.paused_after_restart) banner.push("Paused after restart (it was left in autonomy): press resume to go on.");
-  if (state.waiting) banner.push("Waiting for you: hold a control to demonstrate, or switch autonomy on.");
+  // In the teaching UI's panel this page's own commands are the panel's (Pause, Reset): it names those.
+  const resume = embedded ? "untick Pause in the Teach tab" : "press resume";
+  const reset = embedded ? "press Reset in the Teach tab" : "press reset";
+  if (state.paused_after_restart) banner.push(`Paused after restart (it was left in autonomy): ${resume} to go on.`);
+  if (state.done) banner.push(`The episode is over (${state.caption}): ${reset} to go on.`);
+  else if (state.waiting) banner.push("Waiting for you: hold a control to demonstrate, or switch autonomy on.");
   if (state.mode === "autonomy" && (state.unsure || []).length) {
     banner.push(`ALEX does not know what to do here (${state.unsure.join(", ")}): show it.`);
   }
@@ -45,7 +49,8 @@ function showDevices(d) {
 }
 
 export function showMode(state) {
-  $("mode").textContent = `mode: ${state.mode}${state.paused_after_restart ? " (paused after restart: resume to go on)"
+  $("mode").textContent = `mode: ${state.mode}${state.paused_after_restart
+    ? ` (paused after restart: ${embedded ? "untick Pause" : "resume"} to go on)`
     : state.paused ? " (paused)" : ""}`;
   $("mode").dataset.mode = state.mode;
   $("autonomy").textContent = `autonomy: ${state.mode === "autonomy" ? "on" : "off"}`;

@@ -171,3 +171,27 @@ def test_a_database_from_before_episodes_is_one_episode(tmp_path: Path) -> None:
         assert (e["episode"], e["steps"], e["demonstrated"], e["corrected"]) == (0, 5, 5, 0)
         assert client.delete(f"/api/worlds/{wid}/episodes/0").status_code == 200
         assert client.get(f"/api/worlds/{wid}").json()["agents"] == {"motor": 0}
+
+
+def test_each_episode_starts_from_a_place_of_its_own_and_the_same_again_for_the_same_seed(tmp_path: Path) -> None:
+    """A reset started the world from its seed every time, so every episode a person taught began alike
+    (and a dataset's held-out episode was the others again): an episode starts from the world's seed and
+    its own number, reproducible and different; the first from the seed itself."""
+    from app.worlds.world import episode_seed
+
+    def starts(client) -> list:
+        wid = create(client, "arena", seed=5)["id"]
+        out = []
+        for _ in range(3):
+            client.post(f"/api/worlds/{wid}/step", json={"tutor": {"left": 100, "right": 100}})
+            out.append(client.get(f"/api/worlds/{wid}").json()["box"])
+            client.post(f"/api/worlds/{wid}/reset")
+        return out
+
+    with serve(tmp_path) as client:
+        first = starts(client)
+    (tmp_path / "again").mkdir()
+    with serve(tmp_path / "again") as client:
+        assert starts(client) == first  # reproducible
+    assert len({(b["x"], b["y"]) for b in first}) == 3  # and every episode's box somewhere else
+    assert episode_seed(5, 0) == 5 and episode_seed(5, 1) != episode_seed(6, 0)

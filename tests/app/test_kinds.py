@@ -63,8 +63,10 @@ def test_the_api_lists_every_kind_and_its_state_has_the_kinds_fields(tmp_path: P
 
 
 def test_the_pendulum_is_taught_over_rest(tmp_path: Path) -> None:
-    """40 s of the bench's swing-up tutor, then ALEX alone from the same start: it swings the pendulum up
-    and holds it (a learner that was not taught gives no torque and never does)."""
+    """40 s of the bench's swing-up tutor, then ALEX alone from the same start (a world of the same seed,
+    its first episode, with the taught learner put in): it swings the pendulum up and holds it (a learner
+    that was not taught gives no torque and never does). One demonstration is one start: a reset's next
+    episode starts elsewhere, which this learner was never shown."""
 
     def tutor(state: dict) -> dict[str, float]:
         return {"torque": pendulum_tutor(state["observations"])}
@@ -79,8 +81,10 @@ def test_the_pendulum_is_taught_over_rest(tmp_path: Path) -> None:
         for _ in range(400):
             state = step(client, taught, tutor(state))
         assert 0 < state["agents"]["torque"] < 100
-        client.post(f"/api/worlds/{taught}/reset", json={})
-        upright = alone(client, taught, 400)
+        again = create(client, "pendulum", seed=0)["id"]
+        snap = client.get(f"/api/worlds/{taught}/learners/torque/snapshot").json()
+        assert client.put(f"/api/worlds/{again}/learners/torque/snapshot", json=snap).status_code == 200
+        upright = alone(client, again, 400)
         assert np.mean(upright[-200:]) >= 0.9
         assert not any(alone(client, untaught, 400))
 

@@ -366,3 +366,27 @@ def test_the_worlds_tab_exports_the_shown_worlds_record_as_a_dataset(tmp_path, m
     finally:
         server.stop()
         store.close()
+
+
+def test_a_thousand_creation_marks_are_drawn_one_per_cell_the_denser_the_darker(server):
+    """~1,000 marks of a taught rover covered the arena, rover and box included: they are drawn one per
+    small cell of the view, darker where more agents were made, under the moving shapes."""
+    import numpy as np
+
+    from app.kinds.arena import ArenaWorld
+    from app.ui.scene import MARK_CELL, SceneDrawer
+
+    drawer = SceneDrawer(server.server.scene, ArenaWorld.view)
+    rng = np.random.default_rng(0)
+    places = [(float(x), float(y)) for x, y in rng.normal(1.0, 0.05, (1000, 2))]  # most where the tutor turned
+    places += [(0.2, 1.8)]  # one alone
+    drawer.points("/world/created", places, (200, 30, 200))
+    node = drawer.handles["/world/created"]
+    points, colours = np.asarray(node.points), np.asarray(node.colors)
+    assert len(points) < 200  # cells, not a thousand marks
+    cells = {(int(px // MARK_CELL), int(py // MARK_CELL)) for px, py, _ in points}
+    assert len(cells) == len(points)
+    alone = int(np.argmin(np.linalg.norm(points[:, :2] - np.array(drawer.at(0.2, 1.8)), axis=1)))
+    dense = int(np.argmin(np.linalg.norm(points[:, :2] - np.array(drawer.at(1.0, 1.0)), axis=1)))
+    assert colours[dense].sum() < colours[alone].sum()  # darker where more were made
+    assert points[0, 2] < drawer._top  # under the moving shapes
