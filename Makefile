@@ -25,9 +25,11 @@ $(STAMP): pyproject.toml | $(PY)
 run: $(RUN_STAMP)
 	$(VENV)/bin/alex-server
 
-## test: the whole suite (unit, property, simulation, doctests)
+## test: the whole suite (unit, property, simulation, browser, doctests), on WORKERS processes (pytest-xdist;
+## the browser tests stay together on one); WORKERS=0 runs it in this one
+WORKERS ?= 2
 test: $(STAMP)
-	$(PY) -m pytest
+	$(PY) -m pytest -n $(WORKERS) --dist loadgroup
 
 ## bench: speed targets, measured as ratios in one run; devices on a broker; then ALEX beside standard imitators (about 25 minutes)
 bench: $(STAMP)

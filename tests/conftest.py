@@ -49,3 +49,12 @@ def _minari_data_root(tmp_path_factory: pytest.TempPathFactory):
         os.environ.pop("MINARI_DATASETS_PATH", None)
     else:
         os.environ["MINARI_DATASETS_PATH"] = before
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Under pytest-xdist (``make test`` runs two workers, ``--dist loadgroup``), the browser tests stay
+    together on one worker: two Chromiums rendering viser's WebGL in software on this machine's two cores
+    would starve each other, while the rest of the suite shares the other core."""
+    for item in items:
+        if "browser" in item.path.parts[-3:-1]:
+            item.add_marker(pytest.mark.xdist_group("browser"))

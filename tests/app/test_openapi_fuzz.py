@@ -27,7 +27,8 @@ from urllib.parse import quote
 
 import pytest
 import schemathesis
-from hypothesis import HealthCheck, settings
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from schemathesis.checks import not_a_server_error
 from schemathesis.python import asgi
 from schemathesis.specs.openapi.checks import response_schema_conformance, status_code_conformance
@@ -161,9 +162,17 @@ def _capture(case: schemathesis.Case, client: Any) -> list[tuple[str, int, bytes
     return out
 
 
-@schema.parametrize()
-@settings(max_examples=20, deadline=None, derandomize=True, database=None, suppress_health_check=list(HealthCheck))
-def test_api(case: schemathesis.Case) -> None:
+#: One test per operation, each its own node (``operation.as_strategy()``, the cases schemathesis generates):
+#: unlike ``schema.parametrize()``'s items, which share one node id, these survive ``make test``'s
+#: pytest-xdist scheduling, which keeps one item per id.
+OPERATIONS = [result.ok() for result in schema.get_all_operations()]
+
+
+@pytest.mark.parametrize("operation", OPERATIONS, ids=[op.label for op in OPERATIONS])
+@settings(max_examples=30, deadline=None, derandomize=True, database=None, suppress_health_check=list(HealthCheck))
+@given(data=st.data())
+def test_api(operation: Any, data: st.DataObject) -> None:
+    case: schemathesis.Case = data.draw(operation.as_strategy())
     with _client() as client:
         _ensure_pool(client)
         _retarget(case, client)
