@@ -54,5 +54,12 @@ export function draw(state) {
   ctx.clearRect(0, 0, canvas.width, canvas.height);
   drawShapes(ctx, kind.view.scenery, map);
   drawShapes(ctx, state.drawing || [], map);
-  $("caption").textContent = `${kind.title}, seen from ${kind.view.viewpoint}: ${state.caption || ""}`;
+  // The world's name and viewpoint, then its figures: a phone's narrow caption shows the figures alone.
+  const caption = $("caption");
+  if (!caption.firstChild || caption.firstChild.className !== "title") {
+    caption.replaceChildren(Object.assign(document.createElement("span"), {className: "title"}),
+                            Object.assign(document.createElement("span"), {className: "figures"}));
+  }
+  caption.firstChild.textContent = `${kind.title}, seen from ${kind.view.viewpoint}: `;
+  caption.lastChild.textContent = state.caption || "";
 }

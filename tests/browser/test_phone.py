@@ -65,7 +65,12 @@ def check_layout(page, size: tuple[int, int]) -> None:
         assert box is not None, f"{name} is not shown"
         assert box["x"] >= 0 and box["y"] >= 0 and box["x"] + box["width"] <= size[0] + 0.5 \
             and box["y"] + box["height"] <= size[1] + 0.5, f"{name} is out of sight: {box} in {size}"
-    assert boxes["#view"]["height"] >= 0.35 * min(size) and boxes["#view"]["width"] >= 0.35 * min(size)
+    # The world at least 0.6 of the screen's short side both ways (sideways it was 0.53 wide, the commands'
+    # row taking the rest), and its caption's figures whole (sideways it was "Rover arena, seen from above: bo...").
+    assert min(boxes["#view"]["height"], boxes["#view"]["width"]) >= 0.6 * min(size), (boxes["#view"], size)
+    caption = page.evaluate("(() => { const c = document.getElementById('caption'); "
+                            "return [c.innerText, c.scrollWidth, c.clientWidth]; })()")
+    assert caption[0].strip() and caption[1] <= caption[2] + 1, f"the caption is cut: {caption}"
     for (a, box_a), (b, box_b) in itertools.combinations(boxes.items(), 2):
         if {a.split()[0], b.split()[0]} == {"pad", "label"} and a.split()[1] == b.split()[1]:
             continue  # a pad's label lies inside its pad

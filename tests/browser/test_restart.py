@@ -29,8 +29,17 @@ def test_a_world_left_in_autonomy_restarts_paused_and_one_click_goes_on(tmp_path
         state = c.get("/worlds/arena-2").json()
         assert state["mode"] == "autonomy" and state["paused"] and state["paused_after_restart"], state
         assert not c.get("/worlds/mountain-car-1").json()["paused_after_restart"]  # not in autonomy: as it was
+        # In the teaching UI's panel the page names the panel's Pause, whose tick is what goes on there.
+        panel = browser.new_page()
+        panel.goto(f"{base}/static/drive.html?world=arena-2&embedded=1")
+        panel.wait_for_function("window.drive && window.drive.state() !== null", timeout=10000)
+        assert "untick Pause in the Teach tab" in panel.locator("#banner").inner_text()
+        assert "press resume" not in panel.locator("#banner").inner_text()
+        panel.close()
         page = drive_page(browser, base, "arena-2")
         assert "Paused after restart" in page.locator("#banner").inner_text()
+        assert "press resume" in page.locator("#banner").inner_text()  # and its resume button is in sight
+        assert page.locator("#pause").is_visible() and page.locator("#pause").inner_text() == "resume"
         assert "paused after restart" in page.locator("#mode").inner_text()
         page.locator("#pause").click()  # "resume"
         assert wait_until(lambda: not c.get("/worlds/arena-2").json()["paused"])
