@@ -18,7 +18,15 @@ disturbed):
    over the same agents x signals bounds, and the ratios. Target: a guess within 3x of the pass at
    1,000 and 10,000 agents.
 
-Run: ``make bench`` or ``python bench/decision_cycle.py`` (about 3 minutes; ``--quick``: 20 seconds).
+3. **Where a step's time goes** (``--profile``): a learner of 1,000 agents on 8 signals (and 32) is
+   taught near its agents and decides there, under :mod:`cProfile`; each of the learner's modules'
+   own time (``perception``: the situation; ``exploitation`` and ``validity``: the decision;
+   ``cooperation``: learning, with the merge attempt (``absorb``, ``merge``), the memory's checks
+   (``memory``, ``other_than``) and the AVRT (``avrt``) named apart; ``percepts``: the relevance) as a
+   share of the step, and the functions that cost most, so that the next change is measured, not guessed.
+
+Run: ``make bench`` or ``python bench/decision_cycle.py`` (about 3 minutes; ``--quick``: 20 seconds;
+``--profile``: only the profile, a minute).
 """
 
 from __future__ import annotations
@@ -169,11 +177,81 @@ def large_table(sizes: Sequence[tuple[int, int]], calls: int, rounds: int) -> No
         assert guessing.last_decision is not None and guessing.last_decision.source == "guess"
 
 
+# -- 3. Where a step's time goes ------------------------------------------------------------------------------
+
+#: The learner's functions named apart in the profile (each also inside its module's share).
+NAMED = {"absorb": "merge attempt", "merge": "merge", "other_than": "memory check (other_than)",
+         "contradicts": "memory check (contradicts)", "inside": "memory check (inside)", "include": "AVRT include",
+         "exclude": "AVRT exclude", "confirm": "AVRT confirm", "remember": "memory add",
+         "reinforce_percepts": "percepts update", "learn_from_tutor": "learning (all of it)"}
+
+
+def profile_steps(fn: Callable[[int], Any], calls: int) -> tuple[float, Any]:
+    """``fn(i)`` for ``i < calls`` under :mod:`cProfile`: microseconds per call, and the profile
+    (:meth:`pstats.Stats.get_stats_profile`, whose times are rounded to the millisecond over all the calls:
+    ``1000 / calls`` microseconds a step)."""
+    import cProfile
+    import pstats
+
+    profiler = cProfile.Profile()
+    t = time.perf_counter()
+    profiler.enable()
+    for i in range(calls):
+        fn(i)
+    profiler.disable()
+    us = (time.perf_counter() - t) / calls * 1e6
+    return us, pstats.Stats(profiler).get_stats_profile()
+
+
+def print_profile(title: str, us: float, prof: Any, calls: int) -> None:
+    import os
+
+    total = prof.total_tt or 1.0
+    print(f"\n{title}: {us:.1f} us a step under the profiler")
+    by_module: Counter[str] = Counter()
+    for fp in prof.func_profiles.values():
+        path = fp.file_name or ""
+        parts = path.replace(os.sep, "/").split("/")
+        name = f"alex.{parts[-1][:-3]}" if len(parts) > 1 and parts[-2] == "alex" else \
+            "numpy" if "/numpy/" in path else "other (Python, builtins)"
+        by_module[name] += fp.tottime
+    print(f"  {'own time by module':<34} {'share':>6} {'us/step':>8}")
+    for name, t in by_module.most_common():
+        print(f"  {name:<34} {t / total:>6.1%} {t / calls * 1e6:>8.1f}")
+    print(f"  {'named parts (with what they call)':<34} {'share':>6} {'us/step':>8} {'calls/step':>10}")
+    for fname, label in NAMED.items():
+        fps = [fp for key, fp in prof.func_profiles.items() if key == fname and "/alex/" in (fp.file_name or "")]
+        if fps:
+            cum = sum(fp.cumtime for fp in fps)
+            n = sum(int(str(fp.ncalls).split("/")[0]) for fp in fps)
+            print(f"  {label:<34} {cum / total:>6.1%} {cum / calls * 1e6:>8.1f} {n / calls:>10.2f}")
+
+
+def profile_table(sizes: Sequence[tuple[int, int]], calls: int) -> None:
+    print()
+    print("Where a step's time goes (cProfile; shares of the profiled time, which the profiler inflates evenly)")
+    for n, s in sizes:
+        learner = grow(n, s)
+        names = learner.signals
+        rng = np.random.default_rng(1)
+        origins = np.array([[a.origin.get(k, 0.0) for k in names] for a in learner.agents])
+        picks = origins[rng.integers(0, len(origins), calls)]
+        near = [dict(zip(names, row.tolist())) for row in picks + rng.normal(0, 0.002, picks.shape)]
+        teach = [(o, tutor(np.array(list(o.values())))) for o in near]
+        deciding, teacher = learner.clone_state(), learner.clone_state()
+        print_profile(f"{n} agents x {s} signals, decide", *profile_steps(lambda i: deciding.step(near[i]), calls), calls)
+        print_profile(f"{n} agents x {s} signals, learn", *profile_steps(lambda i: teacher.step(*teach[i]), calls), calls)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer sizes and rounds (a smoke run)")
     parser.add_argument("--rounds", type=int, default=9)
+    parser.add_argument("--profile", action="store_true", help="only where a step's time goes (cProfile)")
     args = parser.parse_args()
+    if args.profile:
+        profile_table([(1000, 8), (1000, 32)] if not args.quick else [(100, 8)], calls=100 if args.quick else 400)
+        return
     rounds = 3 if args.quick else args.rounds
     mountain_car_table(rounds)
     sizes = [(100, 8), (1000, 4)] if args.quick else [(10, 8), (100, 8), (1000, 8), (10000, 8), (1000, 4),
