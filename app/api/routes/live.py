@@ -107,6 +107,19 @@ def too_many_from(where: str) -> str:
     return close_reason(f"{where} sends more than {ADDRESS_MESSAGES_PER_S} messages a second over its connections")
 
 
+async def closed_over_budget(ws: WebSocket, budget: Budget, shared: Senders, where: str, now: float) -> bool:
+    """Count one message against the connection's budget and its address's; past either, the connection
+    is closed (1008, saying which) and ``True`` returned."""
+    if not budget.take(now):
+        await close_quietly(ws, 1008, f"more than {MESSAGES_PER_S} messages a second (bursts of {BURST}): "
+                                      "this connection is closed")
+        return True
+    if not shared.take(where, now):
+        await close_quietly(ws, 1008, too_many_from(where))
+        return True
+    return False
+
+
 async def close_quietly(ws: WebSocket, code: int, reason: str) -> None:
     """Close a connection that may be closing already, or whose client is gone (a best effort: the
     connection's own handler ends either way); the reason cut to fit a close frame (:func:`close_reason`)."""
@@ -171,12 +184,7 @@ async def live(ws: WebSocket, world_id: str) -> None:
             # The messages a client sent at once are all read without waiting: give the rest of the server
             # (the other worlds' streams, the routes) its turn after each one.
             await asyncio.sleep(0)
-            if not budget.take(clock()):
-                await close_quietly(ws, 1008, f"more than {MESSAGES_PER_S} messages a second (bursts of "
-                                              f"{BURST}): this connection is closed")
-                break
-            if not shared.take(where, clock()):
-                await close_quietly(ws, 1008, too_many_from(where))
+            if await closed_over_budget(ws, budget, shared, where, clock()):
                 break
             text = message.get("text")
             if text is None:

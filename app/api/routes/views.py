@@ -11,7 +11,7 @@ import asyncio
 from fastapi import APIRouter, WebSocket
 
 from ..security import close_reason, websocket_token_ok
-from .live import BURST, MESSAGES_PER_S, Budget, address, close_quietly, senders, too_many_from
+from .live import BURST, MESSAGES_PER_S, Budget, address, close_quietly, closed_over_budget, senders
 
 router = APIRouter(tags=["live"])
 
@@ -48,12 +48,7 @@ async def view_live(ws: WebSocket, view: str) -> None:
                 if receiver.result()["type"] == "websocket.disconnect":
                     return
                 # Read and dropped, but counted as the live connections' are: a page has nothing to say here.
-                if not budget.take(clock()):
-                    await close_quietly(ws, 1008, f"more than {MESSAGES_PER_S} messages a second (bursts of "
-                                                  f"{BURST}): this connection is closed")
-                    return
-                if not shared.take(where, clock()):
-                    await close_quietly(ws, 1008, too_many_from(where))
+                if await closed_over_budget(ws, budget, shared, where, clock()):
                     return
                 await asyncio.sleep(0)  # the other connections' turn
                 receiver = asyncio.ensure_future(ws.receive())
