@@ -17,7 +17,7 @@ thread draws the scene, the panel and the drive page.
 
 ``--taught`` first teaches both worlds over REST as a person would (a figure taken on untaught worlds says
 little): the arena by the collector's rules with a person's jitter (each wheel off by up to 15 at every
-decision) until its learners hold ``--agents`` agents (1,000) and its scene as many creation marks, the
+decision) until its learners hold ``--agents`` agents (1,000) or for :data:`TEACH_STEPS` decisions, the
 car one demonstration; ``--busy`` keeps one core busy with another process meanwhile, as a shared
 classroom machine is (the target then: every view converges on every choice, within 3 s).
 
@@ -47,6 +47,11 @@ MISSED_S = 15.0
 WORLDS = (("arena-2", "arena"), ("mountain-car-1", "mountain_car"))
 
 
+#: The most decisions the arena is taught over REST (today's learner makes few agents of a jittery tutor:
+#: 282 in 3,000 decisions here, so ``--agents`` may not be reached).
+TEACH_STEPS = 3000
+
+
 def teach(base: str, agents: int) -> dict[str, int]:
     """The arena taught by the collector with a person's jitter until it holds ``agents`` agents, the car
     one demonstration; over REST, both paused meanwhile. Returns the arena's agents and marks."""
@@ -59,7 +64,7 @@ def teach(base: str, agents: int) -> dict[str, int]:
         for world in ("arena-2", "mountain-car-1"):
             c.put(f"/worlds/{world}/paused", json={"paused": True})
         tutor, state = CollectorTutor(), c.get("/worlds/arena-2").json()
-        while sum(state["agents"].values()) < agents:
+        while sum(state["agents"].values()) < agents and state["step"] < TEACH_STEPS:
             left, right = (float(np.clip(v + rng.uniform(-15, 15), -100, 100)) for v in tutor(state["observations"]))
             state = c.post("/worlds/arena-2/step", json={"tutor": {"left": left, "right": right}}).json()
         car = c.get("/worlds/mountain-car-1").json()
