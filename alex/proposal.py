@@ -9,20 +9,21 @@ In order:
    nearest winning: they are only nearly valid, and the one that needs the smallest extension is the
    most adequate (a far validable agent with a wide margin would otherwise outvote a near one, which on
    the Mountain Car pushed against the velocity);
-3. else, with the tutor idle, the learner may **guess**: it does what the tutor did in the nearest
-   situation it demonstrated (:func:`follow`: the nearest point of the learner's memory of
-   demonstrations with the situation's signals present, not a doubted slip), and the nearest agent of
-   that action acts it out. The learners of one machine's effectors (the rover's two wheels) were shown
-   the same situations, so they follow the same one and together give a joint command the tutor gave:
-   each wheel guessing by its own nearest agent paired their actions into commands nobody showed on up
-   to 31% of autonomous steps, and on rover seeds where that happened the rover spun for ever (the
-   human-like tutor, seeds 0-39: 0.93 of the tutor's own windows, 7 seeds below 0.8; following the
-   demonstrated situation, 1.02 and 1). Where the memory has no such point, or no agent has its action,
-   the agents guess (:func:`guess`): the nearest acts, among those with the situation's presence pattern;
-   not one the tutor contradicted more than it confirmed (confidence below its start) while another can,
-   since a guess carries an agent beyond where the tutor showed it (on the rover most of those were born
-   on the human-like tutor's slips). A demonstrated situation or an agent whose guesses here kept
-   leading back is set aside (:mod:`alex.stalls`).
+3. else, with the tutor idle, the learner may **guess** (:func:`guess`): the agent nearest to the
+   situation acts, among those with the situation's presence pattern; not one the tutor contradicted
+   more than it confirmed (confidence below its start) while another can, since a guess carries an agent
+   beyond where the tutor showed it (on the rover most of those were born on the human-like tutor's
+   slips). An agent whose guesses here kept leading back is set aside (:mod:`alex.stalls`).
+
+When the world says that what the learners of its effectors would do together is no command the tutor
+gave (``Alex.step``'s ``follow``), the learner instead does what the tutor did in the nearest situation it
+demonstrated (:func:`follow`: the nearest point of its memory with the situation's signals present), and
+the nearest agent of that action acts it out. The learners of one machine's effectors (the rover's two
+wheels) were shown the same situations, so they follow the same one and together give a joint command the
+tutor gave: each wheel guessing by its own nearest agent paired their actions into commands nobody showed
+on up to 31% of autonomous steps (the human-like tutor, seeds 0-39: 0.93 of the tutor's own windows, 7
+seeds below 0.8; told to follow, 0.998 and 3). A demonstrated situation that kept leading back is set
+aside as an agent is.
 
 Distances are taken per signal relative to its observed domain, between the situation and each agent's
 validity box (zero inside it): :mod:`alex.nearness`.

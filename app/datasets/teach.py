@@ -154,22 +154,22 @@ class Reading:
     def taught_rows(self, episode: Any, observations: np.ndarray) -> np.ndarray:
         """Per step, the observations it is taught with: those the world's learners learnt it with (our
         export's ``learned`` info: a live command is learnt with the frame it answered), else the step's own."""
-        n = len(episode.actions)
-        if self.carried is not None and isinstance(episode.infos, Mapping) and "learned" in episode.infos:
-            learned = np.asarray(episode.infos["learned"], dtype=np.float64)
-            if learned.shape == (n, len(self.signals)):
-                return learned
-        return observations[:n]
+        learned = self._ours(episode, "learned", np.float64, (len(self.signals),))
+        return observations[: len(episode.actions)] if learned is None else learned
 
     def followed(self, episode: Any) -> np.ndarray:
         """Per step, whether the world told its learners to follow the nearest demonstrated situation (our
         export's ``followed`` info; a dataset made elsewhere: never)."""
+        followed = self._ours(episode, "followed", bool, ())
+        return np.zeros(len(episode.actions), dtype=bool) if followed is None else followed
+
+    def _ours(self, episode: Any, name: str, dtype: Any, shape: tuple[int, ...]) -> np.ndarray | None:
+        """The per-step info ``name`` our export writes, if this dataset is ours and it has that shape."""
         n = len(episode.actions)
-        if self.carried is not None and isinstance(episode.infos, Mapping) and "followed" in episode.infos:
-            followed = np.asarray(episode.infos["followed"], dtype=bool)
-            if followed.shape == (n,):
-                return followed
-        return np.zeros(n, dtype=bool)
+        if self.carried is None or not isinstance(episode.infos, Mapping) or name not in episode.infos:
+            return None
+        values = np.asarray(episode.infos[name], dtype=dtype)
+        return values if values.shape == (n, *shape) else None
 
     def actions(self, episode: Any) -> np.ndarray:
         """Per step and learner, the action that was taken (what a held-out episode is compared with)."""
@@ -226,10 +226,7 @@ def teach_episode(reading: Reading, learners: Mapping[str, Any], episode: Any,
             tutor = None if np.isnan(labels[t, i]) else reading.action(name, labels[t, i])
             if tutor is None and not idle:
                 continue
-            if followed[t] and tutor is None and isinstance(learner, Alex):
-                learner.step(x, follow=True)  # as the world told its learners, for the same learners
-            else:
-                learner.step(x, tutor)
+            learner.step(x, tutor, follow=bool(followed[t]) and tutor is None)  # as the world told its learners
             if counted is not None:
                 counted[name] += tutor is not None
     return len(labels)

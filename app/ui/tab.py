@@ -102,10 +102,6 @@ class Heavy:
             self._jobs[kind] = job
             self._cv.notify()
 
-    def busy(self) -> bool:
-        with self._cv:
-            return bool(self._jobs)
-
     def _loop(self) -> None:
         while True:
             with self._cv:

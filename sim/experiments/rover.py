@@ -183,7 +183,7 @@ class Session:
         nothing of the situation (it would guess). Each is told only that (the world's judgement of the joint
         command), never what the other would do. Without it (``joint=False``), seeds 0-39: the human-like
         tutor's windows 0.93 of the tutor's own, 7 seeds below 0.8, up to 31% of autonomous steps a pair
-        of commands never given; with it 1.03, and at most 1.6%."""
+        of commands never given; with it 0.998, 3 seeds below 0.8, and none."""
         if not self.joint or not self.judged():
             return False  # other imitators, and a session told not to judge the joint command
         known = self.known()
