@@ -40,12 +40,17 @@ import numpy as np
 from . import avrt, confidence, local_models
 from .actions import is_number
 from .feedback import Feedback
+from .memory import RATE_FACTOR, RECENT
 from .context_agents import ContextAgentStore
 from .parameters import Parameters
 from .perception import Situation
 from .nearness import nearest
 from .proposal import Proposal, closest
 from .state import LearnerState
+
+
+#: The most agents the trail keeps (:func:`join_trail`): one per set of signals seen along a trajectory.
+TRAIL = 8
 
 
 @dataclass
@@ -101,11 +106,10 @@ def learn_from_tutor(state: LearnerState, params: Parameters, situation: Situati
         reinforce_percepts(state, params, situation, decided, tutor_action, same)
     if right and proposal.source == "" and params.condense:
         # Condensing: a guess that gives the tutor's action needs no new agent (Hart's condensed nearest
-        # neighbour; RISE keeps a rule only where it is needed). The previous step's agent guessing right
-        # is the tutor going on with what it just showed: it grows along (extend_previous); so does it when
-        # the learner would only have kept the last action (no agent to guess with: ``autonomy`` other
-        # than guess, or a signal missing).
-        if params.extend_previous and (decided < 0 or int(store.ids[decided]) == state.previous_id):
+        # neighbour; RISE keeps a rule only where it is needed). The tutor going on with what it just
+        # showed is a trajectory: the previous step's agent grows along if it has the action
+        # (extend_previous), whoever guessed (see alex.learner, "Following a trajectory").
+        if params.extend_previous:
             extend_previous(state, params, situation, tutor_action, dmin, dmax, changes)
         if params.continuous and decided >= 0 and changes.extended is None:
             follow_tutor(state, np.array([decided]), tutor_action, situation)  # the guess was confirmed
@@ -181,6 +185,17 @@ def _gaps(store: ContextAgentStore, r: int, situation: Situation, spread: np.nda
     with np.errstate(invalid="ignore"):
         gap = np.maximum(np.maximum(store.lo[r] - x, x - store.hi[r]), 0.0) / spread
     return np.where(p & np.isfinite(gap), gap, 0.0)
+
+
+def reinforce_recall(state: LearnerState, params: Parameters, situation: Situation, tutor_action: Hashable) -> None:
+    """Before the labelled situation is kept: the memory's relevance learns from what recalling the nearest
+    demonstrated situation of an earlier visit would have done here (:meth:`alex.memory.Demonstrations.reinforce`)."""
+    memory = state.memory
+    if memory.n < 2 or not situation.values:
+        return
+    other = other_than_tutor(state, tutor_action)
+    memory.reinforce(situation.x, state.percepts.spread(situation.scale), lambda rows: ~other(rows),
+                     state.steps - RECENT, params.relevance_rate * RATE_FACTOR)
 
 
 def remember(state: LearnerState, situation: Situation, tutor_action: Hashable, doubted: bool = False) -> None:
@@ -264,8 +279,9 @@ def resolve_incompetence(state: LearnerState, params: Parameters, situation: Sit
             if params.continuous:
                 follow_tutor(state, np.array([k]), tutor_action, situation)
             return
-    if not extend_previous(state, params, situation, tutor_action, dmin, dmax, changes):
-        changes.created = create(state, params, situation, tutor_action, half, delta0)
+    if extend_previous(state, params, situation, tutor_action, dmin, dmax, changes):
+        return
+    changes.created = create(state, params, situation, tutor_action, half, delta0)
 
 
 def extend_previous(state: LearnerState, params: Parameters, situation: Situation, tutor_action: Hashable,
@@ -282,13 +298,10 @@ def extend_previous(state: LearnerState, params: Parameters, situation: Situatio
     one new agent per step without it. ``extend_previous=False`` always creates.
     """
     store = state.agents
-    if not params.extend_previous or state.previous_id is None:
+    if not params.extend_previous:
         return False
-    r = store.row_of.get(state.previous_id)
+    r = on_trail(state, situation.present)
     if r is None:
-        return False
-    ranged = np.isfinite(store.lo[r]) & np.isfinite(store.hi[r])
-    if not np.array_equal(ranged, situation.present):
         return False
     if not agrees(state, params, np.array([r]), situation, tutor_action, state.actions.same_as(tutor_action))[0]:
         return False
@@ -298,6 +311,46 @@ def extend_previous(state: LearnerState, params: Parameters, situation: Situatio
         follow_tutor(state, np.array([r]), tutor_action, situation)
     changes.extended = changes.grown = int(store.ids[r])
     return True
+
+
+def on_trail(state: LearnerState, present: np.ndarray) -> int | None:
+    """The row of the agent the trajectory under way continues with these signals present: the previous
+    step's agent if its ranges are on exactly these signals, else the latest agent of the trail with them
+    (``state.trail``: since the tutor last went idle, the latest agent that acted for each set of signals).
+    A signal missing for a step is a hole in the trajectory, not the start of another: on MountainCar-v0
+    with the velocity absent at one step in five, the agent made at such a step took the trajectory over
+    and the one pushing left stopped growing after two steps (136 steps to the goal after a demonstration,
+    20 test starts x 2 draws, against 122 when the trail kept it; a 1-NN of the same labels, 128)."""
+    store = state.agents
+    for agent_id in ([state.previous_id] if state.previous_id is not None else []) + state.trail[::-1]:
+        r = store.row_of.get(agent_id)
+        if r is not None and np.array_equal(np.isfinite(store.lo[r]) & np.isfinite(store.hi[r]), present):
+            return r
+    return None
+
+
+def join_trail(state: LearnerState, acting: int) -> list[int]:
+    """The trail (:func:`on_trail`) with agent ``acting`` the latest, in place of any agent with ranges on
+    the same signals; agents no longer living are dropped, and a few sets of signals are kept at most."""
+    store = state.agents
+
+    def ranged(agent_id: int) -> bytes | None:
+        r = store.row_of.get(agent_id)
+        return None if r is None else (np.isfinite(store.lo[r]) & np.isfinite(store.hi[r])).tobytes()
+
+    mine = ranged(acting)
+    kept = [k for k in state.trail if k != acting and ranged(k) not in (None, mine)]
+    return kept[-(TRAIL - 1):] + [acting]
+
+
+def other_than_tutor(state: LearnerState, tutor_action: Hashable) -> Callable[[np.ndarray], np.ndarray]:
+    """For rows of the memory: which were labelled with another action than ``tutor_action``."""
+    memory = state.memory
+    if is_number(tutor_action):
+        v, tol = float(tutor_action), state.actions.tolerance  # type: ignore[arg-type]
+        return lambda rows: ~(np.abs(memory.value[rows] - v) <= tol)
+    same = state.actions.same_as(tutor_action)
+    return lambda rows: ~same[memory.action[rows]]
 
 
 def absorb(state: LearnerState, params: Parameters, agent_id: int, situation: Situation) -> int | None:
@@ -347,6 +400,7 @@ def absorb(state: LearnerState, params: Parameters, agent_id: int, situation: Si
     state.destroyed_count += 1
     if state.previous_id == gone:
         state.previous_id = agent_id
+    state.trail = [agent_id if k == gone else k for k in state.trail]
     return gone
 
 

@@ -14,11 +14,16 @@ One :class:`Alex` controls one effector. Each call to :meth:`Alex.step` is one d
 :meth:`Alex.propose` runs 1 and 2 on the same path without changing anything.
 
 When the tutor is idle and no agent is valid or validable (incompetence without a tutor), ``autonomy``
-decides: ``"guess"`` (default) lets the agent nearest to the situation act (:func:`alex.proposal.guess`);
-``"maintain"`` keeps the last action (the paper's Mountain Car); ``"ask"`` keeps the last action and sets
-:attr:`Alex.tutor_needed` so the application can call the tutor (the paper's collaborative approach).
+decides: ``"guess"`` (default) recalls the nearest situation the tutor demonstrated and does what it did
+there (:mod:`alex.memory`, :func:`alex.proposal.follow`; distances over each signal's spread and a
+relevance the memory learns from the recall's own mistakes), the nearest agent of that action acting it
+out; ``"maintain"`` keeps the last action (the paper's Mountain Car); ``"ask"`` keeps the last action and
+sets :attr:`Alex.tutor_needed` so the application can call the tutor (the paper's collaborative approach).
 The guess is the validable concept carried one step further; on the rover a learner that maintained
-its last action instead passed no seed at all.
+its last action instead passed no seed at all. Recalling the demonstrated situation rather than letting
+the nearest agents vote is what a learner whose agents are near-points needs where no agent covers the
+test situations (LunarLander-v3 after 10 demonstrations, 20 test starts x 2 draws: -174 with the agents'
+vote, 45 recalling, a 1-NN of the same labels 148; after 1: -347, -137 and -158).
 
 **Stalls.** A guess that brings the learner back to the situation it was made in, again and again
 (``stall_repeats`` times, default 2; 0 turns it off), sets that agent aside there for a few seconds, and
@@ -33,9 +38,13 @@ too (:func:`alex.cooperation.resolve_conflict_alone`).
 
 **Following a trajectory.** When no agent can take in the tutor's action, the agent that acted at the
 previous step grows to include the situation if it has the tutor's action and the same present
-signals (``extend_previous``, :func:`alex.cooperation.extend_previous`); otherwise a new agent is
-created. Ranges then come from what the tutor distinguishes, not from how fast the trajectory moved:
-on the Mountain Car three agents cut at the velocity's sign changes.
+signals (``extend_previous``, :func:`alex.cooperation.extend_previous`; with a signal missing for a
+step, the latest agent of the trail with these signals, :func:`alex.cooperation.on_trail`); otherwise a
+new agent is created. It grows along also where the learner's own guess was right (condensing, below):
+the Context agents then carry the demonstrated stretches (Acrobot-v1 after one demonstration: 75% of the
+test decisions by valid agents, 83 steps to the goal beside the tree's 78, against 14% and 119 when only
+an agent that had itself guessed right grew). Ranges then come from what the tutor distinguishes, not
+from how fast the trajectory moved: on the Mountain Car three agents cut at the velocity's sign changes.
 
 **Widths.** A new agent's ranges have half-width ``initial_width`` (0: the point it was made at) of
 each signal's observed domain; each bound's tracker starts with the step ``delta_init`` (2%) of the
@@ -106,12 +115,12 @@ class Alex:
     ``extend_previous``        True    the previous step's agent grows along a demonstrated trajectory
     ``condense``               True    agents only where the learner's own decision was not the tutor's
     ``autonomy``               guess   tutor idle, no agent valid or validable: guess, maintain, ask
-    ``guess_neighbours``       3       the nearest agents that vote on a guess (1: the nearest alone; discrete)
+    ``guess_neighbours``       3       without a memory: the nearest agents that vote on a guess (1: the nearest alone)
     ``learn_in_autonomy``      False   the paper's growth and exclusion with the tutor idle
     ``action_tolerance``       0       numeric actions within it are the same action
     ``stall_repeats``          2       returns after which a guess is set aside there (0: off)
     ``relevance_rate``         0.05    how fast each signal's relevance in distances is learnt (0: off)
-    ``memory``                 2048    demonstrated situations kept so no range grows over another action's
+    ``memory``                 8192    demonstrated situations kept: no range grows over another action's, and the guess recalls them
     ``doubt``                  0       against a knowing agent, a tutor's action that at most 1 of this many
                                        earlier neighbours carries is a slip, not learnt (0: off)
     ``action_resolution``      0.05    Interval: tutor actions this share of it apart confirm an agent
@@ -239,6 +248,7 @@ class Alex:
             follow_domains(st, p, sit.scale)
         if tutor_action is not None:
             st.percepts.observe(sit.x, sit.present)
+            cooperation.reinforce_recall(st, p, sit, tutor_action)
         sit.measure(st.percepts.metric(sit.scale))
         store, stalls = st.agents, st.stalls
         if tutor_action is None:
@@ -278,10 +288,11 @@ class Alex:
                 if r >= 0:
                     store.selections[r] += 1
                     selected = int(store.ids[r])
-                # What the stall memory compares a guess by: a demonstrated situation followed is the joint
-                # command the tutor gave there, the same for every learner that follows it (never the
-                # learner's own part of it, which would tell the learners' stall memories apart).
-                acted = key if key < 0 else int(store.action[r])
+                # What the stall memory compares a guess by: its action (that of the agent acting it out);
+                # with ``follow``, the demonstrated situation followed, which is the joint command the tutor
+                # gave there, the same for every learner that follows it (never the learner's own part of
+                # it, which would tell the learners' stall memories apart).
+                acted = key if (follow or r < 0) and key < 0 else int(store.action[r])
                 applied, source = guessed, "guess"
             else:
                 if p.autonomy == "ask" and st.last_action is not None:
@@ -300,6 +311,7 @@ class Alex:
         # Only a step the tutor showed can be continued by extension (see cooperation.extend_previous).
         if tutor_action is None:
             st.previous_id = None
+            st.trail = []
         else:
             acting = self._acting_id(changes, selected, applied)
             # Nothing acted and the tutor kept the last action (a signal missing for a step): the agent
@@ -307,6 +319,10 @@ class Alex:
             kept = acting is None and changes.created is None and st.last_action is not None and \
                 st.actions.same(st.last_action, applied)
             st.previous_id = None if source == "doubted" else st.previous_id if kept else acting
+            if source == "doubted":
+                st.trail = []
+            elif acting is not None:
+                st.trail = cooperation.join_trail(st, acting)
         st.last_action = applied
         st.steps += 1
         return applied
@@ -376,17 +392,27 @@ class Alex:
     def _guess(self, sit: Situation, aside: list[int], follow: bool = False) -> tuple[int, int | None, Hashable]:
         """With the tutor idle and no agent valid or validable: the row of the agent that acts on a guess
         (-1: none), the key the stall memory knows the guess by (``None``: no guess) and the action guessed.
-        The key is the guessing agent's id, or with ``follow`` (the world said the joint command would be
-        none the tutor gave, :meth:`step`) the demonstrated situation followed, ``-(row + 1)`` of the
-        memory (:func:`alex.proposal.follow`)."""
+
+        The guess recalls the nearest demonstrated situation of the memory and does what the tutor did
+        there (:func:`alex.proposal.follow`; distances by the memory's learnt metric, the tutor's doubted
+        slips left out), acted out by the nearest agent of that action; the key is then ``-(row + 1)`` of
+        the memory. With ``follow`` (the world said the joint command would be none the tutor gave,
+        :meth:`step`) distances are the domains' widths alone, so that the learners of one machine's
+        effectors recall the same situation. Only with an empty memory (``memory=0``) do the nearest agents
+        vote instead (:func:`alex.proposal.guess`), the key being the guessing agent's id."""
         if self._params.autonomy != "guess" or (not follow and self._keeps(sit)):
             return -1, None, None
         st = self._state
         p = self._params
-        if follow:
-            followed = proposal.follow(st.agents, st.memory, st.actions, sit, aside, p.initial_confidence)
-            if followed is not None:
-                return followed
+        metric = None if follow else st.memory.metric(st.percepts.spread(sit.scale))
+        recalled = proposal.follow(st.agents, st.memory, st.actions, sit, aside, p.initial_confidence, metric,
+                                   doubted=follow)
+        if recalled is not None:
+            r, key, value = recalled
+            if not p.continuous and isinstance(value, float):
+                # The memory keeps numbers as values; a discrete action is given back as the tutor gave it.
+                value = st.actions.values[int(np.nanargmin(np.abs(st.actions.numeric - value)))]
+            return r, key, value
         # Continuous agents each own their action: a vote among them is the nearest agent's.
         r = proposal.guess(st.agents, sit, [k for k in aside if k >= 0], st.stalls, p.initial_confidence,
                            1 if p.continuous else p.guess_neighbours)

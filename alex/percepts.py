@@ -47,7 +47,7 @@ FLOOR = 0.01
 MIN_SPREAD = 1e-3
 
 
-def _normalised(w: np.ndarray) -> np.ndarray:
+def normalised(w: np.ndarray) -> np.ndarray:
     """``w`` with every entry at least :data:`FLOOR` and a mean of 1: the entries at the floor stay
     there, the others share what is left in proportion."""
     s = w.size
@@ -138,7 +138,7 @@ class Percepts:
         total = float(np.abs(diff).sum())
         if not np.isfinite(total) or total <= 0.0:
             return
-        self.weight = _normalised(self.weight + self.rate * self.s * diff / total)
+        self.weight = normalised(self.weight + self.rate * self.s * diff / total)
         self.changed += 1
 
     def credit(self, columns: np.ndarray) -> None:
@@ -149,7 +149,7 @@ class Percepts:
             return
         diff = np.bincount(columns, minlength=self.s).astype(float)
         diff = diff / diff.sum() - 1.0 / self.s
-        self.weight = _normalised(self.weight + self.rate * self.s * diff)
+        self.weight = normalised(self.weight + self.rate * self.s * diff)
         self.changed += 1
 
     # -- snapshots -------------------------------------------------------------------------------------

@@ -9,21 +9,22 @@ In order:
    nearest winning: they are only nearly valid, and the one that needs the smallest extension is the
    most adequate (a far validable agent with a wide margin would otherwise outvote a near one, which on
    the Mountain Car pushed against the velocity);
-3. else, with the tutor idle, the learner may **guess** (:func:`guess`): the agent nearest to the
-   situation acts, among those with the situation's presence pattern; not one the tutor contradicted
-   more than it confirmed (confidence below its start) while another can, since a guess carries an agent
-   beyond where the tutor showed it (on the rover most of those were born on the human-like tutor's
-   slips). An agent whose guesses here kept leading back is set aside (:mod:`alex.stalls`).
+3. else, with the tutor idle, the learner may **guess** (:func:`follow`): it recalls the nearest situation
+   the tutor demonstrated (the nearest point of its memory with the situation's signals present, by the
+   memory's learnt metric, the tutor's doubted slips left out, :mod:`alex.memory`), does what the tutor
+   did there, and the nearest agent of that action acts it out. A demonstrated situation whose guesses
+   here kept leading back is set aside (:mod:`alex.stalls`). Only a learner without a memory
+   (``memory=0``) lets its agents guess (:func:`guess`): the nearest agents vote, among those with the
+   situation's presence pattern; not one the tutor contradicted more than it confirmed (confidence below
+   its start) while another can.
 
 When the world says that what the learners of its effectors would do together is no command the tutor
-gave (``Alex.step``'s ``follow``), the learner instead does what the tutor did in the nearest situation it
-demonstrated (:func:`follow`: the nearest point of its memory with the situation's signals present), and
-the nearest agent of that action acts it out. The learners of one machine's effectors (the rover's two
-wheels) were shown the same situations, so they follow the same one and together give a joint command the
-tutor gave: each wheel guessing by its own nearest agent paired their actions into commands nobody showed
-on up to 31% of autonomous steps (the human-like tutor, seeds 0-39: 0.93 of the tutor's own windows, 7
-seeds below 0.8; told to follow, 0.998 and 3). A demonstrated situation that kept leading back is set
-aside as an agent is.
+gave (``Alex.step``'s ``follow``), the learner recalls the same way, but over the domains' widths alone
+and with every point (doubted ones too): the learners of one machine's effectors (the rover's two wheels)
+were shown the same situations, so they follow the same one and together give a joint command the tutor
+gave, which each one's own learnt metric would not promise: each wheel guessing on its own paired their
+actions into commands nobody showed on up to 31% of autonomous steps (the human-like tutor, seeds 0-39,
+with the agents' vote: 0.93 of the tutor's own windows, 7 seeds below 0.8; told to follow, 0.998 and 3).
 
 Distances are taken per signal relative to its observed domain, between the situation and each agent's
 validity box (zero inside it): :mod:`alex.nearness`.
@@ -104,14 +105,16 @@ def closest(store: ContextAgentStore, pool: np.ndarray, situation: Situation) ->
 
 
 def follow(store: ContextAgentStore, memory: Demonstrations, actions: ActionTable, situation: Situation,
-           aside: list[int], trust: float) -> tuple[int, int, Hashable] | None:
+           aside: list[int], trust: float, metric: np.ndarray | None = None,
+           doubted: bool = True) -> tuple[int, int, Hashable] | None:
     """A guess that follows the nearest demonstrated situation (see the module docstring): the row of the
     agent that acts it out (-1: none has its action), the stall key of the situation followed, ``-(row +
     1)`` of the memory, and the tutor's action there, which is what is applied (learners that follow the
     same situation apply the joint command the tutor gave there, exactly); ``None`` if the memory has no
-    point to follow. ``aside``: stall keys set aside here (negative: the memory's points; others: agents)."""
+    point to follow. ``aside``: stall keys set aside here (negative: the memory's points; others: agents);
+    ``metric`` and ``doubted``: :meth:`Demonstrations.anchor`'s."""
     skip = {-k - 1 for k in aside if k < 0}
-    point = memory.anchor(situation.x, situation.scale, skip, StallMemory.NEAR)
+    point = memory.anchor(situation.x, situation.scale, skip, StallMemory.NEAR, metric, doubted)
     if point < 0:
         return None
     index = int(memory.action[point])

@@ -13,7 +13,9 @@ on); continuous agents each own their action's entry. A version 1 snapshot is co
 agent alone, ``guess_neighbours=1``), the memory starts from
 the agents' creation points and their actions (each was a situation the tutor labelled), the percepts
 start unknown (distances then use the domains' widths, as version 1 did, until the tutor labels
-again). Any other version is refused with an error naming it.
+again). Any other version is refused with an error naming it. Within version 2, later keys are read
+when present and defaulted when not: the memory's relevance (``memory.weight``, every signal alike) and
+the trail of the trajectory under way (``trail``, the previous step's agent alone).
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ import numpy as np
 
 from .actions import check_action, is_number, space_from_json, space_to_json
 from .context_agents import ContextAgentStore
+from .cooperation import TRAIL
 from .memory import Demonstrations
 from .parameters import Parameters
 from .percepts import Percepts
@@ -61,6 +64,7 @@ def to_dict(params: Parameters, state: LearnerState) -> dict[str, Any]:
         "rng": copy.deepcopy(state.rng.bit_generator.state),
         "clamped_scale": [float(v) if math.isfinite(v) else None for v in state.clamped_scale],
         "previous_id": state.previous_id,
+        "trail": list(state.trail),
         "stalls": state.stalls.to_dict(),
         "percepts": state.percepts.to_dict(),
         "memory": state.memory.to_dict(),
@@ -121,6 +125,11 @@ def from_dict(d: Mapping[str, Any]) -> tuple[Parameters, LearnerState]:
         state.clamped_scale = np.array([np.nan if v is None else v for v in d["clamped_scale"]], dtype=float)
         prev = d["previous_id"]
         state.previous_id = None if prev is None else int(prev)
+        trail = d.get("trail", [] if prev is None else [int(prev)])
+        if not isinstance(trail, list) or len(trail) > TRAIL or any(isinstance(k, bool) or not isinstance(k, int)
+                                                                     for k in trail):
+            raise ValueError(f"trail must be a list of at most {TRAIL} agent ids")
+        state.trail = trail
         if "stalls" in d:  # snapshots written before stalls were watched have none
             state.stalls = StallMemory.from_dict(d["stalls"], params.stall_repeats)
             state.stalls.check(len(state.signals.names), state.steps, state.next_id, len(state.actions.values),
@@ -227,6 +236,9 @@ def check(params: Parameters, state: LearnerState) -> None:
         raise ValueError(f"clamped_scale: {state.clamped_scale.size} widths for {len(sig.names)} signals")
     if state.previous_id is not None and state.previous_id not in store.row_of:
         raise ValueError(f"previous_id {state.previous_id} is no living agent")
+    for k in state.trail:
+        if k not in store.row_of:
+            raise ValueError(f"trail: agent {k} is no living agent")
     for a in state.actions.values:
         check_action(a, params.action_space, params.action_tolerance)
     if state.last_action is not None:

@@ -45,6 +45,9 @@ class LearnerState:
         #: The agent whose action was applied at the last step, if the tutor acted then (created,
         #: extended or selected): the one that may extend along a demonstrated trajectory.
         self.previous_id: int | None = None
+        #: Since the tutor last went idle, the latest agent that acted for each set of signals present, the
+        #: latest last (:func:`alex.cooperation.on_trail`).
+        self.trail: list[int] = []
         #: Context agents created and destroyed over the learner's life.
         self.created_count = 0
         self.destroyed_count = 0

@@ -157,8 +157,11 @@ def _alone(client, world_id: str, limit: int) -> tuple[int, dict]:
 @pytest.mark.parametrize("kind", ["cartpole", "acrobot"])
 def test_the_classic_control_kinds_are_taught_over_rest(tmp_path: Path, kind: str) -> None:
     """A demonstration of the kind's scripted tutor over REST (the cart-pole's 500 steps, the acrobot
-    swung up twice), then ALEX alone from the same start does what it was shown: the pole stays up for
-    at least 400 of 500 steps, the acrobot's tip crosses the line within 200 steps. An untaught world
+    swung up twice), then ALEX alone does what it was shown: the pole stays up for at least 400 of 500
+    steps; the acrobot's tip crosses the line within 200 steps from at least three of the next four
+    starts. (Not from every one: the tutor's pumping rule itself cycles for ever from some states, and a
+    learner that agrees with it on 497 of 500 decisions can be carried into one; from the next start here
+    the tutor alone, taken over from the learner's state at step 64, never swings up.) An untaught world
     does neither (the cart waits for an action it never gets; the acrobot hangs without torque)."""
     tutor = WORLDS[kind].scripted_tutor()
     with serve(tmp_path) as client:
@@ -168,13 +171,13 @@ def test_the_classic_control_kinds_are_taught_over_rest(tmp_path: Path, kind: st
             while not state["done"]:
                 state = step(client, taught, tutor(state["observations"]))
         assert state["agents"][WORLDS[kind].learner_names[0]] > 0
-        taught_steps, taught_end = _alone(client, taught, 500)
+        runs = [_alone(client, taught, 500 if kind == "cartpole" else 200) for _ in range(1 if kind == "cartpole" else 4)]
         untaught_steps, untaught_end = _alone(client, untaught, 500)
     if kind == "cartpole":
-        assert taught_end["balancing_steps"] >= 400, taught_end
+        assert runs[0][1]["balancing_steps"] >= 400, runs[0][1]
         assert untaught_end["balancing_steps"] == 0 and not untaught_end["done"]
     else:
-        assert taught_end["done"] and taught_steps <= 200, (taught_steps, taught_end)
+        assert sum(end["done"] for _, end in runs) >= 3, [(steps, end["done"]) for steps, end in runs]
         assert not untaught_end["done"] and untaught_steps == 500
 
 

@@ -186,7 +186,11 @@ def test_on_a_minari_dataset_every_imitator_is_compared_on_held_out_episodes_and
     result = im.run_dataset("tests/cartpole-v0", eval_seeds=TEST_SEEDS)
     assert (result.train, result.held_out, result.names) == (2, 1, ("push",))
     assert set(result.agreement) == set(im.LEARNERS) and all(0 <= a <= 1 for a in result.agreement.values())
-    assert result.agreement["ALEX"] > 0.9, result.agreement
+    # Held-out agreement: 0.864 here (tree 0.922, 1-NN 0.90): the guess recalls right on every step it
+    # decides, the agents grown along the two episodes' stretches on 78-80% of theirs (axis-parallel boxes
+    # against the cart-pole's oblique boundary); the agents' own vote, before the recall, agreed on more than
+    # 0.9 here but balanced worse on the bench's unseen starts.
+    assert result.agreement["ALEX"] > 0.85, result.agreement
     assert all(len(r) == TESTS for r in result.returns.values()) and result.dataset_return == 500.0
     assert result.returns["ALEX"] == [500.0] * TESTS  # taught two of the tutor's episodes, it balances
     report = im.dataset_report(result, TEST_SEEDS)

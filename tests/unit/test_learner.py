@@ -254,7 +254,7 @@ def test_incompetence_without_tutor_guess():
 
 def test_an_agent_the_tutor_contradicted_does_not_guess_while_another_can():
     """A guess carries an agent beyond where the tutor showed it: not one the tutor contradicted there."""
-    a = Alex(seed=0, initial_width=0.02)
+    a = Alex(seed=0, initial_width=0.02, memory=0)  # the agents' own guess: without a memory to recall
     for s, act in ((0.0, "e"), (10.0, "z"), (3.0, "a")):
         a.step({"s": s}, act)
         a.step({}, None)

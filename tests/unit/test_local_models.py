@@ -25,9 +25,12 @@ def test_a_local_linear_model_learns_a_ramp_with_one_agent():
         assert a.propose({"x": x}) == pytest.approx(2 * x - 1, abs=0.05)
 
 
-def test_running_means_need_an_agent_per_tolerance_of_the_ramp():
+def test_running_means_follow_a_ramp_within_the_tolerance():
+    """An agent's running mean holds while the ramp stays within the tolerance (5% of the interval: 0.2) of
+    it; beyond, the guess recalls the nearest demonstrated point, which was right along the demonstration
+    (condensing): no agent per tolerance of the ramp, and every proposal within the tolerance."""
     a = ramp("mean")
-    assert 3 <= len(a.agents) <= 8  # the ramp spans 2, the tolerance is 5% of the interval: 0.2
+    assert 1 <= len(a.agents) <= 8
     for x in (0.1, 0.3, 0.5, 0.9):
         assert a.propose({"x": x}) == pytest.approx(2 * x - 1, abs=0.2)
 

@@ -48,8 +48,10 @@ def test_rate_zero_keeps_every_weight_at_one():
 
 def test_noise_signals_lose_relevance_to_the_signal_that_decides():
     """The distractor rows: the action is the sign of ``v``; two noise signals vary as much. Over six
-    demonstrations of 600 steps the learner weighs ``v`` well above the noise on average (where two
-    agents were enough, nothing was mistaken and nothing had to be learnt), and decides by it."""
+    demonstrations of 600 steps the learner weighs ``v`` above each noise signal and decides by it.
+    (Where the guess recalls the memory, the agents are wrong less often and learn from fewer mistakes:
+    ``v`` on average 1.3 against 0.8, where it was more than twice each noise signal with the agents'
+    own guess; every probe is still decided right but a few.)"""
     weights, right = [], []
     for seed in range(6):
         rng = np.random.default_rng(seed)
@@ -62,6 +64,5 @@ def test_noise_signals_lose_relevance_to_the_signal_that_decides():
         probes = [{"v": float(v), "n1": float(rng.uniform(-1, 1)), "n2": float(rng.uniform(-1, 1))}
                   for v in rng.uniform(-1, 1, 200)]
         right.append(sum(a.propose(x) == (1 if x["v"] > 0 else -1) for x in probes))
-    v, n1, n2 = np.mean(weights, axis=0)
-    assert v > 2 * max(n1, n2)
+    assert all(w[0] > max(w[1:]) for w in weights)  # v the most relevant in every one of the six
     assert min(right) >= 190

@@ -250,7 +250,7 @@ def test_a_guess_is_the_vote_of_the_three_nearest_agents_by_inverse_distance():
     agent acts); with ``guess_neighbours=1`` the nearest alone does, as before."""
     shown = [(0.0, "c"), (10.0, "c"), (4.0, "a"), (5.3, "b"), (6.5, "b")]
     for k, expected in ((3, "b"), (1, "a")):
-        learner = Alex(seed=0, guess_neighbours=k, extend_previous=False, condense=False)
+        learner = Alex(seed=0, guess_neighbours=k, extend_previous=False, condense=False, memory=0)
         for x, act in shown:
             learner.step({"x": x}, act)
         assert len(learner.agents) == 5

@@ -126,7 +126,10 @@ def trap(s: float, action: str) -> float:
 
 def taught(shifted: bool = False, **params) -> Alex:
     """Agents e (s=0), z (10), p (3) and q (7); ``shifted``: after one at s=1.5 was created and destroyed
-    (and two e's were shown beside it), so that agent ids and rows differ."""
+    (and two e's were shown beside it), so that agent ids and rows differ. Without a memory (``memory=0``,
+    unless given) the agents guess themselves (:func:`alex.proposal.guess`): what is set aside is an agent;
+    with one, the guess recalls the memory's points, which are set aside instead (tests below)."""
+    params.setdefault("memory", 0)
     learner = Alex(seed=0, **params)
     lessons = [(0.0, "e"), (10.0, "z")]
     if shifted:
