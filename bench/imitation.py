@@ -16,7 +16,9 @@ of them was shown:
 
 Tasks: Gymnasium's ``MountainCar-v0`` (the tutor pushes in the direction of the velocity; figure: steps
 to the goal and goals reached; also with two pure-noise signals, and with the velocity absent on 20% of
-steps), ``CartPole-v1`` (a linear state-feedback tutor; figure: episode length), ``Pendulum-v1``
+steps), ``CartPole-v1`` (a linear state-feedback tutor; figure: episode length), ``Acrobot-v1`` (the tutor pumps
+along the second joint's velocity, :func:`sim.tutors.acrobot_tutor`; figure: steps until the tip crosses the
+line, at most 500), ``Pendulum-v1``
 (energy-shaping swing-up and PD at the top, continuous torque; figure: return), ``LunarLander-v3``
 with Gymnasium's own heuristic pilot as the tutor (``gymnasium.envs.box2d.lunar_lander.heuristic``;
 figure: return), on its four discrete engines and continuous (``lunar-continuous``: the main and the
@@ -39,7 +41,10 @@ follow the training in the same world; ALEX's boxes there are those of ``python 
 Printed: one table of the figures (the tutor's own on the same test starts in the last column), one of
 the microseconds per decision of each learner (its ``step`` calls in the test episodes of this run) and
 its size (ALEX: Context agents; tree: nodes; 1-NN: stored samples; hoeffding: nodes; the rover: both
-wheels), with where ALEX's test decisions came from (valid, validable or guess agents). One PNG per task
+wheels), with where ALEX's test decisions came from (valid or validable agents, a guess recalling the
+nearest demonstrated situation, or the last action kept). Beside each row of figures, whether ALEX's
+figure plus one standard error reaches the better of the tree and the 1-NN, and whether its agents are at
+most a fifth of the labels (``verdict`` in the JSON). One PNG per task
 in ``--out``: the figure against the demonstrations and against the labels used, one line per learner,
 the tutor as a horizontal line.
 
@@ -364,6 +369,12 @@ def cartpole_tutor(state: np.ndarray) -> int:
     return tutors.cartpole_tutor(dict(zip(tutors.CARTPOLE_SIGNALS, (float(v) for v in state), strict=True)))
 
 
+def acrobot_tutor(state: np.ndarray) -> int:
+    """:func:`sim.tutors.acrobot_tutor` (pump along the second joint's velocity) in gym's actions: 0 is a
+    torque of -1, 2 of +1."""
+    return 1 + tutors.acrobot_tutor({"theta2_dot": float(state[5])})
+
+
 def pendulum_tutor(state: np.ndarray) -> float:
     """:func:`sim.tutors.pendulum_tutor` on gym's observation vector."""
     cos, sin, omega = (float(v) for v in state)
@@ -447,6 +458,7 @@ def lunar_tutor(continuous: bool) -> Callable[[np.ndarray], Hashable]:
 
 
 MC_SIGNALS = ("position", "velocity")
+ACROBOT_SIGNALS = ("cos_theta1", "sin_theta1", "cos_theta2", "sin_theta2", "theta1_dot", "theta2_dot")
 LUNAR_SIGNALS = ("x", "y", "vx", "vy", "angle", "angular_velocity", "left_leg", "right_leg")
 GYM_TASKS = {
     t.name: t
@@ -460,6 +472,7 @@ GYM_TASKS = {
                 cartpole_tutor, {0, 1}, "length"),
         GymTask("pendulum", "Pendulum-v1", ("cos_theta", "sin_theta", "angular_velocity"), pendulum_tutor,
                 Interval(-2.0, 2.0), "return", continuous=True),
+        GymTask("acrobot", "Acrobot-v1", ACROBOT_SIGNALS, acrobot_tutor, {0, 1, 2}, "steps"),
         GymTask("lunar", "LunarLander-v3", LUNAR_SIGNALS, lunar_tutor(False), {0, 1, 2, 3}, "return"),
         GymTask("lunar-continuous", "LunarLander-v3", LUNAR_SIGNALS, lunar_tutor(True), Interval(-1.0, 1.0), "return",
                 continuous=True, effectors=("main", "lateral"), env_kwargs={"continuous": True}),
@@ -631,7 +644,8 @@ class TaskResult:
     def to_dict(self) -> dict[str, Any]:
         return {"figure": self.figure, "seconds": self.seconds, "rows": [
             {"protocol": r.protocol, "budget": r.budget, "demonstrations": r.demos, "demo_labels": r.demo_labels(),
-             "tutor": r.tutor.to_dict(), "learners": {n: c.to_dict() for n, c in r.cells.items()}} for r in self.rows]}
+             "tutor": r.tutor.to_dict(), "learners": {n: c.to_dict() for n, c in r.cells.items()},
+             "verdict": verdict(self, r)} for r in self.rows]}
 
 
 # -- the protocols --------------------------------------------------------------------------------------------
@@ -914,6 +928,34 @@ def _table(header: Sequence[str], lines: Sequence[Sequence[str]]) -> str:
     return "\n".join([fmt(header), "  ".join("-" * w for w in widths), *map(fmt, lines)])
 
 
+#: What ALEX is measured against on every row: the better of these (issue: at least the best plain imitator).
+PLAIN = ("tree", "1-NN")
+#: Context agents at most this share of the labels.
+AGENT_SHARE = 0.2
+
+
+def standard_error(result: TaskResult, cell: Cell) -> float:
+    """The standard error of a cell's figure (over test episodes x draws; rover: windows)."""
+    n = len(cell.scores)
+    return float(np.std(cell.scores, ddof=1) / math.sqrt(n)) if n > 1 else math.nan
+
+
+def verdict(result: TaskResult, row: Row) -> dict[str, Any]:
+    """ALEX beside the better plain imitator of the row: ``meets`` when ALEX's figure plus one standard
+    error reaches it (lower is better for steps), and its agents against the labels."""
+    alex = row.cells.get("ALEX")
+    plain = [row.cells[n] for n in PLAIN if n in row.cells and row.cells[n].scores]
+    if alex is None or not alex.scores or not plain:
+        return {}
+    best = max(plain, key=result.value)
+    se = standard_error(result, alex)
+    reach = result.value(alex) + (se if math.isfinite(se) else 0.0)
+    agents, labels = _mean(alex.sizes) or 0.0, _mean(alex.labels) or 0.0
+    return {"best": next(n for n in PLAIN if n in row.cells and row.cells[n] is best), "se": _finite(se),
+            "meets": bool(reach >= result.value(best)), "agents_per_label": agents / labels if labels else None,
+            "within_budget": bool(labels and agents <= AGENT_SHARE * labels)}
+
+
 def report(results: Sequence[TaskResult]) -> str:
     """The two tables: figures (supervised rows: ``+corrections`` beside each learner's figure), then
     microseconds per decision / model size and ALEX's sources."""
@@ -922,8 +964,13 @@ def report(results: Sequence[TaskResult]) -> str:
     for result in results:
         for row in result.rows:
             sup = row.protocol == "supervised"
+            v = verdict(result, row)
+            judged = ["-", "-"] if not v else [
+                f"{'yes' if v['meets'] else 'NO'} ({v['best']}; SE {v['se']:.1f})" if v["se"] is not None
+                else f"{'yes' if v['meets'] else 'NO'} ({v['best']})",
+                f"{'yes' if v['within_budget'] else 'NO'} ({v['agents_per_label']:.2f})"]
             figures.append([result.name, row.protocol, row.budget, f"{row.demo_labels():.0f}",
-                            *(_figure(result, row.cells[n], sup) for n in names), _figure(result, row.tutor)])
+                            *(_figure(result, row.cells[n], sup) for n in names), _figure(result, row.tutor), *judged])
             shares = row.cells["ALEX"].shares() if "ALEX" in row.cells else {}
             costs.append([result.name, row.protocol, row.budget,
                           *(f"{row.cells[n].us:.0f} / {_mean(row.cells[n].sizes) or 0:.0f}" for n in names),
@@ -934,7 +981,10 @@ def report(results: Sequence[TaskResult]) -> str:
              "window (the tutor: its own windows).\nsupervised rows: +corrections beside each learner's figure "
              "(labels = the demonstration's + corrections).")
     return "\n".join([
-        _table(["task", "protocol", "budget", "labels", *names, TUTOR], figures), units, "",
+        _table(["task", "protocol", "budget", "labels", *names, TUTOR, "ALEX >= best plain", "agents <= labels/5"],
+               figures), units,
+        "ALEX >= best plain: ALEX's figure plus one standard error reaches the better of tree and 1-NN; agents <= "
+        "labels/5: ALEX's Context agents (all its learners) per label used, in brackets.", "",
         _table(["task", "protocol", "budget", *(f"{n} us/size" for n in names), "ALEX valid/validable/guess/kept %"], costs),
         "us: microseconds per test decision; size: ALEX agents, tree nodes, 1-NN samples, hoeffding nodes "
         "(rover: both wheels).",
