@@ -1,6 +1,8 @@
 """The UI's agent inspector and policy map (paper Figures 10, 4 and 6), redrawn a few times a second.
 
-The inspector lists a learner's Context agents (id, action, confidence, how often selected), sortable,
+The inspector says where the learner's current decision came from (the tutor, a valid or a validable
+agent, a guess recalling the nearest demonstrated situation, the last action kept), then lists its
+Context agents (id, action, confidence, how often selected), sortable,
 marking the one acting with the tutor idle, the ones valid or validable right now, and any set aside
 (its guesses kept leading back to the same situation, :mod:`alex.stalls`); for the selected agent it
 draws each signal's validity range (filled), validable range (hatched) and current value, with numbers on
@@ -37,11 +39,36 @@ def _copy(world: Any, learner: str) -> dict[str, Any]:
         "valid": set(decision.valid) if decision else set(),
         "validable": set(decision.validable) if decision else set(),
         "acting": decision.selected if decision and decision.tutor_action is None else None,
+        "source": decision.source if decision else None,
+        "selected": decision.selected if decision else None,
         "set_aside": set(decision.set_aside) if decision else set(),
         "observations": dict(world.observations),
         "signals": list(alex.signals),
         "domains": {s: alex.domain(s) for s in alex.signals},
     }
+
+
+#: What the inspector says of the current decision, by :attr:`alex.Decision.source`.
+SAYS = {
+    "tutor": "the tutor's action (learnt)",
+    "doubted": "the tutor's action, doubted as a slip: kept in the memory, learnt by no agent",
+    "valid": "agent {id}, valid here",
+    "validable": "agent {id}, validable here (nearly valid)",
+    "guess": "a guess: what the tutor did in the nearest demonstrated situation (no agent valid or validable)",
+    "maintain": "the last action kept (no agent valid or validable, nothing to recall)",
+    "none": "nothing yet: no demonstration",
+}
+
+
+def decision_line(data: dict[str, Any]) -> str:
+    """One line on where the learner's current decision came from (valid, validable, a guess, ...)."""
+    source = data.get("source")
+    if source is None:
+        return "Now: no decision yet"
+    said = SAYS.get(source, source).format(id=data.get("selected"))
+    if source == "guess" and data.get("selected") is not None:
+        said += f", acted out by agent {data['selected']}"
+    return f"Now: **{source}**, {said}"
 
 
 class AgentsPanel:
@@ -129,7 +156,7 @@ class AgentsPanel:
             marks += ["set aside"] if a.id in data["set_aside"] else []  # its guesses led back here (alex.stalls)
             rows.append(f"| {a.id} | {a.action} | {a.confidence:.2f} | {a.selections} | {', '.join(marks)} |")
         more = f"\n\n{len(agents)} agents; {len(now)} valid or validable now" if agents else "\n\nno agent yet"
-        self.table.content = "\n".join(rows) + more
+        self.table.content = decision_line(data) + "\n\n" + "\n".join(rows) + more
         wanted = int(self.agent_id.value)
         chosen = next((a for a in agents if a.id == wanted), None) if wanted >= 0 else (agents[0] if agents else None)
         if chosen is None or not chosen.ranges:  # say so, rather than leave another world's agent drawn

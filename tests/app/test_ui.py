@@ -240,6 +240,25 @@ def test_the_inspector_marks_the_agent_acting_with_the_tutor_idle(ui):
     assert "**acts**" in row
 
 
+def test_the_inspector_says_where_the_current_decision_came_from(ui):
+    owner = taught_car(ui, 30)
+    owner.step(1, {"motor": None})
+    decision = owner.learner("motor").last_decision
+    panel = ui.agents_panel
+    assert wait_for(lambda: panel.table.content.startswith(f"Now: **{decision.source}**"))
+    owner.step(1, {"motor": 1})
+    assert wait_for(lambda: panel.table.content.startswith("Now: **tutor**, the tutor's action"))
+
+
+def test_the_decision_line_names_the_agent_or_the_recall():
+    from app.ui.agents import decision_line
+
+    assert decision_line({"source": "valid", "selected": 7}) == "Now: **valid**, agent 7, valid here"
+    said = decision_line({"source": "guess", "selected": 3})
+    assert "nearest demonstrated situation" in said and said.endswith("acted out by agent 3")
+    assert decision_line({"source": None}) == "Now: no decision yet"
+
+
 def test_switching_worlds_removes_nothing_twice(ui, recwarn):
     """Scene nodes went with the scene's reset and were removed again after it: viser warned once per
     node (390 of 399 lines of a server's log)."""
