@@ -120,7 +120,7 @@ class Alex:
     ``action_tolerance``       0       numeric actions within it are the same action
     ``stall_repeats``          2       returns after which a guess is set aside there (0: off)
     ``relevance_rate``         0.05    how fast each signal's relevance in distances is learnt (0: off)
-    ``memory``                 8192    demonstrated situations kept: no range grows over another action's, and the guess recalls them
+    ``memory``                 4096    demonstrated situations kept: no range grows over another action's, and the guess recalls them
     ``doubt``                  0       against a knowing agent, a tutor's action that at most 1 of this many
                                        earlier neighbours carries is a slip, not learnt (0: off)
     ``action_resolution``      0.05    Interval: tutor actions this share of it apart confirm an agent

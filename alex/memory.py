@@ -7,7 +7,7 @@ grows, and is never created wide, over a situation the tutor labelled with anoth
 range moves, the learner asks this memory whether the new box would contain such a point
 (:meth:`Demonstrations.contradicts`).
 
-The memory keeps at most ``capacity`` labelled situations (the learner's ``memory`` parameter, 8,192 by
+The memory keeps at most ``capacity`` labelled situations (the learner's ``memory`` parameter, 4,096 by
 default): every one while it has room, then a uniform sample of all seen so far (reservoir sampling,
 Vitter's algorithm R, each draw seeded by the count of situations seen: learners shown the same situations
 keep the same sample). Per point it holds the observation
@@ -47,7 +47,10 @@ import numpy as np
 
 from .percepts import normalised
 
-CAPACITY = 8192
+#: Every label of LunarLander-v3's 10 demonstrations (2,378) fits; 2,048 kept a sample and cost the recall
+#: there (84 against 138 with all of them); 8,192 changed no row of ``bench/imitation.py`` and doubled the
+#: cost of a learning step's scans.
+CAPACITY = 4096
 #: Points shown fewer than this many steps ago do not judge the recall (:meth:`reinforce`): along a
 #: demonstration the last steps' points are always the nearest and always right, which teaches nothing
 #: about a new visit, where the recall is used.

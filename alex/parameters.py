@@ -40,7 +40,7 @@ class Parameters:
     action_tolerance: float = 0.0
     stall_repeats: int = 2
     relevance_rate: float = 0.05
-    memory: int = 8192
+    memory: int = 4096
     doubt: int = 0
     action_resolution: float = 0.05
     action_model: str = "linear"

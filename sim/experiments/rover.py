@@ -32,7 +32,11 @@ WINDOW_MINUTES = 5
 #: Wheel commands within ``ACTION_TOLERANCE`` percent are the same action (a person's stick is never
 #: twice at the same place: the human-like tutor's imprecision is +-10).
 ACTION_TOLERANCE = 20.0
-#: Four learning choices for the wheels, measured against the library's defaults:
+#: Four learning choices for the wheels, measured against the library's defaults. With the guess
+#: recalling the nearest demonstrated situation (seeds 0-39, three windows each, beside the tutor's own
+#: windows): the collector needs none of them (0.995 with the defaults, no seed below 0.8; 0.996 with
+#: them), the human-like tutor still does (0.81 with the defaults, 10 seeds below 0.8; ``doubt=5`` alone
+#: 0.93; the four 0.995, 3 seeds below 0.8). Measured when each was chosen:
 #:
 #: - ``condense=False``: the two wheels learn independently, and condensing (an agent only where a
 #:   wheel's own guess was wrong) gave each wheel other decision boundaries, so their guesses paired into
