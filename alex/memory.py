@@ -218,16 +218,20 @@ class Demonstrations:
         """Squared distances from ``x`` to the kept points ``rows`` (which have ``x``'s signals present), each
         gap over ``by``, summed over those signals."""
         present = np.isfinite(x)
-        all_rows = rows.size == self.n
+        # Into a kept buffer: a fresh temporary of this size costs more in page faults than the arithmetic.
         if present.all():
-            px = self.x[: self.n] if all_rows else self.x[rows]
+            buf = self._buffer((rows.size, x.size))
+            if rows.size == self.n:
+                np.subtract(self.x[: self.n], x, out=buf)
+            else:
+                np.take(self.x, rows, axis=0, out=buf)
+                buf -= x
         else:
             cols = np.flatnonzero(present)
             px = self.x[np.ix_(rows, cols)]
             x, by = x[cols], by[cols]
-        # Into a kept buffer: a fresh temporary of this size costs more in page faults than the arithmetic.
-        buf = self._buffer(px.shape)
-        np.subtract(px, x, out=buf)
+            buf = self._buffer(px.shape)
+            np.subtract(px, x, out=buf)
         np.divide(buf, by, out=buf)  # before squaring: gaps near the limits of a double stay finite
         np.square(buf, out=buf)
         return buf @ np.ones(buf.shape[1])
