@@ -23,7 +23,7 @@ The guess is the validable concept carried one step further; on the rover a lear
 its last action instead passed no seed at all. Recalling the demonstrated situation rather than letting
 the nearest agents vote is what a learner whose agents are near-points needs where no agent covers the
 test situations (LunarLander-v3 after 10 demonstrations, 20 test starts x 2 draws: -174 with the agents'
-vote, 45 recalling, a 1-NN of the same labels 148; after 1: -347, -137 and -158).
+vote, 28 recalling, a 1-NN of the same labels 148; after 1: -347, -137 and -158).
 
 **Stalls.** A guess that brings the learner back to the situation it was made in, again and again
 (``stall_repeats`` times, default 2; 0 turns it off), sets that agent aside there for a few seconds, and

@@ -28,7 +28,8 @@ draws): the nearest agent's vote over the agents' relevance gave LunarLander-v3 
 point with the agents' relevance -223, -183, -52 (the agents' relevance, learnt from boxes, misleads point
 distances); over the spreads alone -158, -115 and 138 (the 1-NN's), but CartPole-v1 fell from 405 to 160
 after one demonstration (the cart's position drowns the pole's angle); with the memory's own relevance
--137, -84, 67 and CartPole 381, 455, 500.
+-137, -84, 67 and CartPole 381, 455, 500 (these with ``stall_repeats=0`` and 8,192 points; with the
+defaults, -137, -117, 28 and CartPole 350, 441, 500).
 
 >>> m = Demonstrations(capacity=2)
 >>> m.add_signals(1)
