@@ -8,7 +8,7 @@ from __future__ import annotations
 import httpx
 
 from app.kinds import WORLDS
-from tests.net import running_server, wait_until
+from tests.net import running_server
 
 
 def test_at_the_cars_goal_the_banner_says_only_a_reset_helps(tmp_path, browser) -> None:
@@ -34,8 +34,10 @@ def test_the_page_in_the_panel_paints_only_what_it_keeps(tmp_path, browser) -> N
         page = browser.new_page()
         held = []
         page.route("**/api/**", lambda route: held.append(route))  # never answered: the page before its data
-        page.goto(f"{base}/static/drive.html?world=arena-2&embedded=1")
-        assert wait_until(lambda: held, timeout=5)
+        # Waited for through Playwright, whose sync API handles the page's events only while it is called
+        # (a sleep between polls never saw a request the page made after its load event).
+        with page.expect_request(lambda request: "/api/" in request.url, timeout=5000):
+            page.goto(f"{base}/static/drive.html?world=arena-2&embedded=1")
         assert page.locator("#connection").inner_text() == "connecting"
         assert page.locator("#mode").inner_text() == "mode –"
         assert not page.locator("#world").is_visible()  # the panel has its own World selector
