@@ -115,4 +115,6 @@ def test_the_uis_own_page_can(ui: Any) -> None:
     """The same message from the UI's own page goes through (so the refusal above is the guard's doing)."""
     code, _ = _tick_autonomy(ui, f"http://127.0.0.1:{ui.server.get_port()}")
     assert code is None
-    until(lambda: _mode(ui) == "autonomy", timeout=5, what="the UI's own page ticking Autonomy")
+    # Not a speed bound: the tick goes through viser's socket and the UI's threads, which a busy machine (the
+    # browser tests on the other worker) delayed past 5 s once in four clean runs of the suite.
+    until(lambda: _mode(ui) == "autonomy", timeout=20, what="the UI's own page ticking Autonomy")
