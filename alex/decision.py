@@ -23,9 +23,10 @@ class Decision:
 
     ``source`` is one of :data:`SOURCES`: the tutor's action (``doubted``: applied, but taken for a
     slip of the tutor and learnt from only by the memory, see ``Alex``'s ``doubt``), a valid or a
-    validable agent's proposal, a guess (no agent valid or validable, the tutor idle: the nearest agent
-    acted), the last action kept (``maintain``), or nothing at all yet (``none``). ``selected`` is the
-    proposing (or guessing) agent, ``valid`` and ``validable`` the agents valid or only validable for the
+    validable agent's proposal, a guess (no agent valid or validable, the tutor idle: what the tutor did in
+    the nearest demonstrated situation, acted out by the nearest agent of that action if there is one), the
+    last action kept (``maintain``), or nothing at all yet (``none``). ``selected`` is the proposing (or
+    guessing) agent, ``valid`` and ``validable`` the agents valid or only validable for the
     situation, ``created`` the agent created, ``extended`` the previous step's agent grown to include the
     situation instead, ``destroyed`` the agents that destroyed themselves (or merged into a grown
     neighbour), ``set_aside`` the agents that could not guess here because their guesses kept leading

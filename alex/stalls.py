@@ -1,7 +1,8 @@
 """Stalls: guesses that bring the learner back to where it guessed, for ever.
 
-When no Context agent is valid or validable and the tutor is idle, the nearest agent acts
-(:func:`alex.proposal.guess`, ``autonomy="guess"``): a guess in a situation nobody showed. A reactive policy
+When no Context agent is valid or validable and the tutor is idle, the learner guesses (``autonomy="guess"``:
+it does what the tutor did in the nearest demonstrated situation, :func:`alex.proposal.follow`; without a
+memory the nearest agents vote, :func:`alex.proposal.guess`): a guess in a situation nobody showed. A reactive policy
 whose guess is wrong where the world does not answer sees the same observations again and guesses the
 same again, or alternates between two guesses that undo each other: the rover spins left, then right,
 then left before a box it does not hold, and would until the batteries die. The tutor would step in;
