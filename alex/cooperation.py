@@ -193,7 +193,7 @@ def reinforce_recall(state: LearnerState, params: Parameters, situation: Situati
     memory = state.memory
     if memory.n < 2 or not situation.values:
         return
-    other = other_than_tutor(state, tutor_action)
+    other = other_than_action(state, tutor_action)
     memory.reinforce(situation.x, state.percepts.spread(situation.scale), lambda rows: ~other(rows),
                      state.steps - RECENT, params.relevance_rate * RATE_FACTOR)
 
@@ -223,10 +223,17 @@ def other_than(state: LearnerState, params: Parameters, r: int, scale: np.ndarra
             return ~(np.abs(memory.value[rows] - np.clip(p, space.low, space.high)) <= tol)
 
         return other_model
-    if is_number(mine):
-        v = float(mine)  # type: ignore[arg-type]
+    return other_than_action(state, mine)
+
+
+def other_than_action(state: LearnerState, action: Hashable) -> Callable[[np.ndarray], np.ndarray]:
+    """For rows of the memory: which were labelled with another action than ``action`` (numbers compared by
+    value, within the tolerance, as the memory keeps them)."""
+    memory = state.memory
+    if is_number(action):
+        v, tol = float(action), state.actions.tolerance  # type: ignore[arg-type]
         return lambda rows: ~(np.abs(memory.value[rows] - v) <= tol)
-    same = table.same_as(mine)
+    same = state.actions.same_as(action)
     return lambda rows: ~same[memory.action[rows]]
 
 
@@ -341,16 +348,6 @@ def join_trail(state: LearnerState, acting: int) -> list[int]:
     mine = ranged(acting)
     kept = [k for k in state.trail if k != acting and ranged(k) not in (None, mine)]
     return kept[-(TRAIL - 1):] + [acting]
-
-
-def other_than_tutor(state: LearnerState, tutor_action: Hashable) -> Callable[[np.ndarray], np.ndarray]:
-    """For rows of the memory: which were labelled with another action than ``tutor_action``."""
-    memory = state.memory
-    if is_number(tutor_action):
-        v, tol = float(tutor_action), state.actions.tolerance  # type: ignore[arg-type]
-        return lambda rows: ~(np.abs(memory.value[rows] - v) <= tol)
-    same = state.actions.same_as(tutor_action)
-    return lambda rows: ~same[memory.action[rows]]
 
 
 def absorb(state: LearnerState, params: Parameters, agent_id: int, situation: Situation) -> int | None:

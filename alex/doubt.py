@@ -45,7 +45,7 @@ from collections.abc import Hashable
 
 import numpy as np
 
-from .actions import is_number
+from .cooperation import other_than_action
 from .parameters import Parameters
 from .perception import Situation
 from .state import LearnerState
@@ -66,8 +66,5 @@ def doubted(state: LearnerState, params: Parameters, situation: Situation, tutor
     rows = memory.nearest(situation.x, situation.metric, params.doubt, (state.steps - GAP, _LATEST))
     if rows.size < params.doubt:
         return False
-    if is_number(tutor_action):
-        agree = np.abs(memory.value[rows] - float(tutor_action)) <= state.actions.tolerance  # type: ignore[arg-type]
-    else:
-        agree = state.actions.same_as(tutor_action)[memory.action[rows]]
+    agree = ~other_than_action(state, tutor_action)(rows)
     return int(agree.sum()) <= AGREE

@@ -162,15 +162,12 @@ class Demonstrations:
         n = self.n
         if n == 0 or k == 0:
             return np.zeros(0, dtype=np.intp)
-        px, when = self.x[:n], self.when[:n]
-        present = np.isfinite(x)
+        when = self.when[:n]
         ok = ((when < exclude[0]) | (when > exclude[1])) & self._same_signals(x)
         rows = np.flatnonzero(ok)
         if rows.size <= k:
             return rows
-        cols = np.flatnonzero(present)
-        gaps = (px[np.ix_(rows, cols)] - x[cols]) / metric[cols]
-        d = np.einsum("ij,ij->i", gaps, gaps)
+        d = self._distances(rows, x, metric)
         near = np.argpartition(d, k - 1)[:k]
         return rows[near[np.argsort(d[near], kind="stable")]]
 

@@ -593,6 +593,12 @@ class Cell:
         return float(np.mean(self.scores)) if self.scores else math.nan
 
     @property
+    def se(self) -> float:
+        """The standard error of the figure (over test episodes x draws; rover: windows)."""
+        n = len(self.scores)
+        return float(np.std(self.scores, ddof=1) / math.sqrt(n)) if n > 1 else math.nan
+
+    @property
     def us(self) -> float:
         return 1e6 * self.seconds / self.calls if self.calls else math.nan
 
@@ -934,12 +940,6 @@ PLAIN = ("tree", "1-NN")
 AGENT_SHARE = 0.2
 
 
-def standard_error(result: TaskResult, cell: Cell) -> float:
-    """The standard error of a cell's figure (over test episodes x draws; rover: windows)."""
-    n = len(cell.scores)
-    return float(np.std(cell.scores, ddof=1) / math.sqrt(n)) if n > 1 else math.nan
-
-
 def verdict(result: TaskResult, row: Row) -> dict[str, Any]:
     """ALEX beside the better plain imitator of the row: ``meets`` when ALEX's figure plus one standard
     error reaches it (lower is better for steps), and its agents against the labels."""
@@ -948,7 +948,7 @@ def verdict(result: TaskResult, row: Row) -> dict[str, Any]:
     if alex is None or not alex.scores or not plain:
         return {}
     best = max(plain, key=result.value)
-    se = standard_error(result, alex)
+    se = alex.se
     reach = result.value(alex) + (se if math.isfinite(se) else 0.0)
     agents, labels = _mean(alex.sizes) or 0.0, _mean(alex.labels) or 0.0
     return {"best": next(n for n in PLAIN if n in row.cells and row.cells[n] is best), "se": _finite(se),
